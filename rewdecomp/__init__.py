@@ -1,0 +1,56 @@
+"""rewdecomp: reinforcement learning with decomposed rewards.
+
+The NumPy-only parts (:class:`Decomposition`, :class:`DynamicWeights`, the normalisers) import
+without torch or gymnasium; the rest is imported on first use.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+from rewdecomp.decomposition import Component, Decomposition, DecompositionError
+from rewdecomp.normalization import MinMaxNormalizer, minmax_normalize
+from rewdecomp.weights import DynamicWeights, StaticWeights, priority_weights
+
+__version__ = "0.1.0"
+
+_LAZY = {
+    "RewardVector": "rewdecomp.wrappers",
+    "ScalarizeVectorReward": "rewdecomp.wrappers",
+    "from_vector_reward": "rewdecomp.wrappers",
+    "INFO_KEY": "rewdecomp.wrappers",
+    "make": "rewdecomp.envs",
+    "make_vec": "rewdecomp.envs",
+    "register_decomposition": "rewdecomp.envs",
+    "bundled_env_ids": "rewdecomp.envs",
+    "component_names": "rewdecomp.envs",
+    "MultiHeadCritic": "rewdecomp.networks",
+    "MultiHeadValue": "rewdecomp.networks",
+    "td_targets": "rewdecomp.returns",
+    "gae": "rewdecomp.returns",
+}
+
+__all__ = [
+    "Component",
+    "Decomposition",
+    "DecompositionError",
+    "DynamicWeights",
+    "MinMaxNormalizer",
+    "StaticWeights",
+    "minmax_normalize",
+    "priority_weights",
+    *_LAZY,
+]
+
+
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        value = getattr(importlib.import_module(_LAZY[name]), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'rewdecomp' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_LAZY))

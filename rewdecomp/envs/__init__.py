@@ -1,0 +1,121 @@
+"""Bundled reward decompositions and ``make`` / ``make_vec``."""
+
+from __future__ import annotations
+
+import functools
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import gymnasium as gym
+
+from rewdecomp.decomposition import Decomposition, DecompositionError
+from rewdecomp.envs.mujoco import MUJOCO_DECOMPOSITIONS
+from rewdecomp.wrappers import RewardVector
+
+#: ``builder(unwrapped_env) -> Decomposition`` per env id.
+DecompositionBuilder = Callable[[Any], Decomposition]
+
+_REGISTRY: dict[str, DecompositionBuilder] = dict(MUJOCO_DECOMPOSITIONS)
+
+_HOW_TO_DECLARE = """\
+To use another env, declare its decomposition and pass it in:
+
+    from rewdecomp import Component, Decomposition, make
+    decomp = Decomposition([
+        Component("forward", info_key="reward_forward"),                   # read from info
+        Component("cost", fn=lambda obs, act, next_obs, info: -(act**2).sum()),  # computed
+        Component("rest", remainder=True),                                  # reward - others
+    ])
+    env = make("MyEnv-v0", decomposition=decomp)
+
+or register it once: rewdecomp.register_decomposition("MyEnv-v0", decomp).
+See docs/extending.md."""
+
+
+def bundled_env_ids() -> list[str]:
+    """The env ids that :func:`make` knows a decomposition for."""
+    return sorted(_REGISTRY)
+
+
+def register_decomposition(
+    env_id: str, decomposition: Decomposition | DecompositionBuilder, overwrite: bool = False
+) -> None:
+    """Make ``make(env_id)`` use ``decomposition`` (or ``builder(unwrapped_env)``)."""
+    if env_id in _REGISTRY and not overwrite:
+        raise DecompositionError(
+            f"{env_id!r} already has a decomposition; pass overwrite=True to replace it"
+        )
+    if isinstance(decomposition, Decomposition):
+        _REGISTRY[env_id] = functools.partial(_constant, decomposition)
+    else:
+        _REGISTRY[env_id] = decomposition
+
+
+def _constant(decomposition: Decomposition, env: Any) -> Decomposition:
+    return decomposition
+
+
+def _builder(env_id: str) -> DecompositionBuilder:
+    try:
+        return _REGISTRY[env_id]
+    except KeyError:
+        raise DecompositionError(
+            f"rewdecomp has no decomposition for {env_id!r}. Bundled: "
+            f"{', '.join(bundled_env_ids())}.\n{_HOW_TO_DECLARE}"
+        ) from None
+
+
+def decomposition_for(env_id: str, env: gym.Env) -> Decomposition:
+    """The bundled or registered decomposition of ``env_id``, built for the constructed ``env``."""
+    return _builder(env_id)(env.unwrapped)
+
+
+def make(
+    env_id: str,
+    decomposition: Decomposition | None = None,
+    wrapper_kwargs: dict[str, Any] | None = None,
+    **kwargs: Any,
+) -> RewardVector:
+    """``gym.make(env_id, **kwargs)`` wrapped in :class:`RewardVector` with its decomposition.
+
+    Args:
+        env_id: a Gymnasium id; one of :func:`bundled_env_ids` unless ``decomposition`` is given.
+        decomposition: use this instead of the bundled one.
+        wrapper_kwargs: passed to :class:`RewardVector` (``atol``, ``rtol``, ``check_sum``).
+        **kwargs: passed to ``gym.make`` (e.g. ``render_mode``, ``ctrl_cost_weight``).
+    """
+    builder = _builder(env_id) if decomposition is None else None
+    env = gym.make(env_id, **kwargs)
+    decomp = decomposition if builder is None else builder(env.unwrapped)
+    return RewardVector(env, decomp, **(wrapper_kwargs or {}))
+
+
+def make_vec(
+    env_id: str,
+    num_envs: int,
+    vectorization_mode: str = "sync",
+    decomposition: Decomposition | None = None,
+    vector_kwargs: dict[str, Any] | None = None,
+    **kwargs: Any,
+) -> gym.vector.VectorEnv:
+    """``num_envs`` copies of :func:`make` in a Gymnasium ``SyncVectorEnv`` or ``AsyncVectorEnv``.
+
+    ``info["reward_vector"]`` then has shape (num_envs, K). ``vector_kwargs`` go to the vector
+    env (e.g. ``autoreset_mode``).
+    """
+    fns: Sequence[Callable[[], gym.Env]] = [
+        functools.partial(make, env_id, decomposition, **kwargs) for _ in range(num_envs)
+    ]
+    if vectorization_mode == "sync":
+        return gym.vector.SyncVectorEnv(fns, **(vector_kwargs or {}))
+    if vectorization_mode == "async":
+        return gym.vector.AsyncVectorEnv(fns, **(vector_kwargs or {}))
+    raise ValueError(f"vectorization_mode must be 'sync' or 'async', got {vectorization_mode!r}")
+
+
+def component_names(env: gym.Env | gym.vector.VectorEnv) -> tuple[str, ...]:
+    """The component names of a :class:`RewardVector` env or a vector env of them."""
+    if isinstance(env, gym.vector.VectorEnv):
+        names = env.get_attr("component_names")
+        return tuple(names[0])
+    return tuple(env.get_wrapper_attr("component_names"))
