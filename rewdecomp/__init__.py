@@ -25,6 +25,7 @@ _LAZY = {
     "register_decomposition": "rewdecomp.envs",
     "bundled_env_ids": "rewdecomp.envs",
     "component_names": "rewdecomp.envs",
+    "step_reward_vectors": "rewdecomp.envs",
     "MultiHeadCritic": "rewdecomp.networks",
     "MultiHeadValue": "rewdecomp.networks",
     "td_targets": "rewdecomp.returns",

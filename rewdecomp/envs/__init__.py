@@ -7,10 +7,11 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 import gymnasium as gym
+import numpy as np
 
 from rewdecomp.decomposition import Decomposition, DecompositionError
 from rewdecomp.envs.mujoco import MUJOCO_DECOMPOSITIONS
-from rewdecomp.wrappers import RewardVector
+from rewdecomp.wrappers import INFO_KEY, RewardVector
 
 #: ``builder(unwrapped_env) -> Decomposition`` per env id.
 DecompositionBuilder = Callable[[Any], Decomposition]
@@ -119,3 +120,19 @@ def component_names(env: gym.Env | gym.vector.VectorEnv) -> tuple[str, ...]:
         names = env.get_attr("component_names")
         return tuple(names[0])
     return tuple(env.get_wrapper_attr("component_names"))
+
+
+def step_reward_vectors(info: dict[str, Any]) -> np.ndarray:
+    """The (n_envs, K) reward vectors of the step a vector env just took, in either autoreset mode.
+
+    Under ``AutoresetMode.SAME_STEP`` a finished env's info is the reset's (a zero vector) and its
+    last step's vector is in ``info["final_info"]``; this takes it from there. Under NEXT_STEP
+    (Gymnasium's default) ``info["reward_vector"]`` is already the step's, and the rows of envs
+    that were only reset in this step are zero.
+    """
+    vec = np.array(info[INFO_KEY], dtype=np.float64)
+    final = info.get("final_info")
+    if final is not None and INFO_KEY in final:
+        mask = np.asarray(info["_final_info"], dtype=bool)
+        vec[mask] = final[INFO_KEY][mask]
+    return vec

@@ -98,7 +98,7 @@ def _v4_forward(obs: Any, action: Any, next_obs: Any, info: Any, weight: float) 
 
 
 def _v4_ctrl(obs: Any, action: Any, next_obs: Any, info: Any, weight: float) -> float:
-    return -weight * float(np.sum(np.square(action)))
+    return -(weight * np.sum(np.square(action)))  # same arithmetic (and dtype) as the env
 
 
 def hopper_walker_v4(env: Any, family: str) -> Decomposition:
