@@ -1,0 +1,38 @@
+# Set-up, demo and tests. Each target creates .venv and installs what it needs.
+PYTHON ?= $(shell command -v python3.11 || command -v python3)
+VENV   ?= .venv
+# The CPU build of torch 2.13.0; override for a CUDA machine, e.g. make TORCH="torch>=2.2" test
+TORCH  ?= torch==2.13.0
+EXTRAS ?= dev,mo
+BIN     = $(VENV)/bin
+
+.PHONY: install demo test test-all lint format clean
+
+$(BIN)/.installed: pyproject.toml Makefile
+	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install -q --upgrade pip
+	$(BIN)/python -m pip install -q "$(TORCH)"
+	$(BIN)/python -m pip install -q -e ".[$(EXTRAS)]"
+	touch $@
+
+install: $(BIN)/.installed
+
+demo: install  ## the main job on a small default budget
+	$(BIN)/rewdecomp demo $(ARGS)
+
+test: install  ## the default (fast) test suite
+	$(BIN)/python -m pytest -q $(ARGS)
+
+test-all: install  ## every test, the slow ones included
+	$(BIN)/python -m pytest -q -m "slow or not slow" $(ARGS)
+
+lint: install
+	$(BIN)/ruff check .
+	$(BIN)/ruff format --check .
+
+format: install
+	$(BIN)/ruff format .
+	$(BIN)/ruff check --fix .
+
+clean:
+	rm -rf $(VENV) *.egg-info .pytest_cache .ruff_cache
