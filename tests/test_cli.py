@@ -34,6 +34,9 @@ def test_cli_reports_decomposition_errors_cleanly(capsys):
 
 
 def test_custom_env_example_runs(capsys, monkeypatch):
+    from rewdecomp import envs
+
+    monkeypatch.setattr(envs, "_REGISTRY", dict(envs._REGISTRY))  # the example registers Pendulum
     monkeypatch.setattr(sys, "argv", ["custom_env.py"])
     runpy.run_path(str(ROOT / "examples" / "custom_env.py"), run_name="__main__")
     out = capsys.readouterr().out

@@ -116,7 +116,7 @@ def test_vector_env_same_step_autoreset_final_info():
 
 def test_unknown_env_lists_bundled_and_shows_how_to_declare():
     with pytest.raises(DecompositionError) as err:
-        rewdecomp.make("Pendulum-v1")
+        rewdecomp.make("Acrobot-v1")
     msg = str(err.value)
     assert "Hopper-v5" in msg and "HalfCheetah-v4" in msg
     assert "Decomposition(" in msg and "register_decomposition" in msg
