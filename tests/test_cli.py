@@ -29,8 +29,8 @@ def test_envs_command_lists_decompositions(capsys):
 
 
 def test_cli_reports_decomposition_errors_cleanly(capsys):
-    assert cli.main(["demo", "--env", "Pendulum-v1"]) == 2
-    assert "no decomposition for 'Pendulum-v1'" in capsys.readouterr().err
+    assert cli.main(["demo", "--env", "Acrobot-v1"]) == 2
+    assert "no decomposition for 'Acrobot-v1'" in capsys.readouterr().err
 
 
 def test_custom_env_example_runs(capsys, monkeypatch):
