@@ -1,0 +1,146 @@
+"""Configurations as dataclasses, with named presets and overrides from files and the CLI."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import types
+import typing
+from collections.abc import Iterable, Mapping
+from pathlib import Path
+from typing import Any, ClassVar, TypeVar
+
+C = TypeVar("C", bound="BaseConfig")
+
+
+class ConfigError(ValueError):
+    """An unknown key, a value of the wrong type, or a setting an algorithm fixes."""
+
+
+@dataclasses.dataclass
+class BaseConfig:
+    """Shared behaviour: presets, ``key=value`` overrides, JSON/TOML files, round trips."""
+
+    #: name -> overrides of the defaults; filled by subclasses.
+    PRESETS: ClassVar[dict[str, dict[str, Any]]] = {}
+    #: fields an algorithm preset fixes; overriding them is an error.
+    FIXED: ClassVar[tuple[str, ...]] = ()
+
+    def to_dict(self) -> dict[str, Any]:
+        return {f.name: _plain(getattr(self, f.name)) for f in dataclasses.fields(self)}
+
+    @classmethod
+    def from_dict(cls: type[C], values: Mapping[str, Any]) -> C:
+        return cls().replace(**values)
+
+    def replace(self: C, **values: Any) -> C:
+        names = {f.name for f in dataclasses.fields(self)}
+        unknown = sorted(set(values) - names)
+        if unknown:
+            raise ConfigError(
+                f"unknown {type(self).__name__} keys {unknown}; known keys: {sorted(names)}"
+            )
+        hints = typing.get_type_hints(type(self))
+        coerced = {k: _coerce(k, v, hints[k]) for k, v in values.items()}
+        return dataclasses.replace(self, **coerced)
+
+    @classmethod
+    def preset(cls: type[C], name: str, **overrides: Any) -> C:
+        if name not in cls.PRESETS:
+            raise ConfigError(f"unknown preset {name!r}; presets: {sorted(cls.PRESETS)}")
+        return cls().replace(**cls.PRESETS[name]).replace(**overrides)
+
+    def with_overrides(self: C, items: Iterable[str]) -> C:
+        """Apply ``key=value`` strings; values are parsed by the field's type (JSON for
+        lists and dicts)."""
+        values: dict[str, Any] = {}
+        for item in items:
+            key, sep, raw = item.partition("=")
+            if not sep:
+                raise ConfigError(f"override {item!r} must look like key=value")
+            values[key.strip().replace("-", "_")] = raw
+        self.check_not_fixed(values)
+        return self.replace(**values)
+
+    def with_file(self: C, path: str | Path) -> C:
+        """Apply the keys of a JSON or TOML file."""
+        path = Path(path)
+        text = path.read_text()
+        if path.suffix == ".toml":
+            try:
+                import tomllib
+            except ModuleNotFoundError:  # Python 3.10
+                raise ConfigError("TOML config files need Python 3.11+; use JSON") from None
+            values = tomllib.loads(text)
+        else:
+            try:
+                values = json.loads(text)
+            except json.JSONDecodeError as exc:
+                raise ConfigError(f"{path} is not valid JSON: {exc}") from None
+        if not isinstance(values, dict):
+            raise ConfigError(f"{path} must hold a mapping of config keys")
+        self.check_not_fixed(values)
+        return self.replace(**values)
+
+    def check_not_fixed(self, values: Mapping[str, Any]) -> None:
+        fixed = sorted(set(values) & set(self.FIXED))
+        if fixed:
+            raise ConfigError(f"{fixed} are set by the algorithm (--algo), not by overrides")
+
+
+def _plain(value: Any) -> Any:
+    if isinstance(value, tuple):
+        return list(value)
+    return value
+
+
+def _coerce(key: str, value: Any, hint: Any) -> Any:
+    origin = typing.get_origin(hint)
+    args = typing.get_args(hint)
+    try:
+        if origin is typing.Union or origin is types.UnionType:
+            if value is None or (isinstance(value, str) and value.lower() in ("none", "null")):
+                if type(None) in args:
+                    return None
+            inner = [a for a in args if a is not type(None)]
+            return _coerce(key, value, inner[0])
+        if origin is typing.Literal:
+            if value not in args:
+                raise ConfigError(f"{key} must be one of {list(args)}, got {value!r}")
+            return value
+        if origin is tuple:
+            if isinstance(value, str):
+                value = (
+                    json.loads(value)
+                    if value.strip().startswith("[")
+                    else [v for v in value.split(",") if v.strip()]
+                )
+            return tuple(_coerce(key, v, args[0]) for v in value)
+        if origin is dict or hint is dict:
+            if isinstance(value, str):
+                value = json.loads(value)
+            if not isinstance(value, dict):
+                raise ConfigError(f"{key} must be a mapping, got {value!r}")
+            return dict(value)
+        if hint is bool:
+            if isinstance(value, str):
+                low = value.lower()
+                if low in ("1", "true", "yes", "on"):
+                    return True
+                if low in ("0", "false", "no", "off"):
+                    return False
+                raise ConfigError(f"{key} must be true or false, got {value!r}")
+            return bool(value)
+        if hint is int:
+            if isinstance(value, float) and not value.is_integer():
+                raise ConfigError(f"{key} must be an integer, got {value!r}")
+            return int(float(value)) if isinstance(value, str) else int(value)
+        if hint is float:
+            return float(value)
+        if hint is str:
+            return str(value)
+    except ConfigError:
+        raise
+    except (TypeError, ValueError) as exc:
+        raise ConfigError(f"{key}: cannot read {value!r} as {hint}: {exc}") from None
+    return value

@@ -1,0 +1,383 @@
+"""DDPG, MHDDPG and HDPG: one off-policy actor-critic with a K-head critic.
+
+- DDPG: the summed reward, K = 1, m = [1]. Plain DDPG (Lillicrap et al. 2016): one critic, a
+  policy update every step, no target-policy smoothing.
+- MHDDPG: K heads, one per reward component, m_k = 1.
+- HDPG: K heads and the paper's dynamic priority weights m_k, recomputed every T episodes.
+
+All three run the same :func:`update`; the presets differ only in ``heads`` and ``weights``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any, ClassVar, Literal
+
+import numpy as np
+import torch
+from torch import nn
+
+from rewdecomp.algos.buffer import ReplayBuffer
+from rewdecomp.algos.config import BaseConfig
+from rewdecomp.algos.noise import GaussianNoise, OUNoise
+from rewdecomp.algos.obs_norm import ObsNormalizer
+from rewdecomp.losses import hybrid_actor_loss, multihead_critic_loss, soft_update
+from rewdecomp.networks import MultiHeadCritic, mlp
+from rewdecomp.returns import td_targets
+from rewdecomp.training.agent import Agent, NonFiniteLossError
+from rewdecomp.training.checkpoint import to_storable
+from rewdecomp.weights import DynamicWeights, StaticWeights
+from rewdecomp.wrappers import INFO_KEY
+
+
+@dataclasses.dataclass
+class OffPolicyConfig(BaseConfig):
+    """Settings of the DDPG family. Defaults: tianshou's MuJoCo DDPG (docs/algorithms.md)."""
+
+    heads: Literal["sum", "components"] = "components"
+    """"sum": one head on the summed reward (DDPG); "components": one head per component."""
+    weights: Literal["static", "dynamic"] = "dynamic"
+    """m_k: "static" (all 1, MHDDPG) or "dynamic" (the paper's priority weights, HDPG)."""
+    weight_period: int = 20
+    """T: episodes between recomputations of the dynamic weights."""
+    weight_sigma: Literal["std", "variance"] = "std"
+    """Reading of sigma in m_k (see rewdecomp.weights.priority_weights)."""
+    actor_hidden: tuple[int, ...] = (256, 256)
+    critic_state_hidden: tuple[int, ...] = ()
+    """Layers of the critic's state branch before the concatenation (empty: the raw state)."""
+    critic_action_hidden: tuple[int, ...] = ()
+    """Layers of the critic's action branch before the concatenation (empty: the raw action)."""
+    critic_shared_hidden: tuple[int, ...] = (256, 256)
+    """Shared layers after the concatenation; then one linear output per head."""
+    actor_lr: float = 1e-3
+    critic_lr: float = 1e-3
+    gamma: float = 0.99
+    tau: float = 0.005
+    """Soft target update rate."""
+    batch_size: int = 256
+    buffer_size: int = 1_000_000
+    start_steps: int = 25_000
+    """Uniformly random actions (and no updates) for this many steps first."""
+    updates_per_step: int = 1
+    noise: Literal["gaussian", "ou"] = "gaussian"
+    noise_sigma: float = 0.1
+    """Exploration noise scale, as a fraction of the action range's half-width."""
+    ou_theta: float = 0.15
+    ou_dt: float = 1e-2
+    obs_norm: bool = False
+    """Running observation normalisation (saved with the model)."""
+    frame_stack: int = 1
+    """Observations concatenated into the state (the paper's AIDA policy uses 3)."""
+    eval_every: int = 5_000
+    eval_episodes: int = 10
+    checkpoint_every: int = 50_000
+    """Env steps between checkpoints (written at the next episode end); 0: only at the end."""
+    log_every: int = 1_000
+    fused_adam: bool = True
+    """Use torch's fused Adam (faster on CPU and CUDA; same maths)."""
+    env_kwargs: dict = dataclasses.field(default_factory=dict)
+    """Keyword arguments for gym.make."""
+
+    PRESETS: ClassVar[dict[str, dict[str, Any]]] = {
+        "tianshou": {},
+        "aida": {
+            "actor_hidden": (128, 256),
+            "critic_state_hidden": (128,),
+            "critic_action_hidden": (128,),
+            "critic_shared_hidden": (256,),
+            "actor_lr": 1e-5,
+            "critic_lr": 1e-4,
+            "batch_size": 64,
+            "weight_period": 20,
+            "noise": "ou",
+            "noise_sigma": 0.2,
+            "frame_stack": 3,
+        },
+    }
+    FIXED: ClassVar[tuple[str, ...]] = ("heads", "weights")
+
+
+class Actor(nn.Module):
+    """pi(s) in [-1, 1]^act_dim: an MLP with a tanh output."""
+
+    def __init__(self, obs_dim: int, act_dim: int, hidden: tuple[int, ...]) -> None:
+        super().__init__()
+        self.net = mlp(obs_dim, hidden, act_dim, activation=nn.ReLU)
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        return torch.tanh(self.net(obs))
+
+
+def update(
+    actor: nn.Module,
+    critic: nn.Module,
+    actor_target: nn.Module,
+    critic_target: nn.Module,
+    actor_opt: torch.optim.Optimizer,
+    critic_opt: torch.optim.Optimizer,
+    batch: dict[str, torch.Tensor],
+    weights: torch.Tensor,
+    gamma: float,
+    tau: float,
+) -> dict[str, torch.Tensor]:
+    """One DDPG-family update on a batch (observations already normalised).
+
+    1. Critic: y_k = r_k + gamma (1 - terminated) Q'_k(s', pi'(s')) (:func:`td_targets`, one
+       target action for every head), loss sum_k E[(y_k - Q_k(s, a))^2]
+       (:func:`multihead_critic_loss`).
+    2. Actor, with the updated critic: loss -E[sum_k m_k Q_k(s, pi(s))]
+       (:func:`hybrid_actor_loss`); gradients reach only the actor's parameters.
+    3. Soft target updates of both networks.
+
+    Shapes: obs, next_obs (B, obs_dim); actions (B, act_dim); rewards (B, K); terminated (B,);
+    weights (K,). Returns detached metrics: losses, per-head losses (K,), mean Q per head (K,).
+    """
+    with torch.no_grad():
+        next_q = critic_target(batch["next_obs"], actor_target(batch["next_obs"]))
+        y = td_targets(batch["rewards"], next_q, batch["terminated"], gamma)
+    q = critic(batch["obs"], batch["actions"])
+    critic_loss, per_head = multihead_critic_loss(q, y)
+    critic_opt.zero_grad(set_to_none=True)
+    critic_loss.backward()
+    critic_opt.step()
+
+    actor_params = list(actor.parameters())
+    actor_loss = hybrid_actor_loss(critic(batch["obs"], actor(batch["obs"])), weights)
+    actor_opt.zero_grad(set_to_none=True)
+    actor_loss.backward(inputs=actor_params)
+    actor_opt.step()
+
+    soft_update(actor_target.parameters(), actor_params, tau)
+    soft_update(critic_target.parameters(), critic.parameters(), tau)
+    return {
+        "critic_loss": critic_loss.detach(),
+        "actor_loss": actor_loss.detach(),
+        "critic_loss_per_head": per_head.detach(),
+        "q_per_head": q.detach().mean(dim=0),
+    }
+
+
+class OffPolicyAgent(Agent):
+    """The shared implementation; use the presets :class:`DDPG`, :class:`MHDDPG`, :class:`HDPG`."""
+
+    Config = OffPolicyConfig
+    config: OffPolicyConfig
+
+    def _build(self) -> None:
+        cfg, dev = self.config, self.device
+        self.head_names = ("total",) if cfg.heads == "sum" else self.component_names
+        k = len(self.head_names)
+        self.actor = Actor(self.obs_dim, self.act_dim, cfg.actor_hidden).to(dev)
+        self.critic = MultiHeadCritic(
+            self.obs_dim,
+            self.act_dim,
+            k,
+            state_hidden=cfg.critic_state_hidden,
+            action_hidden=cfg.critic_action_hidden,
+            shared_hidden=cfg.critic_shared_hidden,
+        ).to(dev)
+        self.actor_target = Actor(self.obs_dim, self.act_dim, cfg.actor_hidden).to(dev)
+        self.critic_target = MultiHeadCritic(
+            self.obs_dim,
+            self.act_dim,
+            k,
+            state_hidden=cfg.critic_state_hidden,
+            action_hidden=cfg.critic_action_hidden,
+            shared_hidden=cfg.critic_shared_hidden,
+        ).to(dev)
+        self.actor_target.load_state_dict(self.actor.state_dict())
+        self.critic_target.load_state_dict(self.critic.state_dict())
+        for p in (*self.actor_target.parameters(), *self.critic_target.parameters()):
+            p.requires_grad_(False)
+        fused = {"fused": True} if cfg.fused_adam else {}
+        self.actor_opt = torch.optim.Adam(self.actor.parameters(), lr=cfg.actor_lr, **fused)
+        self.critic_opt = torch.optim.Adam(self.critic.parameters(), lr=cfg.critic_lr, **fused)
+
+        if cfg.weights == "dynamic":
+            self.weight_scheduler: DynamicWeights | StaticWeights = DynamicWeights(
+                self.num_components,
+                period=cfg.weight_period,
+                normalizer=self.decomposition.normalizer(),
+                sigma=cfg.weight_sigma,
+                names=self.component_names,
+            )
+        else:
+            self.weight_scheduler = StaticWeights(self.num_components)
+        self._refresh_weights()
+        self.buffer = ReplayBuffer(cfg.buffer_size, self.obs_dim, self.act_dim, k, device=dev)
+        self.obs_norm = ObsNormalizer(self.obs_dim, cfg.obs_norm)
+        noise_cls = OUNoise if cfg.noise == "ou" else GaussianNoise
+        extra = {"theta": cfg.ou_theta, "dt": cfg.ou_dt} if cfg.noise == "ou" else {}
+        self.noise = noise_cls(self.act_dim, cfg.noise_sigma, self.rng, **extra)
+        self._last_metrics: dict[str, torch.Tensor] = {}
+        self._episode = {"return": 0.0, "components": np.zeros(self.num_components), "length": 0}
+
+    def _refresh_weights(self) -> None:
+        m = self.weight_scheduler.weights
+        if self.config.heads == "sum":
+            m = np.ones(1)
+        self._weights_t = torch.as_tensor(m, dtype=torch.float32, device=self.device)
+
+    @property
+    def weights(self) -> np.ndarray:
+        """The current m_k (K,) the actor loss uses ([1] for DDPG)."""
+        return self._weights_t.cpu().numpy().astype(np.float64)
+
+    def _policy_actions(self, obs: torch.Tensor, deterministic: bool) -> torch.Tensor:
+        a = self.actor(self.obs_norm(obs))
+        if not deterministic:
+            a = a + torch.as_tensor(self.noise(), dtype=a.dtype, device=a.device)
+        return a.clamp(-1.0, 1.0)
+
+    def _act(self, obs: np.ndarray) -> np.ndarray:
+        """The exploration action in [-1, 1] for the current training step."""
+        if self.num_steps < self.config.start_steps:
+            return self.rng.uniform(-1.0, 1.0, self.act_dim)
+        t = torch.as_tensor(np.asarray(obs, dtype=np.float32), device=self.device).unsqueeze(0)
+        with torch.no_grad():
+            a = self.actor(self.obs_norm(t))[0].cpu().numpy().astype(np.float64)
+        return np.clip(a + self.noise(), -1.0, 1.0)
+
+    def _reward_for_buffer(self, vec: np.ndarray) -> np.ndarray:
+        return np.array([vec.sum()]) if self.config.heads == "sum" else vec
+
+    def _train_step(self) -> None:
+        cfg = self.config
+        for _ in range(cfg.updates_per_step):
+            batch = self.buffer.sample(cfg.batch_size, self.torch_gen)
+            if cfg.obs_norm:
+                batch["obs"] = self.obs_norm(batch["obs"])
+                batch["next_obs"] = self.obs_norm(batch["next_obs"])
+            metrics = update(
+                self.actor,
+                self.critic,
+                self.actor_target,
+                self.critic_target,
+                self.actor_opt,
+                self.critic_opt,
+                batch,
+                self._weights_t,
+                cfg.gamma,
+                cfg.tau,
+            )
+            self.num_updates += 1
+            losses = torch.stack([metrics["critic_loss"], metrics["actor_loss"]])
+            if not bool(torch.isfinite(losses).all()):
+                raise NonFiniteLossError(
+                    f"non-finite loss at step {self.num_steps} (update {self.num_updates}): "
+                    f"critic loss {metrics['critic_loss'].item()}, actor loss "
+                    f"{metrics['actor_loss'].item()}; the last good checkpoint is kept"
+                )
+            self._last_metrics = metrics
+
+    def learn(self, total_steps: int, progress: bool = True) -> OffPolicyAgent:
+        cfg = self.config
+        self._open_run(total_steps, progress)
+        try:
+            if self._needs_reset:
+                obs = self._reset(first=self.num_steps == 0 and self.num_episodes == 0)
+            else:
+                obs = self._obs
+            while self.num_steps < total_steps:
+                action = self._act(obs)
+                next_obs, _, terminated, truncated, info = self.env.step(self.to_env_action(action))
+                vec = info[INFO_KEY]
+                self.buffer.add(obs, action, self._reward_for_buffer(vec), next_obs, terminated)
+                self.obs_norm.update(next_obs)
+                self.num_steps += 1
+                ep = self._episode
+                ep["return"] += float(vec.sum())
+                ep["components"] += vec
+                ep["length"] += 1
+                if self.weight_scheduler.observe(vec, terminated or truncated):
+                    self._refresh_weights()
+                if self.num_steps >= cfg.start_steps and len(self.buffer) >= cfg.batch_size:
+                    self._train_step()
+                self._advance_progress()
+                if self.num_steps % cfg.log_every == 0:
+                    self._log_training()
+                self._maybe_evaluate()
+                obs = next_obs
+                if terminated or truncated:
+                    self._record_episode(ep["return"], ep["components"], ep["length"])
+                    self._maybe_checkpoint()
+                    obs = self._reset()
+            self._obs = obs
+            self._maybe_evaluate(force=True)
+            self._maybe_checkpoint(force=True)
+            self.write_metrics()
+        finally:
+            self._close_run()
+        return self
+
+    def _reset(self, first: bool = False) -> np.ndarray:
+        obs, _ = self.env.reset(seed=self.seed if first else None)
+        self.noise.reset()
+        self._episode = {"return": 0.0, "components": np.zeros(self.num_components), "length": 0}
+        self.obs_norm.update(obs)
+        self._needs_reset = False
+        return obs
+
+    def _log_training(self) -> None:
+        step, log = self.num_steps, self.logger
+        log.scalar("perf/steps_per_second", self._steps_per_second(), step)
+        log.per_component("weights", self.component_names, self.weight_scheduler.weights, step)
+        m = self._last_metrics
+        if m:
+            log.scalars(
+                {"losses/critic": m["critic_loss"].item(), "losses/actor": m["actor_loss"].item()},
+                step,
+            )
+            log.per_component(
+                "losses/critic_head", self.head_names, m["critic_loss_per_head"].cpu(), step
+            )
+            log.per_component("q", self.head_names, m["q_per_head"].cpu(), step)
+
+    def _algo_state(self, include_buffer: bool) -> dict[str, Any]:
+        return {
+            "actor": self.actor.state_dict(),
+            "critic": self.critic.state_dict(),
+            "actor_target": self.actor_target.state_dict(),
+            "critic_target": self.critic_target.state_dict(),
+            "actor_opt": self.actor_opt.state_dict(),
+            "critic_opt": self.critic_opt.state_dict(),
+            "weights": to_storable(self.weight_scheduler.state_dict()),
+            "obs_norm": to_storable(self.obs_norm.state_dict()),
+            "noise": to_storable(self.noise.state_dict()),
+            "buffer": self.buffer.state_dict() if include_buffer else None,
+        }
+
+    def _load_algo_state(self, state: dict[str, Any]) -> None:
+        self.actor.load_state_dict(state["actor"])
+        self.critic.load_state_dict(state["critic"])
+        self.actor_target.load_state_dict(state["actor_target"])
+        self.critic_target.load_state_dict(state["critic_target"])
+        self.actor_opt.load_state_dict(state["actor_opt"])
+        self.critic_opt.load_state_dict(state["critic_opt"])
+        self.weight_scheduler.load_state_dict(state["weights"])
+        self.obs_norm.load_state_dict(state["obs_norm"])
+        self.noise.load_state_dict(state["noise"])
+        if state["buffer"] is not None:
+            self.buffer.load_state_dict(state["buffer"])
+        self._refresh_weights()
+
+
+class DDPG(OffPolicyAgent):
+    """DDPG on the summed reward: the K = 1 case of the shared implementation."""
+
+    algo = "ddpg"
+    PRESET: ClassVar[dict[str, Any]] = {"heads": "sum", "weights": "static"}
+
+
+class MHDDPG(OffPolicyAgent):
+    """DDPG with a multi-head critic, one head per reward component, and m_k = 1."""
+
+    algo = "mhddpg"
+    PRESET: ClassVar[dict[str, Any]] = {"heads": "components", "weights": "static"}
+
+
+class HDPG(OffPolicyAgent):
+    """The paper's hybrid and dynamic policy gradient: K heads and dynamic weights m_k."""
+
+    algo = "hdpg"
+    PRESET: ClassVar[dict[str, Any]] = {"heads": "components", "weights": "dynamic"}

@@ -1,0 +1,1 @@
+"""Infrastructure shared by every algorithm: checkpoints, logging, evaluation, seeding."""

@@ -1,0 +1,442 @@
+"""What every rewdecomp algorithm shares: envs, evaluation, logging, checkpoints, resumption.
+
+An algorithm subclasses :class:`Agent`, builds its networks in ``_build``, writes its training
+loop in ``learn`` using the helpers here (``_record_episode``, ``_maybe_evaluate``,
+``_maybe_checkpoint``, ``_log_every``), and adds its own state in ``_algo_state`` /
+``_load_algo_state``.
+"""
+
+from __future__ import annotations
+
+import abc
+import json
+import math
+import os
+import platform
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any, ClassVar
+
+import gymnasium as gym
+import numpy as np
+import torch
+
+import rewdecomp
+from rewdecomp.algos.config import BaseConfig, ConfigError
+from rewdecomp.envs import make as make_env
+from rewdecomp.training.checkpoint import (
+    CheckpointError,
+    load_checkpoint,
+    save_checkpoint,
+    write_text_atomic,
+)
+from rewdecomp.training.evaluation import EvalResult, run_episodes
+from rewdecomp.training.logger import Logger
+from rewdecomp.training.seeding import (
+    generator_state,
+    restore_generator,
+    restore_torch_rng,
+    seed_everything,
+    torch_rng_state,
+)
+from rewdecomp.wrappers import RewardVector
+
+EnvSpec = str | Callable[[], gym.Env]
+CHECKPOINT_NAME = "checkpoint.pt"
+METRICS_NAME = "metrics.json"
+
+
+class NonFiniteLossError(FloatingPointError):
+    """A loss became NaN or infinite; the run stops without overwriting its last checkpoint."""
+
+
+def _reward_vector_env(env: gym.Env) -> gym.Env:
+    try:
+        env.get_wrapper_attr("decomposition")
+    except AttributeError:
+        raise ConfigError(
+            f"{env} has no reward decomposition: wrap it with rewdecomp.RewardVector(env, "
+            "decomposition), or pass a bundled env id (rewdecomp.bundled_env_ids())"
+        ) from None
+    return env
+
+
+def build_env(spec: EnvSpec, env_kwargs: dict[str, Any], frame_stack: int) -> gym.Env:
+    """A :class:`RewardVector` env from an id or a factory, with ``frame_stack`` frames
+    concatenated into one flat observation (the paper's (s_{t-2}, s_{t-1}, s_t) for 3)."""
+    env = make_env(spec, **env_kwargs) if isinstance(spec, str) else _reward_vector_env(spec())
+    if frame_stack > 1:
+        env = gym.wrappers.FlattenObservation(gym.wrappers.FrameStackObservation(env, frame_stack))
+    return env
+
+
+class Agent(abc.ABC):
+    """Base of every algorithm. See the module docstring."""
+
+    algo: ClassVar[str] = ""
+    Config: ClassVar[type[BaseConfig]] = BaseConfig
+    #: config fields that define the algorithm (DDPG: one summed-reward head, ...).
+    PRESET: ClassVar[dict[str, Any]] = {}
+
+    def __init__(
+        self,
+        env: EnvSpec | gym.Env,
+        config: BaseConfig | None = None,
+        seed: int = 0,
+        logdir: str | os.PathLike[str] | None = None,
+        device: str = "cpu",
+        eval_env: gym.Env | None = None,
+    ) -> None:
+        config = config if config is not None else self.Config()
+        if not isinstance(config, self.Config):
+            raise ConfigError(f"{type(self).__name__} takes a {self.Config.__name__}")
+        self.config = config.replace(**self.PRESET)
+        self.seed = int(seed)
+        self.device = torch.device(device)
+        if self.device.type == "cuda" and not torch.cuda.is_available():
+            raise ConfigError("--device cuda was asked for, but torch sees no CUDA device")
+        cfg = self.config
+        if isinstance(env, gym.Env):
+            if eval_env is None:
+                raise ConfigError(
+                    "pass eval_env= (a second instance) with an env object, or pass an env id "
+                    "or a factory so that rewdecomp can build the evaluation env itself"
+                )
+            self.env_id = env.spec.id if env.spec else type(env.unwrapped).__name__
+            self.env = _reward_vector_env(env)
+            self.eval_env = _reward_vector_env(eval_env)
+        else:
+            self.env_id = env if isinstance(env, str) else getattr(env, "__name__", "custom")
+            self.env = build_env(env, cfg.env_kwargs, cfg.frame_stack)
+            self.eval_env = build_env(env, cfg.env_kwargs, cfg.frame_stack)
+        self._env_spec = env if isinstance(env, str) else None
+        self.decomposition = self.env.get_wrapper_attr("decomposition")
+        self.component_names: tuple[str, ...] = self.decomposition.names
+        self.num_components = len(self.component_names)
+        space = self.env.action_space
+        if not isinstance(space, gym.spaces.Box):
+            raise ConfigError(f"{self.algo} needs a continuous (Box) action space, got {space}")
+        self.act_low = space.low.astype(np.float64)
+        self.act_high = space.high.astype(np.float64)
+        self.obs_dim = int(np.prod(self.env.observation_space.shape))
+        self.act_dim = int(np.prod(space.shape))
+
+        self.rng = seed_everything(self.seed)
+        self.torch_gen = torch.Generator().manual_seed(self.seed)
+        self.logdir = Path(logdir) if logdir is not None else None
+        self.logger = Logger(None)
+        self.num_steps = 0
+        self.num_episodes = 0
+        self.num_updates = 0
+        self.evaluations: list[dict[str, Any]] = []
+        self.best_return = -math.inf
+        self.wall_time = 0.0
+        self._last_checkpoint_step = 0
+        self._needs_reset = True
+        self._build()
+
+    # ----------------------------------------------------------------- to implement
+    @abc.abstractmethod
+    def _build(self) -> None:
+        """Create networks, optimisers and algorithm state."""
+
+    @abc.abstractmethod
+    def learn(self, total_steps: int, progress: bool = True) -> Agent:
+        """Train until ``total_steps`` env steps have been taken in all."""
+
+    @abc.abstractmethod
+    def _policy_actions(self, obs: torch.Tensor, deterministic: bool) -> torch.Tensor:
+        """Actions in [-1, 1], shape (n, act_dim), for normalised-or-raw obs (n, obs_dim)."""
+
+    @abc.abstractmethod
+    def _algo_state(self, include_buffer: bool) -> dict[str, Any]: ...
+
+    @abc.abstractmethod
+    def _load_algo_state(self, state: dict[str, Any]) -> None: ...
+
+    # ----------------------------------------------------------------- actions
+    def to_env_action(self, action: np.ndarray) -> np.ndarray:
+        """Policy actions in [-1, 1] to the env's bounds."""
+        a = np.clip(action, -1.0, 1.0)
+        return self.act_low + (a + 1.0) * 0.5 * (self.act_high - self.act_low)
+
+    def predict(self, obs: np.ndarray, deterministic: bool = True) -> np.ndarray:
+        """Env-scale actions for ``obs`` of shape (obs_dim,) or (n, obs_dim)."""
+        x = np.asarray(obs, dtype=np.float32)
+        single = x.ndim == 1
+        t = torch.as_tensor(x.reshape(-1, self.obs_dim), device=self.device)
+        with torch.no_grad():
+            a = self._policy_actions(t, deterministic).cpu().numpy().astype(np.float64)
+        out = self.to_env_action(a)
+        return out[0] if single else out
+
+    # ----------------------------------------------------------------- evaluation
+    def evaluate(
+        self,
+        episodes: int | None = None,
+        seed: int | None = None,
+        env: gym.Env | None = None,
+        frame_hook: Callable[[np.ndarray], None] | None = None,
+    ) -> EvalResult:
+        """Deterministic episodes on the evaluation env (a separate instance)."""
+        n = episodes if episodes is not None else self.config.eval_episodes
+        base = seed if seed is not None else self.seed + 1_000_000 + 1_000 * len(self.evaluations)
+        return run_episodes(
+            env or self.eval_env,
+            lambda o: self.predict(o, deterministic=True),
+            n,
+            base,
+            self.num_components,
+            frame_hook=frame_hook,
+        )
+
+    def _maybe_evaluate(self, force: bool = False) -> EvalResult | None:
+        every = self.config.eval_every
+        due = every > 0 and self.num_steps % every == 0
+        already = self.evaluations and self.evaluations[-1]["step"] == self.num_steps
+        if not (due or force) or already or self.config.eval_episodes <= 0:
+            return None
+        result = self.evaluate()
+        self.best_return = max(self.best_return, result.mean)
+        record = {
+            "step": self.num_steps,
+            "mean": result.mean,
+            "std": result.std,
+            "components": result.component_means().tolist(),
+            "length": float(result.lengths.mean()),
+        }
+        self.evaluations.append(record)
+        step = self.num_steps
+        self.logger.scalars(
+            {
+                "eval/return": result.mean,
+                "eval/return_std": result.std,
+                "eval/best_return": self.best_return,
+                "eval/episode_length": record["length"],
+            },
+            step,
+        )
+        self.logger.per_component(
+            "eval/component_return", self.component_names, record["components"], step
+        )
+        if self._progress is not None:
+            self._progress.set_postfix_str(self._postfix(), refresh=False)
+        return result
+
+    # ----------------------------------------------------------------- logging, progress
+    _progress: Any = None
+
+    def _open_run(self, total_steps: int, progress: bool) -> None:
+        if self.logdir is not None:
+            self.logdir.mkdir(parents=True, exist_ok=True)
+            self.logger = Logger(self.logdir, purge_step=self.num_steps or None)
+            self.logger.config(
+                {"algo": self.algo, "env": self.env_id, "seed": self.seed, **self.config.to_dict()}
+            )
+            write_text_atomic(self.logdir / "config.json", json.dumps(self._run_info(), indent=2))
+        self._total_steps = total_steps
+        self._sps_clock = (time.perf_counter(), self.num_steps)
+        self._run_clock = time.perf_counter()
+        if progress:
+            from tqdm.auto import tqdm
+
+            self._progress = tqdm(
+                total=total_steps,
+                initial=self.num_steps,
+                desc=f"{self.algo} {self.env_id} s{self.seed}",
+                unit="step",
+                dynamic_ncols=True,
+                mininterval=1.0,
+            )
+
+    def _close_run(self) -> None:
+        self._tick_wall_time()
+        if self._progress is not None:
+            self._progress.close()
+            self._progress = None
+        self.logger.close()
+
+    def _tick_wall_time(self) -> None:
+        now = time.perf_counter()
+        self.wall_time += now - getattr(self, "_run_clock", now)
+        self._run_clock = now
+
+    def _postfix(self) -> str:
+        last = self.evaluations[-1]["mean"] if self.evaluations else float("nan")
+        return f"eval {last:.1f} best {self.best_return:.1f}"
+
+    def _advance_progress(self, n: int = 1) -> None:
+        if self._progress is not None:
+            self._progress.update(n)
+
+    def _steps_per_second(self) -> float:
+        t0, s0 = self._sps_clock
+        now = time.perf_counter()
+        sps = (self.num_steps - s0) / max(now - t0, 1e-9)
+        self._sps_clock = (now, self.num_steps)
+        return sps
+
+    def _record_episode(self, ret: float, components: np.ndarray, length: int) -> None:
+        self.num_episodes += 1
+        step = self.num_steps
+        self.logger.scalars({"train/episode_return": ret, "train/episode_length": length}, step)
+        self.logger.per_component("train/component_return", self.component_names, components, step)
+
+    # ----------------------------------------------------------------- checkpoints
+    def _checkpoint_path(self) -> Path | None:
+        return self.logdir / CHECKPOINT_NAME if self.logdir is not None else None
+
+    def _maybe_checkpoint(self, force: bool = False) -> None:
+        """Called at safe points (where the state can be captured exactly)."""
+        path = self._checkpoint_path()
+        every = self.config.checkpoint_every
+        due = every > 0 and self.num_steps - self._last_checkpoint_step >= every
+        if path is None or not (due or force):
+            return
+        self._last_checkpoint_step = self.num_steps
+        self._tick_wall_time()
+        self.save(path)
+        self.write_metrics()
+
+    def state_dict(self, include_buffer: bool = True) -> dict[str, Any]:
+        return {
+            "algo": self.algo,
+            "env_id": self.env_id,
+            "seed": self.seed,
+            "config": self.config.to_dict(),
+            "component_names": list(self.component_names),
+            "obs_dim": self.obs_dim,
+            "act_dim": self.act_dim,
+            "counters": {
+                "num_steps": self.num_steps,
+                "num_episodes": self.num_episodes,
+                "num_updates": self.num_updates,
+                "last_checkpoint_step": self._last_checkpoint_step,
+                "wall_time": self.wall_time,
+            },
+            "evaluations": self.evaluations,
+            "best_return": self.best_return,
+            "rng": {
+                "numpy": generator_state(self.rng),
+                "torch": torch_rng_state(),
+                "torch_gen": self.torch_gen.get_state(),
+                "env": generator_state(self.env.unwrapped.np_random),
+            },
+            "algo_state": self._algo_state(include_buffer),
+            "versions": _versions(),
+        }
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        if state["algo"] != self.algo:
+            raise CheckpointError(f"checkpoint is of {state['algo']!r}, not {self.algo!r}")
+        if tuple(state["component_names"]) != self.component_names:
+            raise CheckpointError(
+                f"checkpoint has components {list(state['component_names'])}, the env has "
+                f"{list(self.component_names)}"
+            )
+        if (state["obs_dim"], state["act_dim"]) != (self.obs_dim, self.act_dim):
+            raise CheckpointError(
+                f"checkpoint expects obs/action sizes {(state['obs_dim'], state['act_dim'])}, "
+                f"the env has {(self.obs_dim, self.act_dim)}"
+            )
+        c = state["counters"]
+        self.num_steps, self.num_episodes = int(c["num_steps"]), int(c["num_episodes"])
+        self.num_updates = int(c["num_updates"])
+        self._last_checkpoint_step = int(c["last_checkpoint_step"])
+        self.wall_time = float(c["wall_time"])
+        self.evaluations = list(state["evaluations"])
+        self.best_return = float(state["best_return"])
+        restore_generator(self.rng, state["rng"]["numpy"])
+        restore_torch_rng(state["rng"]["torch"])
+        self.torch_gen.set_state(state["rng"]["torch_gen"])
+        restore_generator(self.env.unwrapped.np_random, state["rng"]["env"])
+        self._load_algo_state(state["algo_state"])
+        self._needs_reset = True
+
+    def save(self, path: str | os.PathLike[str], include_buffer: bool = True) -> Path:
+        """Write a checkpoint: everything to continue training (``include_buffer=False`` leaves
+        out the replay buffer, for a small file to evaluate or deploy)."""
+        return save_checkpoint(self.state_dict(include_buffer), path)
+
+    @classmethod
+    def load(
+        cls,
+        path: str | os.PathLike[str],
+        env: EnvSpec | None = None,
+        logdir: str | os.PathLike[str] | None = None,
+        device: str = "cpu",
+    ) -> Agent:
+        """Rebuild an agent from a checkpoint (its env from the saved id unless ``env``)."""
+        state = load_checkpoint(path, map_location=device)
+        agent_cls = cls if cls.algo == state["algo"] else algorithm_class(state["algo"])
+        config = agent_cls.Config.from_dict(state["config"])
+        agent = agent_cls(
+            env if env is not None else state["env_id"],
+            config,
+            seed=int(state["seed"]),
+            logdir=logdir,
+            device=device,
+        )
+        agent.load_state_dict(state)
+        return agent
+
+    # ----------------------------------------------------------------- results
+    def _run_info(self) -> dict[str, Any]:
+        return {
+            "algo": self.algo,
+            "env": self.env_id,
+            "seed": self.seed,
+            "device": str(self.device),
+            "components": list(self.component_names),
+            "config": self.config.to_dict(),
+            "versions": _versions(),
+        }
+
+    def metrics(self) -> dict[str, Any]:
+        """The run's results: evaluation curve, best average and final test return."""
+        final = self.evaluations[-1] if self.evaluations else None
+        return {
+            **self._run_info(),
+            "num_steps": self.num_steps,
+            "num_episodes": self.num_episodes,
+            "num_updates": self.num_updates,
+            "wall_time_s": self.wall_time,
+            "best_return": self.best_return if self.evaluations else None,
+            "final_return": final["mean"] if final else None,
+            "final_components": dict(zip(self.component_names, final["components"]))
+            if final
+            else None,
+            "evaluations": self.evaluations,
+        }
+
+    def write_metrics(self) -> None:
+        if self.logdir is not None:
+            text = json.dumps(self.metrics(), indent=2)
+            write_text_atomic(self.logdir / METRICS_NAME, text)
+
+
+def _versions() -> dict[str, str]:
+    import mujoco
+
+    return {
+        "rewdecomp": rewdecomp.__version__,
+        "torch": torch.__version__,
+        "gymnasium": gym.__version__,
+        "mujoco": mujoco.__version__,
+        "numpy": np.__version__,
+        "python": platform.python_version(),
+    }
+
+
+def algorithm_class(name: str) -> type[Agent]:
+    """The agent class registered under ``name`` (ddpg, mhddpg, hdpg, ...)."""
+    from rewdecomp.algos import ALGORITHMS
+
+    try:
+        return ALGORITHMS[name]
+    except KeyError:
+        raise ConfigError(f"unknown algorithm {name!r}; known: {sorted(ALGORITHMS)}") from None
+
+
+__all__ = ["Agent", "CheckpointError", "NonFiniteLossError", "RewardVector", "build_env"]
