@@ -31,6 +31,8 @@ def to_storable(obj: Any) -> Any:
         return torch.from_numpy(np.ascontiguousarray(obj)).clone()
     if isinstance(obj, np.generic):
         return obj.item()
+    if isinstance(obj, str):  # also str subclasses such as torch.__version__
+        return str(obj)
     if isinstance(obj, dict):
         return {k: to_storable(v) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
@@ -78,9 +80,16 @@ def load_checkpoint(
     except Exception as exc:
         prev = previous_path(path)
         hint = f"; the previous checkpoint {prev} is kept" if prev.is_file() else ""
+        lines = str(exc).splitlines() or [""]
+        refused = [ln.strip() for ln in lines if "Unsupported global" in ln]
+        if refused:
+            raise CheckpointError(
+                f"{path} holds objects that torch.load(weights_only=True) refuses to unpickle: "
+                f"{refused[0][:300]}"
+            ) from exc
         raise CheckpointError(
             f"checkpoint {path} is truncated or corrupt and cannot be read "
-            f"({type(exc).__name__}: {str(exc).splitlines()[0][:200]}){hint}"
+            f"({type(exc).__name__}: {lines[0][:200]}){hint}"
         ) from exc
     if not isinstance(state, dict) or state.get("format") != FORMAT:
         raise CheckpointError(f"{path} is not a rewdecomp checkpoint")

@@ -1,0 +1,34 @@
+"""Writing rendered frames to a GIF (Pillow) or an MP4 (imageio with ffmpeg)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+
+def write_video(frames: list[np.ndarray], path: str | Path, fps: int) -> Path:
+    """Write RGB frames (H, W, 3) to ``path``; the suffix (.gif or .mp4) picks the format."""
+    path = Path(path)
+    if not frames:
+        raise ValueError("no frames to write")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    if path.suffix.lower() == ".gif":
+        from PIL import Image
+
+        images = [Image.fromarray(np.asarray(f, dtype=np.uint8)) for f in frames]
+        images[0].save(
+            path, save_all=True, append_images=images[1:], duration=int(1000 / fps), loop=0
+        )
+        return path
+    if path.suffix.lower() == ".mp4":
+        try:
+            import imageio.v2 as imageio
+
+            imageio.mimwrite(path, frames, fps=fps, macro_block_size=1)
+        except Exception as exc:  # imageio or its ffmpeg plugin missing
+            raise RuntimeError(
+                f"writing {path} needs imageio with imageio-ffmpeg ({exc}); write a .gif instead"
+            ) from exc
+        return path
+    raise ValueError(f"video path must end in .gif or .mp4, got {path}")
