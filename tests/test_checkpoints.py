@@ -1,0 +1,184 @@
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+import torch
+from helpers import ROOT, small_config
+
+from rewdecomp.algos import HDPG, MHDDPG
+from rewdecomp.training.agent import Agent, NonFiniteLossError
+from rewdecomp.training.checkpoint import (
+    CheckpointError,
+    load_checkpoint,
+    previous_path,
+    save_checkpoint,
+)
+
+
+def test_save_load_round_trip_gives_identical_actions(tmp_path):
+    agent = HDPG("Hopper-v5", small_config(obs_norm=True), seed=1).learn(600, progress=False)
+    path = agent.save(tmp_path / "a.pt")
+    loaded = Agent.load(path)
+    assert type(loaded) is HDPG
+    obs = np.random.default_rng(0).normal(size=(16, agent.obs_dim))
+    np.testing.assert_array_equal(agent.predict(obs), loaded.predict(obs))
+    np.testing.assert_array_equal(agent.weights, loaded.weights)
+    assert loaded.num_steps == 600
+    assert len(loaded.buffer) == len(agent.buffer)
+    small = agent.save(tmp_path / "small.pt", include_buffer=False)
+    assert small.stat().st_size < path.stat().st_size
+    assert load_checkpoint(small)["algo_state"]["buffer"] is None
+    np.testing.assert_array_equal(Agent.load(small).predict(obs), agent.predict(obs))
+
+
+def test_checkpoint_loads_with_weights_only(tmp_path):
+    agent = MHDDPG("Hopper-v5", small_config()).learn(300, progress=False)
+    path = agent.save(tmp_path / "c.pt")
+    state = torch.load(path, weights_only=True)
+    assert state["algo"] == "mhddpg"
+    assert state["format"] == "rewdecomp-checkpoint"
+
+
+def test_truncated_checkpoint_is_a_clear_error_and_previous_is_kept(tmp_path):
+    path = tmp_path / "checkpoint.pt"
+    save_checkpoint({"n": 1}, path)
+    save_checkpoint({"n": 2}, path)
+    assert load_checkpoint(previous_path(path))["n"] == 1
+    data = path.read_bytes()
+    path.write_bytes(data[: len(data) // 2])
+    with pytest.raises(CheckpointError, match=r"truncated or corrupt.*previous checkpoint"):
+        load_checkpoint(path)
+    assert load_checkpoint(previous_path(path))["n"] == 1
+
+
+def test_garbage_and_foreign_files_are_refused(tmp_path):
+    garbage = tmp_path / "g.pt"
+    garbage.write_bytes(b"not a checkpoint at all")
+    with pytest.raises(CheckpointError, match="truncated or corrupt"):
+        load_checkpoint(garbage)
+    foreign = tmp_path / "f.pt"
+    torch.save({"model": torch.zeros(2)}, foreign)
+    with pytest.raises(CheckpointError, match="not a rewdecomp checkpoint"):
+        load_checkpoint(foreign)
+    pickled = tmp_path / "p.pt"
+    torch.save({"format": "rewdecomp-checkpoint", "obj": object()}, pickled)
+    with pytest.raises(CheckpointError, match="refuses to unpickle"):
+        load_checkpoint(pickled)
+    with pytest.raises(CheckpointError, match="no checkpoint"):
+        load_checkpoint(tmp_path / "missing.pt")
+
+
+def test_non_finite_loss_stops_and_keeps_the_last_checkpoint(tmp_path):
+    agent = HDPG("Hopper-v5", small_config(), logdir=tmp_path).learn(500, progress=False)
+    ckpt = tmp_path / "checkpoint.pt"
+    before = ckpt.read_bytes()
+    with torch.no_grad():
+        agent.critic.heads.weight.fill_(float("inf"))
+    with pytest.raises(NonFiniteLossError, match=r"non-finite loss at step 50\d"):
+        agent.learn(1_000, progress=False)
+    assert ckpt.read_bytes() == before
+
+
+def _train_cmd(logdir, steps=2_400, resume=False):
+    overrides = [
+        "actor_hidden=[32,32]",
+        "critic_shared_hidden=[32,32]",
+        "batch_size=32",
+        "buffer_size=5000",
+        "start_steps=300",
+        "eval_every=600",
+        "eval_episodes=2",
+        "checkpoint_every=200",
+        "log_every=100",
+        "weight_period=3",
+    ]
+    cmd = [
+        sys.executable,
+        "-m",
+        "rewdecomp.cli",
+        "train",
+        "--algo",
+        "hdpg",
+        "--env",
+        "Hopper-v5",
+        "--steps",
+        str(steps),
+        "--seed",
+        "5",
+        "--logdir",
+        str(logdir),
+        "--no-progress",
+        "--threads",
+        "1",
+        "--set",
+        *overrides,
+    ]
+    return [*cmd, "--resume"] if resume else cmd
+
+
+def test_sigkill_and_resume_equals_uninterrupted(tmp_path):
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    full, killed = tmp_path / "full", tmp_path / "killed"
+    subprocess.run(_train_cmd(full), check=True, env=env, capture_output=True)
+
+    proc = subprocess.Popen(
+        _train_cmd(killed), env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
+    )
+    ckpt = killed / "checkpoint.pt"
+    deadline = time.time() + 120
+    while time.time() < deadline:
+        if ckpt.exists() and load_checkpoint(ckpt)["counters"]["num_steps"] >= 1_000:
+            break
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    killed_at = load_checkpoint(ckpt)["counters"]["num_steps"]
+    assert 1_000 <= killed_at < 2_400
+    out = subprocess.run(
+        _train_cmd(killed, resume=True), check=True, env=env, capture_output=True, text=True
+    )
+    assert f"resuming {killed} at step {killed_at:,}" in out.stderr
+
+    a = json.loads((full / "metrics.json").read_text())
+    b = json.loads((killed / "metrics.json").read_text())
+    assert a["evaluations"] == b["evaluations"]
+    assert a["best_return"] == b["best_return"]
+    assert a["num_updates"] == b["num_updates"]
+    sa, sb = load_checkpoint(full / "checkpoint.pt"), load_checkpoint(ckpt)
+    for key, tensor in sa["algo_state"]["actor"].items():
+        assert torch.equal(tensor, sb["algo_state"]["actor"][key]), key
+    np.testing.assert_array_equal(
+        sa["algo_state"]["weights"]["weights"], sb["algo_state"]["weights"]["weights"]
+    )
+
+
+def test_resume_refuses_other_settings_and_fresh_run_refuses_existing(tmp_path):
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    subprocess.run(_train_cmd(tmp_path, steps=400), check=True, env=env, capture_output=True)
+    again = subprocess.run(_train_cmd(tmp_path, steps=400), env=env, capture_output=True, text=True)
+    assert again.returncode == 2
+    assert "already holds a run" in again.stderr
+    other = _train_cmd(tmp_path, steps=600, resume=True)
+    other[other.index("batch_size=32")] = "batch_size=64"
+    res = subprocess.run(other, env=env, capture_output=True, text=True)
+    assert res.returncode == 2
+    assert "batch_size" in res.stderr
+
+
+def test_corrupt_checkpoint_on_resume_is_a_clear_cli_error(tmp_path):
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    subprocess.run(_train_cmd(tmp_path, steps=700), check=True, env=env, capture_output=True)
+    ckpt = tmp_path / "checkpoint.pt"
+    prev_bytes = previous_path(ckpt).read_bytes()
+    ckpt.write_bytes(ckpt.read_bytes()[:1000])
+    res = subprocess.run(
+        _train_cmd(tmp_path, steps=900, resume=True), env=env, capture_output=True, text=True
+    )
+    assert res.returncode == 2
+    assert "truncated or corrupt" in res.stderr
+    assert previous_path(ckpt).read_bytes() == prev_bytes

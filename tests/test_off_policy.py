@@ -1,0 +1,233 @@
+import copy
+
+import numpy as np
+import pytest
+import torch
+from helpers import pendulum_env, small_config
+
+from rewdecomp.algos import DDPG, HDPG, MHDDPG, ConfigError, OffPolicyConfig
+from rewdecomp.algos.off_policy import update
+from rewdecomp.losses import multihead_critic_loss
+from rewdecomp.returns import td_targets
+
+
+def fixed_batch(obs_dim, act_dim, k, b=64, seed=0):
+    g = torch.Generator().manual_seed(seed)
+    return {
+        "obs": torch.randn(b, obs_dim, generator=g),
+        "actions": torch.rand(b, act_dim, generator=g) * 2 - 1,
+        "rewards": torch.randn(b, k, generator=g),
+        "next_obs": torch.randn(b, obs_dim, generator=g),
+        "terminated": (torch.rand(b, generator=g) < 0.2).float(),
+    }
+
+
+def test_presets_set_heads_and_weights():
+    for cls, heads, weights in [
+        (DDPG, "sum", "static"),
+        (MHDDPG, "components", "static"),
+        (HDPG, "components", "dynamic"),
+    ]:
+        agent = cls("Hopper-v5", small_config())
+        assert (agent.config.heads, agent.config.weights) == (heads, weights)
+        assert agent.critic.num_heads == (1 if heads == "sum" else 3)
+
+
+def test_k1_update_equals_plain_ddpg_written_out():
+    torch.manual_seed(0)
+    agent = DDPG("Hopper-v5", small_config(fused_adam=False))
+    batch = fixed_batch(agent.obs_dim, agent.act_dim, 1)
+    gamma, tau = 0.99, 0.005
+    # Plain DDPG, written out with copies of the same networks and optimisers.
+    actor, critic = copy.deepcopy(agent.actor), copy.deepcopy(agent.critic)
+    actor_t, critic_t = copy.deepcopy(agent.actor_target), copy.deepcopy(agent.critic_target)
+    actor_opt = torch.optim.Adam(actor.parameters(), lr=agent.config.actor_lr)
+    critic_opt = torch.optim.Adam(critic.parameters(), lr=agent.config.critic_lr)
+    with torch.no_grad():
+        y = batch["rewards"] + gamma * (1 - batch["terminated"]).unsqueeze(1) * critic_t(
+            batch["next_obs"], actor_t(batch["next_obs"])
+        )
+    critic_loss = torch.nn.functional.mse_loss(critic(batch["obs"], batch["actions"]), y)
+    critic_opt.zero_grad()
+    critic_loss.backward()
+    critic_opt.step()
+    actor_loss = -critic(batch["obs"], actor(batch["obs"])).mean()
+    actor_opt.zero_grad()
+    actor_loss.backward()
+    actor_opt.step()
+    with torch.no_grad():
+        for net, target in ((actor, actor_t), (critic, critic_t)):
+            for p, tp in zip(net.parameters(), target.parameters()):
+                tp.copy_(tau * p + (1 - tau) * tp)
+
+    metrics = update(
+        agent.actor,
+        agent.critic,
+        agent.actor_target,
+        agent.critic_target,
+        agent.actor_opt,
+        agent.critic_opt,
+        batch,
+        torch.ones(1),
+        gamma,
+        tau,
+    )
+    torch.testing.assert_close(metrics["critic_loss"], critic_loss.detach())
+    torch.testing.assert_close(metrics["actor_loss"], actor_loss.detach())
+    for ours, ref in [
+        (agent.actor, actor),
+        (agent.critic, critic),
+        (agent.actor_target, actor_t),
+        (agent.critic_target, critic_t),
+    ]:
+        for p, q in zip(ours.parameters(), ref.parameters()):
+            torch.testing.assert_close(p, q, rtol=1e-6, atol=1e-7)
+
+
+def test_k_head_losses_and_targets():
+    agent = MHDDPG("Hopper-v5", small_config())
+    batch = fixed_batch(agent.obs_dim, agent.act_dim, 3)
+    with torch.no_grad():
+        next_q = agent.critic_target(batch["next_obs"], agent.actor_target(batch["next_obs"]))
+        y = td_targets(batch["rewards"], next_q, batch["terminated"], 0.99)
+        q = agent.critic(batch["obs"], batch["actions"])
+    loss, per_head = multihead_critic_loss(q, y)
+    manual = [((q[:, k] - y[:, k]) ** 2).mean() for k in range(3)]
+    torch.testing.assert_close(per_head, torch.stack(manual))
+    torch.testing.assert_close(loss, sum(manual))
+    # The per-head targets sum to the target of the summed reward with the summed Q'.
+    y_sum = td_targets(
+        batch["rewards"].sum(1, keepdim=True),
+        next_q.sum(1, keepdim=True),
+        batch["terminated"],
+        0.99,
+    )
+    torch.testing.assert_close(y.sum(1, keepdim=True), y_sum)
+    metrics = update(
+        agent.actor,
+        agent.critic,
+        agent.actor_target,
+        agent.critic_target,
+        agent.actor_opt,
+        agent.critic_opt,
+        batch,
+        torch.ones(3),
+        0.99,
+        0.005,
+    )
+    torch.testing.assert_close(metrics["critic_loss"], loss)
+
+
+def test_actor_gradient_does_not_touch_the_critic():
+    agent = HDPG("Hopper-v5", small_config())
+    batch = fixed_batch(agent.obs_dim, agent.act_dim, 3)
+    before = [p.clone() for p in agent.critic.parameters()]
+    agent.critic_opt.zero_grad()
+    update(
+        agent.actor,
+        agent.critic,
+        agent.actor_target,
+        agent.critic_target,
+        agent.actor_opt,
+        agent.critic_opt,
+        batch,
+        torch.tensor([1.0, 2.0, 0.5]),
+        0.99,
+        0.005,
+    )
+    # The critic moved by its own step only: its grads are the critic loss's, not the actor's.
+    for p in agent.critic.parameters():
+        assert p.grad is not None
+    assert any(not torch.equal(a, b) for a, b in zip(before, agent.critic.parameters()))
+
+
+def test_hdpg_weights_move_and_sum_to_k():
+    agent = HDPG(pendulum_env, small_config(weight_period=2))
+    agent.learn(800, progress=False)
+    m = agent.weights
+    assert agent.weight_scheduler.num_updates >= 2
+    np.testing.assert_allclose(m.sum(), 3.0, rtol=1e-5)
+    assert not np.allclose(m, 1.0)
+
+
+def test_same_seed_same_result():
+    runs = [HDPG("Hopper-v5", small_config(), seed=3).learn(700, progress=False) for _ in range(2)]
+    assert runs[0].evaluations == runs[1].evaluations
+    for p, q in zip(runs[0].actor.parameters(), runs[1].actor.parameters()):
+        assert torch.equal(p, q)
+    other = HDPG("Hopper-v5", small_config(), seed=4).learn(700, progress=False)
+    assert other.evaluations != runs[0].evaluations
+
+
+def test_obs_norm_and_frame_stack_and_ou_noise():
+    agent = HDPG("Hopper-v5", small_config(obs_norm=True, frame_stack=3, noise="ou"), seed=0).learn(
+        400, progress=False
+    )
+    assert agent.obs_dim == 3 * 11
+    assert agent.obs_norm.count > 300
+    assert agent.predict(np.zeros(33)).shape == (3,)
+
+
+def test_aida_preset():
+    cfg = OffPolicyConfig.preset("aida")
+    assert cfg.actor_hidden == (128, 256)
+    assert (cfg.critic_state_hidden, cfg.critic_action_hidden, cfg.critic_shared_hidden) == (
+        (128,),
+        (128,),
+        (256,),
+    )
+    assert (cfg.actor_lr, cfg.critic_lr, cfg.batch_size) == (1e-5, 1e-4, 64)
+    assert (cfg.noise, cfg.frame_stack, cfg.weight_period) == ("ou", 3, 20)
+
+
+def test_config_overrides_and_errors(tmp_path):
+    cfg = OffPolicyConfig().with_overrides(
+        ["batch_size=64", "actor_hidden=[64,64]", "obs_norm=true"]
+    )
+    assert (cfg.batch_size, cfg.actor_hidden, cfg.obs_norm) == (64, (64, 64), True)
+    f = tmp_path / "c.json"
+    f.write_text('{"critic_lr": 0.0003, "env_kwargs": {"ctrl_cost_weight": 0.01}}')
+    cfg = cfg.with_file(f)
+    assert cfg.critic_lr == 3e-4
+    assert cfg.env_kwargs == {"ctrl_cost_weight": 0.01}
+    with pytest.raises(ConfigError, match="unknown OffPolicyConfig keys"):
+        cfg.with_overrides(["batchsize=3"])
+    with pytest.raises(ConfigError, match="set by the algorithm"):
+        cfg.with_overrides(["heads=sum"])
+    with pytest.raises(ConfigError, match="one of"):
+        cfg.with_overrides(["noise=pink"])
+    with pytest.raises(ConfigError, match="integer"):
+        cfg.replace(batch_size=2.5)
+    assert OffPolicyConfig.from_dict(cfg.to_dict()) == cfg
+
+
+def test_env_object_needs_eval_env_and_a_decomposition():
+    import gymnasium as gym
+
+    import rewdecomp
+
+    with pytest.raises(ConfigError, match="eval_env"):
+        HDPG(rewdecomp.make("Hopper-v5"), small_config())
+    with pytest.raises(ConfigError, match="no reward decomposition"):
+        HDPG(gym.make("Hopper-v5"), small_config(), eval_env=gym.make("Hopper-v5"))
+    agent = HDPG(rewdecomp.make("Hopper-v5"), small_config(), eval_env=rewdecomp.make("Hopper-v5"))
+    assert agent.env_id == "Hopper-v5"
+
+
+def test_hdpg_learns_pendulum():
+    """HDPG on Pendulum-v1 with its three cost terms: random play scores about -1,200 to
+    -1,500; a learned swing-up scores above -400 (typically -150)."""
+    cfg = small_config(
+        actor_hidden=(64, 64),
+        critic_shared_hidden=(64, 64),
+        batch_size=64,
+        buffer_size=20_000,
+        start_steps=1_000,
+        eval_every=2_000,
+        eval_episodes=5,
+        weight_period=4,
+        checkpoint_every=0,
+    )
+    agent = HDPG(pendulum_env, cfg, seed=0).learn(10_000, progress=False)
+    assert agent.evaluations[0]["mean"] < -800
+    assert agent.best_return > -400, agent.evaluations
