@@ -123,7 +123,8 @@ def _eval(args: argparse.Namespace) -> int:
             f"{args.episodes} deterministic episodes:"
         )
         print(
-            f"  return      {result.mean:10.2f} +- {result.std:.2f}   (length {report['length_mean']:.0f})"
+            f"  return      {result.mean:10.2f} +- {result.std:.2f}"
+            f"   (length {report['length_mean']:.0f})"
         )
         for name, value in report["components"].items():
             print(f"  {name:<11} {value:10.2f}")

@@ -99,9 +99,11 @@ def _coerce(key: str, value: Any, hint: Any) -> Any:
     args = typing.get_args(hint)
     try:
         if origin is typing.Union or origin is types.UnionType:
-            if value is None or (isinstance(value, str) and value.lower() in ("none", "null")):
-                if type(None) in args:
-                    return None
+            is_none = value is None or (
+                isinstance(value, str) and value.lower() in ("none", "null")
+            )
+            if is_none and type(None) in args:
+                return None
             inner = [a for a in args if a is not type(None)]
             return _coerce(key, value, inner[0])
         if origin is typing.Literal:
