@@ -22,7 +22,10 @@ def mlp(
     layers: list[nn.Module] = []
     last = in_dim
     for size in hidden:
-        layers += [nn.Linear(last, size), activation()]
+        act = activation()
+        if hasattr(act, "inplace"):  # ReLU and friends: no extra tensor per layer
+            act.inplace = True
+        layers += [nn.Linear(last, size), act]
         last = size
     if out_dim is not None:
         layers.append(nn.Linear(last, out_dim))

@@ -61,12 +61,7 @@ def test_k1_update_equals_plain_ddpg_written_out():
                 tp.copy_(tau * p + (1 - tau) * tp)
 
     metrics = update(
-        agent.actor,
-        agent.critic,
-        agent.actor_target,
-        agent.critic_target,
-        agent.actor_opt,
-        agent.critic_opt,
+        agent.nets,
         batch,
         torch.ones(1),
         gamma,
@@ -104,12 +99,7 @@ def test_k_head_losses_and_targets():
     )
     torch.testing.assert_close(y.sum(1, keepdim=True), y_sum)
     metrics = update(
-        agent.actor,
-        agent.critic,
-        agent.actor_target,
-        agent.critic_target,
-        agent.actor_opt,
-        agent.critic_opt,
+        agent.nets,
         batch,
         torch.ones(3),
         0.99,
@@ -119,26 +109,17 @@ def test_k_head_losses_and_targets():
 
 
 def test_actor_gradient_does_not_touch_the_critic():
-    agent = HDPG("Hopper-v5", small_config())
+    agent = HDPG("Hopper-v5", small_config(fused_adam=False))
     batch = fixed_batch(agent.obs_dim, agent.act_dim, 3)
-    before = [p.clone() for p in agent.critic.parameters()]
-    agent.critic_opt.zero_grad()
-    update(
-        agent.actor,
-        agent.critic,
-        agent.actor_target,
-        agent.critic_target,
-        agent.actor_opt,
-        agent.critic_opt,
-        batch,
-        torch.tensor([1.0, 2.0, 0.5]),
-        0.99,
-        0.005,
-    )
-    # The critic moved by its own step only: its grads are the critic loss's, not the actor's.
-    for p in agent.critic.parameters():
-        assert p.grad is not None
-    assert any(not torch.equal(a, b) for a, b in zip(before, agent.critic.parameters()))
+    ref = copy.deepcopy(agent.critic)
+    with torch.no_grad():
+        next_q = agent.critic_target(batch["next_obs"], agent.actor_target(batch["next_obs"]))
+        y = td_targets(batch["rewards"], next_q, batch["terminated"], 0.99)
+    multihead_critic_loss(ref(batch["obs"], batch["actions"]), y)[0].backward()
+    update(agent.nets, batch, torch.tensor([1.0, 2.0, 0.5]), 0.99, 0.005)
+    # After the actor's step the critic's gradients are still exactly the critic loss's.
+    for p, q in zip(agent.critic.parameters(), ref.parameters()):
+        torch.testing.assert_close(p.grad, q.grad)
 
 
 def test_hdpg_weights_move_and_sum_to_k():

@@ -108,13 +108,30 @@ class Actor(nn.Module):
         return torch.tanh(self.net(obs))
 
 
+class ActorCritic:
+    """The four networks and two optimisers of one agent, with their parameter lists cached
+    (walking the module tree on every update costs more than the soft update itself)."""
+
+    def __init__(
+        self,
+        actor: nn.Module,
+        critic: nn.Module,
+        actor_target: nn.Module,
+        critic_target: nn.Module,
+        actor_opt: torch.optim.Optimizer,
+        critic_opt: torch.optim.Optimizer,
+    ) -> None:
+        self.actor, self.critic = actor, critic
+        self.actor_target, self.critic_target = actor_target, critic_target
+        self.actor_opt, self.critic_opt = actor_opt, critic_opt
+        self.actor_params = list(actor.parameters())
+        self.critic_params = list(critic.parameters())
+        self.actor_target_params = list(actor_target.parameters())
+        self.critic_target_params = list(critic_target.parameters())
+
+
 def update(
-    actor: nn.Module,
-    critic: nn.Module,
-    actor_target: nn.Module,
-    critic_target: nn.Module,
-    actor_opt: torch.optim.Optimizer,
-    critic_opt: torch.optim.Optimizer,
+    nets: ActorCritic,
     batch: dict[str, torch.Tensor],
     weights: torch.Tensor,
     gamma: float,
@@ -133,22 +150,21 @@ def update(
     weights (K,). Returns detached metrics: losses, per-head losses (K,), mean Q per head (K,).
     """
     with torch.no_grad():
-        next_q = critic_target(batch["next_obs"], actor_target(batch["next_obs"]))
+        next_q = nets.critic_target(batch["next_obs"], nets.actor_target(batch["next_obs"]))
         y = td_targets(batch["rewards"], next_q, batch["terminated"], gamma)
-    q = critic(batch["obs"], batch["actions"])
+    q = nets.critic(batch["obs"], batch["actions"])
     critic_loss, per_head = multihead_critic_loss(q, y)
-    critic_opt.zero_grad(set_to_none=True)
+    nets.critic_opt.zero_grad(set_to_none=True)
     critic_loss.backward()
-    critic_opt.step()
+    nets.critic_opt.step()
 
-    actor_params = list(actor.parameters())
-    actor_loss = hybrid_actor_loss(critic(batch["obs"], actor(batch["obs"])), weights)
-    actor_opt.zero_grad(set_to_none=True)
-    actor_loss.backward(inputs=actor_params)
-    actor_opt.step()
+    actor_loss = hybrid_actor_loss(nets.critic(batch["obs"], nets.actor(batch["obs"])), weights)
+    nets.actor_opt.zero_grad(set_to_none=True)
+    actor_loss.backward(inputs=nets.actor_params)
+    nets.actor_opt.step()
 
-    soft_update(actor_target.parameters(), actor_params, tau)
-    soft_update(critic_target.parameters(), critic.parameters(), tau)
+    soft_update(nets.actor_target_params, nets.actor_params, tau)
+    soft_update(nets.critic_target_params, nets.critic_params, tau)
     return {
         "critic_loss": critic_loss.detach(),
         "actor_loss": actor_loss.detach(),
@@ -192,6 +208,14 @@ class OffPolicyAgent(Agent):
         fused = {"fused": True} if cfg.fused_adam else {}
         self.actor_opt = torch.optim.Adam(self.actor.parameters(), lr=cfg.actor_lr, **fused)
         self.critic_opt = torch.optim.Adam(self.critic.parameters(), lr=cfg.critic_lr, **fused)
+        self.nets = ActorCritic(
+            self.actor,
+            self.critic,
+            self.actor_target,
+            self.critic_target,
+            self.actor_opt,
+            self.critic_opt,
+        )
 
         if cfg.weights == "dynamic":
             self.weight_scheduler: DynamicWeights | StaticWeights = DynamicWeights(
@@ -248,18 +272,7 @@ class OffPolicyAgent(Agent):
             if cfg.obs_norm:
                 batch["obs"] = self.obs_norm(batch["obs"])
                 batch["next_obs"] = self.obs_norm(batch["next_obs"])
-            metrics = update(
-                self.actor,
-                self.critic,
-                self.actor_target,
-                self.critic_target,
-                self.actor_opt,
-                self.critic_opt,
-                batch,
-                self._weights_t,
-                cfg.gamma,
-                cfg.tau,
-            )
+            metrics = update(self.nets, batch, self._weights_t, cfg.gamma, cfg.tau)
             self.num_updates += 1
             losses = torch.stack([metrics["critic_loss"], metrics["actor_loss"]])
             if not bool(torch.isfinite(losses).all()):
