@@ -9,7 +9,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-ALGOS = ("ddpg", "mhddpg", "hdpg")
+ALGOS = ("ddpg", "mhddpg", "hdpg", "ppo", "mhppo", "hdppo")
 
 
 def _demo(args: argparse.Namespace) -> int:

@@ -12,6 +12,9 @@ def multihead_critic_loss(
 ) -> tuple[torch.Tensor, torch.Tensor]:
     """Paper, Eq. (loss:multi-head): L(theta^Q) = sum_k E_B[(y_k - Q_k(s, a))^2].
 
+    The same loss trains a multi-head value function (HD-PPO), with V_k(s) for Q_k(s, a) and
+    the per-component returns for y_k.
+
     Args:
         q: Q_k(s, a), shape (B, K).
         targets: y_k (no gradient), shape (B, K).
@@ -42,3 +45,40 @@ def hybrid_actor_loss(q_pi: torch.Tensor, weights: torch.Tensor) -> torch.Tensor
 def soft_update(target: Iterable[torch.Tensor], source: Iterable[torch.Tensor], tau: float) -> None:
     """Polyak averaging of target networks: theta' <- tau * theta + (1 - tau) * theta'."""
     torch._foreach_lerp_(list(target), list(source), tau)
+
+
+def hybrid_advantage(advantages: torch.Tensor, weights: torch.Tensor) -> torch.Tensor:
+    """HD-PPO's hybrid and dynamic advantage: A = sum_k m_k A_k.
+
+    Args:
+        advantages: per-component GAE A_k, shape (..., K).
+        weights: m, shape (K,).
+
+    Returns:
+        A, shape (...). With K = 1 and m = [1] it is the ordinary advantage.
+    """
+    return (advantages * weights).sum(dim=-1)
+
+
+def ppo_clip_loss(
+    log_prob: torch.Tensor, old_log_prob: torch.Tensor, advantage: torch.Tensor, clip: float
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """PPO's clipped surrogate (Schulman et al. 2017) on the (hybrid) advantage A:
+
+        L = -E[min(rho A, clip(rho, 1 - eps, 1 + eps) A)],  rho = exp(log pi(a|s) - log pi_old(a|s))
+
+    Args:
+        log_prob, old_log_prob, advantage: shape (B,).
+        clip: eps.
+
+    Returns:
+        (loss, clip_fraction, approx_kl): the loss; the fraction of samples whose ratio was
+        clipped; the estimate E[(rho - 1) - log rho] of KL(pi_old || pi).
+    """
+    log_ratio = log_prob - old_log_prob
+    ratio = log_ratio.exp()
+    surrogate = torch.min(ratio * advantage, ratio.clamp(1.0 - clip, 1.0 + clip) * advantage)
+    with torch.no_grad():
+        clip_fraction = ((ratio - 1.0).abs() > clip).float().mean()
+        approx_kl = ((ratio - 1.0) - log_ratio).mean()
+    return -surrogate.mean(), clip_fraction, approx_kl

@@ -91,6 +91,17 @@ class RewardVector(gym.Wrapper):
         info[INFO_KEY] = vec
         return next_obs, reward, terminated, truncated, info
 
+    def snapshot(self) -> dict[str, Any]:
+        """The exact state of this env and everything under it (MuJoCo envs only)."""
+        from rewdecomp.envs.snapshot import snapshot_env
+
+        return snapshot_env(self)
+
+    def restore(self, state: dict[str, Any]) -> None:
+        from rewdecomp.envs.snapshot import restore_env
+
+        restore_env(self, state)
+
     def _check_sum(self, vec: np.ndarray, reward: float) -> None:
         total = float(vec.sum())
         if not abs(total - reward) <= self.atol + self.rtol * abs(reward):

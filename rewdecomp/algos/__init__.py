@@ -4,16 +4,22 @@ from __future__ import annotations
 
 from rewdecomp.algos.config import BaseConfig, ConfigError
 from rewdecomp.algos.off_policy import DDPG, HDPG, MHDDPG, OffPolicyAgent, OffPolicyConfig
+from rewdecomp.algos.on_policy import HDPPO, MHPPO, PPO, OnPolicyAgent, OnPolicyConfig
 
-ALGORITHMS = {cls.algo: cls for cls in (DDPG, MHDDPG, HDPG)}
+ALGORITHMS = {cls.algo: cls for cls in (DDPG, MHDDPG, HDPG, PPO, MHPPO, HDPPO)}
 
 __all__ = [
     "ALGORITHMS",
     "DDPG",
     "HDPG",
+    "HDPPO",
     "MHDDPG",
+    "MHPPO",
+    "PPO",
     "BaseConfig",
     "ConfigError",
     "OffPolicyAgent",
     "OffPolicyConfig",
+    "OnPolicyAgent",
+    "OnPolicyConfig",
 ]

@@ -111,6 +111,7 @@ class Agent(abc.ABC):
             self.env = build_env(env, cfg.env_kwargs, cfg.frame_stack)
             self.eval_env = build_env(env, cfg.env_kwargs, cfg.frame_stack)
         self._env_spec = env if isinstance(env, str) else None
+        self._factory = env if callable(env) and not isinstance(env, (str, gym.Env)) else None
         self.decomposition = self.env.get_wrapper_attr("decomposition")
         self.component_names: tuple[str, ...] = self.decomposition.names
         self.num_components = len(self.component_names)
@@ -193,8 +194,9 @@ class Agent(abc.ABC):
 
     def _maybe_evaluate(self, force: bool = False) -> EvalResult | None:
         every = self.config.eval_every
-        due = every > 0 and self.num_steps % every == 0
-        already = self.evaluations and self.evaluations[-1]["step"] == self.num_steps
+        last = self.evaluations[-1]["step"] if self.evaluations else 0
+        due = every > 0 and self.num_steps // every > last // every
+        already = last == self.num_steps and bool(self.evaluations)
         if not (due or force) or already or self.config.eval_episodes <= 0:
             return None
         result = self.evaluate()

@@ -1,0 +1,465 @@
+"""PPO and HD-PPO: one PPO with a K-head value function.
+
+- PPO: the summed reward, K = 1, m = [1]: ordinary PPO.
+- HD-PPO: a value head per reward component, per-component GAE, and the hybrid advantage
+  A = sum_k m_k A_k with the paper's dynamic weights.
+- MH-PPO: K heads with constant m_k = 1 (for ablations).
+
+All three run the same :func:`ppo_update`; the presets differ only in ``heads`` and ``weights``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import math
+from typing import Any, ClassVar, Literal
+
+import gymnasium as gym
+import numpy as np
+import torch
+from torch import nn
+
+from rewdecomp.algos.config import BaseConfig, ConfigError
+from rewdecomp.algos.obs_norm import ObsNormalizer
+from rewdecomp.envs import step_reward_vectors
+from rewdecomp.losses import hybrid_advantage, multihead_critic_loss, ppo_clip_loss
+from rewdecomp.networks import MultiHeadValue, mlp
+from rewdecomp.returns import gae
+from rewdecomp.training.agent import Agent, NonFiniteLossError, build_env
+from rewdecomp.training.checkpoint import to_storable
+from rewdecomp.weights import DynamicWeights, StaticWeights
+
+
+@dataclasses.dataclass
+class OnPolicyConfig(BaseConfig):
+    """Settings of the PPO family. Defaults: tianshou's MuJoCo PPO (docs/ppo.md)."""
+
+    heads: Literal["sum", "components"] = "components"
+    """"sum": one value head on the summed reward (PPO); "components": one per component."""
+    weights: Literal["static", "dynamic"] = "dynamic"
+    """m_k: "static" (all 1) or "dynamic" (the paper's priority weights, HD-PPO)."""
+    weight_period: int = 20
+    weight_sigma: Literal["std", "variance"] = "std"
+    num_envs: int = 8
+    """Training envs in a Gymnasium vector env (tianshou's published run used 64)."""
+    vectorization: Literal["sync", "async"] = "sync"
+    """Sync or async vector env. Exact resumption needs sync."""
+    steps_per_collect: int = 2048
+    """Env steps per rollout, over all envs."""
+    repeats: int = 10
+    """Passes over each rollout."""
+    minibatch_size: int = 64
+    actor_hidden: tuple[int, ...] = (64, 64)
+    critic_hidden: tuple[int, ...] = (64, 64)
+    log_std_init: float = -0.5
+    """State-independent log standard deviation of the Gaussian policy, initial value."""
+    lr: float = 3e-4
+    lr_decay: bool = True
+    """Linear decay of the learning rate to 0 over the run."""
+    gamma: float = 0.99
+    gae_lambda: float = 0.95
+    clip: float = 0.2
+    vf_coef: float = 0.25
+    ent_coef: float = 0.0
+    max_grad_norm: float = 0.5
+    obs_norm: bool = True
+    """Running observation normalisation, saved in the checkpoint."""
+    return_norm: bool = True
+    """Value heads learn each component's return divided by its running std (docs/ppo.md)."""
+    adv_norm: bool = False
+    """Normalise the hybrid advantage per minibatch."""
+    recompute_advantage: bool = True
+    """Recompute values and advantages before each repeat."""
+    frame_stack: int = 1
+    eval_every: int = 10_000
+    """Evaluate at the first rollout end after every this many env steps."""
+    eval_episodes: int = 10
+    checkpoint_every: int = 50_000
+    log_every: int = 1
+    """Rollouts between training logs."""
+    env_kwargs: dict = dataclasses.field(default_factory=dict)
+
+    PRESETS: ClassVar[dict[str, dict[str, Any]]] = {"tianshou": {}}
+    FIXED: ClassVar[tuple[str, ...]] = ("heads", "weights")
+
+
+class GaussianPolicy(nn.Module):
+    """pi(a|s) = N(mu(s), diag(exp(log_std))^2), log_std a free parameter; actions in [-1, 1]
+    units (clipped to the bounds when sent to the env)."""
+
+    def __init__(self, obs_dim: int, act_dim: int, hidden: tuple[int, ...], log_std_init: float):
+        super().__init__()
+        self.mu = mlp(obs_dim, hidden, act_dim, activation=nn.Tanh)
+        self.log_std = nn.Parameter(torch.full((act_dim,), float(log_std_init)))
+
+    def forward(self, obs: torch.Tensor) -> torch.distributions.Normal:
+        mu = self.mu(obs)
+        return torch.distributions.Normal(mu, self.log_std.exp().expand_as(mu))
+
+
+def orthogonal_init(module: nn.Module, last_gain: float | None = None) -> None:
+    """Orthogonal weights (gain sqrt 2) and zero biases for every linear layer; the last layer's
+    weights are then scaled by ``last_gain`` if given (tianshou: 0.01 for the policy mean)."""
+    linears = [m for m in module.modules() if isinstance(m, nn.Linear)]
+    for m in linears:
+        nn.init.orthogonal_(m.weight, gain=math.sqrt(2))
+        nn.init.zeros_(m.bias)
+    if last_gain is not None:
+        with torch.no_grad():
+            linears[-1].weight.mul_(last_gain)
+
+
+def explained_variance(pred: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+    """Per head: 1 - Var[target - pred] / Var[target]; shapes (B, K) -> (K,)."""
+    var = target.var(dim=0)
+    return torch.where(var > 0, 1.0 - (target - pred).var(dim=0) / var, torch.zeros_like(var))
+
+
+def ppo_update(
+    policy: GaussianPolicy,
+    value: MultiHeadValue,
+    optimizer: torch.optim.Optimizer,
+    batch: dict[str, torch.Tensor],
+    cfg: OnPolicyConfig,
+) -> dict[str, torch.Tensor]:
+    """One minibatch step: clipped surrogate on the hybrid advantage, plus vf_coef times the
+    summed per-head value loss, minus ent_coef times the entropy.
+
+    Shapes: obs (B, obs_dim), actions (B, act_dim), log_prob (B,), advantage (B,) (already
+    sum_k m_k A_k), returns (B, K) (in the value heads' scale).
+    """
+    dist = policy(batch["obs"])
+    log_prob = dist.log_prob(batch["actions"]).sum(-1)
+    adv = batch["advantage"]
+    if cfg.adv_norm:
+        adv = (adv - adv.mean()) / (adv.std() + 1e-8)
+    policy_loss, clip_fraction, approx_kl = ppo_clip_loss(
+        log_prob, batch["log_prob"], adv, cfg.clip
+    )
+    v = value(batch["obs"])
+    value_loss, value_loss_per_head = multihead_critic_loss(v, batch["returns"])
+    entropy = dist.entropy().sum(-1).mean()
+    loss = policy_loss + cfg.vf_coef * value_loss - cfg.ent_coef * entropy
+    optimizer.zero_grad(set_to_none=True)
+    loss.backward()
+    params = [p for g in optimizer.param_groups for p in g["params"]]
+    nn.utils.clip_grad_norm_(params, cfg.max_grad_norm)
+    optimizer.step()
+    return {
+        "policy_loss": policy_loss.detach(),
+        "value_loss": value_loss.detach(),
+        "value_loss_per_head": value_loss_per_head.detach(),
+        "entropy": entropy.detach(),
+        "clip_fraction": clip_fraction,
+        "approx_kl": approx_kl,
+    }
+
+
+class OnPolicyAgent(Agent):
+    """The shared implementation; use the presets :class:`PPO`, :class:`HDPPO`, :class:`MHPPO`."""
+
+    Config = OnPolicyConfig
+    config: OnPolicyConfig
+
+    def _build(self) -> None:
+        cfg, dev = self.config, self.device
+        if self._env_spec is None and not callable(self._factory):
+            raise ConfigError("PPO builds its vector env itself: pass an env id or a factory")
+        if cfg.steps_per_collect % cfg.num_envs:
+            raise ConfigError(
+                f"steps_per_collect ({cfg.steps_per_collect}) must be a multiple of num_envs "
+                f"({cfg.num_envs})"
+            )
+        self.head_names = ("total",) if cfg.heads == "sum" else self.component_names
+        k = len(self.head_names)
+        self.policy = GaussianPolicy(self.obs_dim, self.act_dim, cfg.actor_hidden, cfg.log_std_init)
+        self.value = MultiHeadValue(self.obs_dim, k, hidden=cfg.critic_hidden, activation=nn.Tanh)
+        orthogonal_init(self.policy.mu, last_gain=0.01)
+        orthogonal_init(self.value)
+        self.policy.to(dev)
+        self.value.to(dev)
+        params = [*self.policy.parameters(), *self.value.parameters()]
+        self.optimizer = torch.optim.Adam(params, lr=cfg.lr)
+        if cfg.weights == "dynamic":
+            self.weight_scheduler: DynamicWeights | StaticWeights = DynamicWeights(
+                self.num_components,
+                period=cfg.weight_period,
+                normalizer=self.decomposition.normalizer(),
+                sigma=cfg.weight_sigma,
+                names=self.component_names,
+            )
+        else:
+            self.weight_scheduler = StaticWeights(self.num_components)
+        self.obs_norm = ObsNormalizer(self.obs_dim, cfg.obs_norm)
+        self.ret_norm = ObsNormalizer(k, cfg.return_norm)
+        make = functools.partial(
+            build_env, self._env_spec or self._factory, cfg.env_kwargs, cfg.frame_stack
+        )
+        vector = (
+            gym.vector.SyncVectorEnv if cfg.vectorization == "sync" else gym.vector.AsyncVectorEnv
+        )
+        self.envs = vector([make] * cfg.num_envs, autoreset_mode=gym.vector.AutoresetMode.SAME_STEP)
+        self._episodes = np.zeros((cfg.num_envs, self.num_components + 2))  # return, length, comps
+        self._last_metrics: dict[str, Any] = {}
+        self._pending_snapshots: list[dict[str, Any]] | None = None
+
+    @property
+    def weights(self) -> np.ndarray:
+        if self.config.heads == "sum":
+            return np.ones(1)
+        return self.weight_scheduler.weights
+
+    def _policy_actions(self, obs: torch.Tensor, deterministic: bool) -> torch.Tensor:
+        dist = self.policy(self.obs_norm(obs))
+        a = dist.mean if deterministic else dist.sample()
+        return a.clamp(-1.0, 1.0)
+
+    def _value_scale(self) -> torch.Tensor:
+        """sqrt(Var[R_k]) per head: value outputs times this are returns in reward units."""
+        if not self.config.return_norm:
+            return torch.ones(len(self.head_names), device=self.device)
+        return torch.as_tensor(
+            np.sqrt(self.ret_norm.var + 1e-8), dtype=torch.float32, device=self.device
+        )
+
+    def _rewards_for_heads(self, vec: np.ndarray) -> np.ndarray:
+        return vec.sum(axis=-1, keepdims=True) if self.config.heads == "sum" else vec
+
+    # ----------------------------------------------------------------- collection
+    def _collect(self) -> dict[str, torch.Tensor]:
+        cfg, n = self.config, self.config.num_envs
+        T = cfg.steps_per_collect // n
+        k = len(self.head_names)
+        obs_buf = torch.zeros(T, n, self.obs_dim)
+        next_obs_buf = torch.zeros(T, n, self.obs_dim)
+        act_buf = torch.zeros(T, n, self.act_dim)
+        logp_buf = torch.zeros(T, n)
+        rew_buf = torch.zeros(T, n, k)
+        term_buf = torch.zeros(T, n, dtype=torch.bool)
+        trunc_buf = torch.zeros(T, n, dtype=torch.bool)
+        obs = self._obs
+        for t in range(T):
+            self.obs_norm.update(obs)
+            obs_t = self.obs_norm(torch.as_tensor(np.asarray(obs, np.float32)))
+            with torch.no_grad():
+                dist = self.policy(obs_t.to(self.device))
+                action = dist.sample()
+                logp = dist.log_prob(action).sum(-1)
+            a = action.cpu().numpy().astype(np.float64)
+            next_obs, _, terminated, truncated, info = self.envs.step(self.to_env_action(a))
+            vec = step_reward_vectors(info)
+            done = terminated | truncated
+            real_next = np.array(next_obs, dtype=np.float32, copy=True)
+            for i in np.flatnonzero(done):
+                real_next[i] = info["final_obs"][i]
+            obs_buf[t] = obs_t
+            next_obs_buf[t] = torch.as_tensor(real_next)  # normalised after the rollout
+            act_buf[t] = action.cpu()
+            logp_buf[t] = logp.cpu()
+            rew_buf[t] = torch.as_tensor(self._rewards_for_heads(vec), dtype=torch.float32)
+            term_buf[t] = torch.as_tensor(terminated)
+            trunc_buf[t] = torch.as_tensor(truncated)
+            self.weight_scheduler.observe(vec, done)
+            self.num_steps += n
+            self._track_episodes(vec, done)
+            self._advance_progress(n)
+            obs = next_obs
+        self._obs = obs
+        next_obs_norm = self.obs_norm(next_obs_buf.reshape(-1, self.obs_dim)).reshape(T, n, -1)
+        return {
+            "obs": obs_buf.to(self.device),
+            "next_obs": next_obs_norm.to(self.device),
+            "actions": act_buf.to(self.device),
+            "log_prob": logp_buf.to(self.device),
+            "rewards": rew_buf.to(self.device),
+            "terminated": term_buf.to(self.device),
+            "truncated": trunc_buf.to(self.device),
+        }
+
+    def _track_episodes(self, vec: np.ndarray, done: np.ndarray) -> None:
+        ep = self._episodes
+        ep[:, 0] += vec.sum(axis=1)
+        ep[:, 1] += 1
+        ep[:, 2:] += vec
+        for i in np.flatnonzero(done):
+            self._record_episode(float(ep[i, 0]), ep[i, 2:].copy(), int(ep[i, 1]))
+            ep[i] = 0.0
+
+    def _advantages(
+        self, roll: dict[str, torch.Tensor]
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """Per-component GAE in reward units; returns (A (T, n), returns (T, n, K), A_k)."""
+        scale = self._value_scale()
+        with torch.no_grad():
+            v = self.value(roll["obs"]) * scale
+            nv = self.value(roll["next_obs"]) * scale
+        adv_k, ret_k = gae(
+            roll["rewards"],
+            v,
+            nv,
+            roll["terminated"],
+            roll["truncated"],
+            self.config.gamma,
+            self.config.gae_lambda,
+        )
+        m = torch.as_tensor(self.weights, dtype=torch.float32, device=self.device)
+        return hybrid_advantage(adv_k, m), ret_k, adv_k
+
+    # ----------------------------------------------------------------- learning
+    def learn(self, total_steps: int, progress: bool = True) -> OnPolicyAgent:
+        cfg = self.config
+        self._open_run(total_steps, progress)
+        try:
+            if self._needs_reset:
+                self._start_envs()
+            while self.num_steps < total_steps:
+                if cfg.lr_decay:
+                    frac = 1.0 - self.num_steps / max(total_steps, 1)
+                    for g in self.optimizer.param_groups:
+                        g["lr"] = cfg.lr * max(frac, 0.0)
+                roll = self._collect()
+                self._train_on(roll)
+                self.num_updates += 1
+                if self.num_updates % cfg.log_every == 0:
+                    self._log_training()
+                self._maybe_evaluate()
+                self._maybe_checkpoint()
+            self._maybe_evaluate(force=True)
+            self._maybe_checkpoint(force=True)
+            self.write_metrics()
+        finally:
+            self._close_run()
+        return self
+
+    def _start_envs(self) -> None:
+        obs, _ = self.envs.reset(seed=[self.seed + i for i in range(self.config.num_envs)])
+        if self._pending_snapshots is not None:
+            envs = getattr(self.envs, "envs", None)
+            if envs is None:
+                raise ConfigError("exact resumption of PPO needs vectorization='sync'")
+            for env, snap in zip(envs, self._pending_snapshots["envs"]):
+                env.restore(snap)
+            obs = np.asarray(self._pending_snapshots["obs"], dtype=np.float64)
+            self._episodes = np.asarray(
+                self._pending_snapshots["episodes"], dtype=np.float64
+            ).copy()
+            self._pending_snapshots = None
+        self._obs = obs
+        self._needs_reset = False
+
+    def _train_on(self, roll: dict[str, torch.Tensor]) -> None:
+        cfg = self.config
+        T, n = roll["log_prob"].shape
+        flat = {k: v.reshape(T * n, *v.shape[2:]) for k, v in roll.items()}
+        metrics: list[dict[str, torch.Tensor]] = []
+        gen = self.torch_gen
+        for repeat in range(cfg.repeats):
+            if repeat == 0 or cfg.recompute_advantage:
+                adv, ret_k, _ = self._advantages(roll)
+                if repeat == 0:
+                    raw_returns = ret_k
+                scale = self._value_scale()
+                flat["advantage"] = adv.reshape(-1)
+                flat["returns"] = (ret_k / scale).reshape(T * n, -1)
+            order = torch.randperm(T * n, generator=gen)
+            for start in range(0, T * n, cfg.minibatch_size):
+                idx = order[start : start + cfg.minibatch_size].to(self.device)
+                batch = {
+                    k: flat[k][idx] for k in ("obs", "actions", "log_prob", "advantage", "returns")
+                }
+                m = ppo_update(self.policy, self.value, self.optimizer, batch, cfg)
+                losses = torch.stack([m["policy_loss"], m["value_loss"]])
+                if not bool(torch.isfinite(losses).all()):
+                    raise NonFiniteLossError(
+                        f"non-finite loss at step {self.num_steps} (rollout {self.num_updates + 1}): "
+                        f"policy loss {m['policy_loss'].item()}, value loss "
+                        f"{m['value_loss'].item()}; the last good checkpoint is kept"
+                    )
+                metrics.append(m)
+        self.ret_norm.update(raw_returns.reshape(-1, raw_returns.shape[-1]).cpu().numpy())
+        with torch.no_grad():
+            v = self.value(flat["obs"])
+            ev = explained_variance(v, flat["returns"])
+        self._last_metrics = {
+            key: torch.stack([m[key] for m in metrics]).mean(dim=0) for key in metrics[0]
+        }
+        self._last_metrics["explained_variance"] = ev
+        self._last_metrics["value_per_head"] = (v * self._value_scale()).mean(dim=0)
+
+    def _log_training(self) -> None:
+        step, log, m = self.num_steps, self.logger, self._last_metrics
+        log.scalar("perf/steps_per_second", self._steps_per_second(), step)
+        log.per_component("weights", self.component_names, self.weight_scheduler.weights, step)
+        log.scalars(
+            {
+                "losses/policy": m["policy_loss"].item(),
+                "losses/value": m["value_loss"].item(),
+                "losses/entropy": m["entropy"].item(),
+                "losses/approx_kl": m["approx_kl"].item(),
+                "losses/clip_fraction": m["clip_fraction"].item(),
+                "losses/lr": self.optimizer.param_groups[0]["lr"],
+                "losses/policy_std": self.policy.log_std.exp().mean().item(),
+            },
+            step,
+        )
+        log.per_component(
+            "losses/value_head", self.head_names, m["value_loss_per_head"].cpu(), step
+        )
+        log.per_component(
+            "losses/explained_variance", self.head_names, m["explained_variance"].cpu(), step
+        )
+        log.per_component("value", self.head_names, m["value_per_head"].cpu(), step)
+
+    # ----------------------------------------------------------------- state
+    def _algo_state(self, include_buffer: bool) -> dict[str, Any]:
+        envs = getattr(self.envs, "envs", None)
+        snapshots = None
+        if envs is not None and not self._needs_reset:
+            try:
+                snapshots = {
+                    "envs": [env.snapshot() for env in envs],
+                    "obs": np.asarray(self._obs, dtype=np.float64),
+                    "episodes": self._episodes.copy(),
+                }
+            except (TypeError, AttributeError):
+                snapshots = None  # not a MuJoCo env: a resumed run starts new episodes
+        return {
+            "policy": self.policy.state_dict(),
+            "value": self.value.state_dict(),
+            "optimizer": self.optimizer.state_dict(),
+            "weights": to_storable(self.weight_scheduler.state_dict()),
+            "obs_norm": to_storable(self.obs_norm.state_dict()),
+            "ret_norm": to_storable(self.ret_norm.state_dict()),
+            "envs": to_storable(snapshots),
+        }
+
+    def _load_algo_state(self, state: dict[str, Any]) -> None:
+        self.policy.load_state_dict(state["policy"])
+        self.value.load_state_dict(state["value"])
+        self.optimizer.load_state_dict(state["optimizer"])
+        self.weight_scheduler.load_state_dict(state["weights"])
+        self.obs_norm.load_state_dict(state["obs_norm"])
+        self.ret_norm.load_state_dict(state["ret_norm"])
+        self._pending_snapshots = state["envs"]
+
+
+class PPO(OnPolicyAgent):
+    """PPO on the summed reward: the K = 1 case of the shared implementation."""
+
+    algo = "ppo"
+    PRESET: ClassVar[dict[str, Any]] = {"heads": "sum", "weights": "static"}
+
+
+class MHPPO(OnPolicyAgent):
+    """PPO with a K-head value function and constant m_k = 1 (an ablation)."""
+
+    algo = "mhppo"
+    PRESET: ClassVar[dict[str, Any]] = {"heads": "components", "weights": "static"}
+
+
+class HDPPO(OnPolicyAgent):
+    """HD-PPO: K value heads, per-component GAE and A = sum_k m_k A_k with dynamic m_k."""
+
+    algo = "hdppo"
+    PRESET: ClassVar[dict[str, Any]] = {"heads": "components", "weights": "dynamic"}

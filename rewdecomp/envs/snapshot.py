@@ -1,0 +1,92 @@
+"""Exact snapshots of a running MuJoCo env, so that a checkpoint taken mid-episode resumes
+bit for bit: the simulator state (MuJoCo's mjSTATE_INTEGRATION: everything a step depends on,
+warm-start included), the env's RNG, and the state of the wrappers above it (time limit,
+frame stack, reward vector). Plain numbers, lists and NumPy arrays only."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+
+class SnapshotUnsupported(TypeError):
+    """The env (or a wrapper around it) holds state that rewdecomp cannot capture."""
+
+
+_STATELESS = (
+    "PassiveEnvChecker",
+    "OrderEnforcing",
+    "FlattenObservation",
+    "ScalarizeVectorReward",
+    "EnvCompatibility",
+)
+
+
+def _chain(env: gym.Env) -> list[gym.Env]:
+    out = [env]
+    while isinstance(out[-1], gym.Wrapper):
+        out.append(out[-1].env)
+    return out
+
+
+def snapshot_env(env: gym.Env) -> dict[str, Any]:
+    """The state of ``env`` and all its wrappers."""
+    import mujoco
+
+    from rewdecomp.wrappers import RewardVector
+
+    base = env.unwrapped
+    if not hasattr(base, "model") or not hasattr(base, "data"):
+        raise SnapshotUnsupported(f"{type(base).__name__} is not a MuJoCo env")
+    spec = mujoco.mjtState.mjSTATE_INTEGRATION
+    physics = np.empty(mujoco.mj_stateSize(base.model, spec))
+    mujoco.mj_getState(base.model, base.data, physics, spec)
+    wrappers: list[dict[str, Any]] = []
+    for w in _chain(env)[:-1]:
+        name = type(w).__name__
+        if isinstance(w, RewardVector):
+            wrappers.append(
+                {"last_obs": np.asarray(w._last_obs).copy(), "sum_checked": w._sum_checked}
+            )
+        elif isinstance(w, gym.wrappers.TimeLimit):
+            wrappers.append({"elapsed": int(w._elapsed_steps or 0)})
+        elif isinstance(w, gym.wrappers.FrameStackObservation):
+            wrappers.append({"frames": [np.asarray(f).copy() for f in w.obs_queue]})
+        elif name in _STATELESS:
+            wrappers.append({})
+        else:
+            raise SnapshotUnsupported(f"cannot snapshot the state of wrapper {name}")
+    return {
+        "physics": physics,
+        "rng": base.np_random.bit_generator.state,
+        "wrappers": wrappers,
+    }
+
+
+def restore_env(env: gym.Env, state: dict[str, Any]) -> None:
+    """Put ``env`` (built and reset the same way) into the snapshot's state."""
+    import mujoco
+
+    from rewdecomp.training.seeding import _plain
+    from rewdecomp.wrappers import RewardVector
+
+    state = _plain(state)
+    base = env.unwrapped
+    spec = mujoco.mjtState.mjSTATE_INTEGRATION
+    mujoco.mj_setState(base.model, base.data, np.asarray(state["physics"], np.float64), spec)
+    mujoco.mj_forward(base.model, base.data)
+    base.np_random.bit_generator.state = state["rng"]
+    chain = _chain(env)[:-1]
+    if len(chain) != len(state["wrappers"]):
+        raise SnapshotUnsupported("the env's wrappers differ from the snapshot's")
+    for w, ws in zip(chain, state["wrappers"]):
+        if isinstance(w, RewardVector):
+            w._last_obs = np.asarray(ws["last_obs"]).copy()
+            w._sum_checked = bool(ws["sum_checked"])
+        elif isinstance(w, gym.wrappers.TimeLimit):
+            w._elapsed_steps = int(ws["elapsed"])
+        elif isinstance(w, gym.wrappers.FrameStackObservation):
+            w.obs_queue.clear()
+            w.obs_queue.extend(np.asarray(f).copy() for f in ws["frames"])
