@@ -89,7 +89,7 @@ def test_hybrid_advantage_weights_per_component_gae():
     agent = HDPPO("Hopper-v5", small_ppo())
     agent._start_envs()
     roll = agent._collect()
-    adv, ret_k, adv_k = agent._advantages(roll)
+    adv, _, adv_k = agent._advantages(roll)
     assert adv_k.shape == (64, 4, 3)
     torch.testing.assert_close(
         adv, (adv_k * torch.as_tensor(agent.weights, dtype=torch.float32)).sum(-1)

@@ -372,7 +372,8 @@ class OnPolicyAgent(Agent):
                 losses = torch.stack([m["policy_loss"], m["value_loss"]])
                 if not bool(torch.isfinite(losses).all()):
                     raise NonFiniteLossError(
-                        f"non-finite loss at step {self.num_steps} (rollout {self.num_updates + 1}): "
+                        f"non-finite loss at step {self.num_steps} "
+                        f"(rollout {self.num_updates + 1}): "
                         f"policy loss {m['policy_loss'].item()}, value loss "
                         f"{m['value_loss'].item()}; the last good checkpoint is kept"
                     )

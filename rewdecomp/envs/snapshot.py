@@ -11,7 +11,7 @@ import gymnasium as gym
 import numpy as np
 
 
-class SnapshotUnsupported(TypeError):
+class SnapshotUnsupportedError(TypeError):
     """The env (or a wrapper around it) holds state that rewdecomp cannot capture."""
 
 
@@ -39,7 +39,7 @@ def snapshot_env(env: gym.Env) -> dict[str, Any]:
 
     base = env.unwrapped
     if not hasattr(base, "model") or not hasattr(base, "data"):
-        raise SnapshotUnsupported(f"{type(base).__name__} is not a MuJoCo env")
+        raise SnapshotUnsupportedError(f"{type(base).__name__} is not a MuJoCo env")
     spec = mujoco.mjtState.mjSTATE_INTEGRATION
     physics = np.empty(mujoco.mj_stateSize(base.model, spec))
     mujoco.mj_getState(base.model, base.data, physics, spec)
@@ -57,7 +57,7 @@ def snapshot_env(env: gym.Env) -> dict[str, Any]:
         elif name in _STATELESS:
             wrappers.append({})
         else:
-            raise SnapshotUnsupported(f"cannot snapshot the state of wrapper {name}")
+            raise SnapshotUnsupportedError(f"cannot snapshot the state of wrapper {name}")
     return {
         "physics": physics,
         "rng": base.np_random.bit_generator.state,
@@ -80,7 +80,7 @@ def restore_env(env: gym.Env, state: dict[str, Any]) -> None:
     base.np_random.bit_generator.state = state["rng"]
     chain = _chain(env)[:-1]
     if len(chain) != len(state["wrappers"]):
-        raise SnapshotUnsupported("the env's wrappers differ from the snapshot's")
+        raise SnapshotUnsupportedError("the env's wrappers differ from the snapshot's")
     for w, ws in zip(chain, state["wrappers"]):
         if isinstance(w, RewardVector):
             w._last_obs = np.asarray(ws["last_obs"]).copy()
