@@ -236,6 +236,8 @@ class Decomposition:
 
 
 def _as_float(name: str, value: Any) -> float:
+    if isinstance(value, (float, int, np.floating, np.integer)):
+        return float(value)
     arr = np.asarray(value, dtype=np.float64)
     if arr.size != 1:
         raise DecompositionError(

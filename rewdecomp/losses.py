@@ -61,8 +61,12 @@ def hybrid_advantage(advantages: torch.Tensor, weights: torch.Tensor) -> torch.T
 
 
 def ppo_clip_loss(
-    log_prob: torch.Tensor, old_log_prob: torch.Tensor, advantage: torch.Tensor, clip: float
-) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    log_prob: torch.Tensor,
+    old_log_prob: torch.Tensor,
+    advantage: torch.Tensor,
+    clip: float,
+    diagnostics: bool = True,
+) -> tuple[torch.Tensor, torch.Tensor | None, torch.Tensor | None]:
     """PPO's clipped surrogate (Schulman et al. 2017) on the (hybrid) advantage A:
 
         L = -E[min(rho A, clip(rho, 1 - eps, 1 + eps) A)],  rho = exp(log pi(a|s) - log pi_old(a|s))
@@ -70,14 +74,18 @@ def ppo_clip_loss(
     Args:
         log_prob, old_log_prob, advantage: shape (B,).
         clip: eps.
+        diagnostics: also compute the clip fraction and the KL estimate.
 
     Returns:
         (loss, clip_fraction, approx_kl): the loss; the fraction of samples whose ratio was
-        clipped; the estimate E[(rho - 1) - log rho] of KL(pi_old || pi).
+        clipped; the estimate E[(rho - 1) - log rho] of KL(pi_old || pi) (None, None without
+        ``diagnostics``).
     """
     log_ratio = log_prob - old_log_prob
     ratio = log_ratio.exp()
     surrogate = torch.min(ratio * advantage, ratio.clamp(1.0 - clip, 1.0 + clip) * advantage)
+    if not diagnostics:
+        return -surrogate.mean(), None, None
     with torch.no_grad():
         clip_fraction = ((ratio - 1.0).abs() > clip).float().mean()
         approx_kl = ((ratio - 1.0) - log_ratio).mean()

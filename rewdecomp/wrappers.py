@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from typing import Any, SupportsFloat
 
@@ -78,7 +79,7 @@ class RewardVector(gym.Wrapper):
             raise gym.error.ResetNeeded("call reset() before step()")
         next_obs, reward, terminated, truncated, info = self.env.step(action)
         vec = self.decomposition.compute(self._last_obs, action, next_obs, info, reward)
-        if not np.isfinite(vec).all():
+        if not math.isfinite(vec.sum()):  # NaN and +-inf propagate into the sum
             bad = {n: v for n, v in zip(self.decomposition.names, vec) if not np.isfinite(v)}
             raise DecompositionError(
                 f"non-finite reward components {bad} (all values: {self._fmt(vec)})"

@@ -63,7 +63,7 @@ def test_k1_loss_equals_plain_ppo_written_out():
     policy, value = copy.deepcopy(agent.policy), copy.deepcopy(agent.value)
     opt = torch.optim.Adam([*policy.parameters(), *value.parameters()], lr=cfg.lr)
     # Plain PPO, written out.
-    mu = policy.mu(batch["obs"])
+    mu = policy(batch["obs"])
     std = policy.log_std.exp()
     logp = torch.distributions.Normal(mu, std).log_prob(batch["actions"]).sum(-1)
     ratio = torch.exp(logp - batch["log_prob"])
@@ -77,9 +77,9 @@ def test_k1_loss_equals_plain_ppo_written_out():
     torch.nn.utils.clip_grad_norm_([*policy.parameters(), *value.parameters()], cfg.max_grad_norm)
     opt.step()
 
-    m = ppo_update(agent.policy, agent.value, agent.optimizer, batch, cfg)
-    torch.testing.assert_close(m["policy_loss"], -surr.mean().detach())
-    torch.testing.assert_close(m["value_loss"], v_loss.detach())
+    policy_loss, value_loss = ppo_update(agent.policy, agent.value, agent.optimizer, batch, cfg)
+    torch.testing.assert_close(policy_loss, -surr.mean().detach())
+    torch.testing.assert_close(value_loss, v_loss.detach())
     for ours, ref in [(agent.policy, policy), (agent.value, value)]:
         for p, q in zip(ours.parameters(), ref.parameters()):
             torch.testing.assert_close(p, q)

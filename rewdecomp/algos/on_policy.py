@@ -71,6 +71,8 @@ class OnPolicyConfig(BaseConfig):
     """Normalise the hybrid advantage per minibatch."""
     recompute_advantage: bool = True
     """Recompute values and advantages before each repeat."""
+    fused_adam: bool = True
+    """Use torch's fused Adam (same maths, less time per step)."""
     frame_stack: int = 1
     eval_every: int = 10_000
     """Evaluate at the first rollout end after every this many env steps."""
@@ -84,18 +86,37 @@ class OnPolicyConfig(BaseConfig):
     FIXED: ClassVar[tuple[str, ...]] = ("heads", "weights")
 
 
+_LOG_SQRT_2PI = 0.5 * math.log(2.0 * math.pi)
+
+
 class GaussianPolicy(nn.Module):
     """pi(a|s) = N(mu(s), diag(exp(log_std))^2), log_std a free parameter; actions in [-1, 1]
-    units (clipped to the bounds when sent to the env)."""
+    units (clipped to the bounds when sent to the env). The log-density and entropy are written
+    out (no torch.distributions object per call: this network is small and called often)."""
 
     def __init__(self, obs_dim: int, act_dim: int, hidden: tuple[int, ...], log_std_init: float):
         super().__init__()
         self.mu = mlp(obs_dim, hidden, act_dim, activation=nn.Tanh)
         self.log_std = nn.Parameter(torch.full((act_dim,), float(log_std_init)))
 
-    def forward(self, obs: torch.Tensor) -> torch.distributions.Normal:
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        """The mean action, shape (B, act_dim)."""
+        return self.mu(obs)
+
+    def sample(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """(action, log pi(action|obs)), shapes (B, act_dim) and (B,)."""
         mu = self.mu(obs)
-        return torch.distributions.Normal(mu, self.log_std.exp().expand_as(mu))
+        action = mu + self.log_std.exp() * torch.randn_like(mu)
+        return action, self.log_prob_of(mu, action)
+
+    def log_prob_of(self, mu: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
+        """sum_i log N(a_i; mu_i, sigma_i^2), shape (B,)."""
+        z = (action - mu) * torch.exp(-self.log_std)
+        return (-0.5 * z.pow(2) - self.log_std - _LOG_SQRT_2PI).sum(-1)
+
+    def entropy(self) -> torch.Tensor:
+        """Entropy of the (state-independent) Gaussian: sum_i (log sigma_i + 0.5 log(2 pi e))."""
+        return (self.log_std + _LOG_SQRT_2PI + 0.5).sum()
 
 
 def orthogonal_init(module: nn.Module, last_gain: float | None = None) -> None:
@@ -116,44 +137,48 @@ def explained_variance(pred: torch.Tensor, target: torch.Tensor) -> torch.Tensor
     return torch.where(var > 0, 1.0 - (target - pred).var(dim=0) / var, torch.zeros_like(var))
 
 
+def ppo_loss(
+    policy: GaussianPolicy,
+    value: MultiHeadValue,
+    batch: dict[str, torch.Tensor],
+    cfg: OnPolicyConfig,
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """The PPO loss of one minibatch: the clipped surrogate on the hybrid advantage
+    (:func:`ppo_clip_loss`), plus vf_coef times the summed per-head value loss
+    (:func:`multihead_critic_loss`), minus ent_coef times the entropy.
+
+    Shapes: obs (B, obs_dim), actions (B, act_dim), log_prob (B,), advantage (B,) (already
+    sum_k m_k A_k), returns (B, K) (in the value heads' scale).
+
+    Returns (loss, policy_loss, value_loss).
+    """
+    log_prob = policy.log_prob_of(policy(batch["obs"]), batch["actions"])
+    adv = batch["advantage"]
+    if cfg.adv_norm:
+        adv = (adv - adv.mean()) / (adv.std() + 1e-8)
+    policy_loss, _, _ = ppo_clip_loss(log_prob, batch["log_prob"], adv, cfg.clip, diagnostics=False)
+    value_loss, _ = multihead_critic_loss(value(batch["obs"]), batch["returns"])
+    loss = policy_loss + cfg.vf_coef * value_loss
+    if cfg.ent_coef:
+        loss = loss - cfg.ent_coef * policy.entropy()
+    return loss, policy_loss, value_loss
+
+
 def ppo_update(
     policy: GaussianPolicy,
     value: MultiHeadValue,
     optimizer: torch.optim.Optimizer,
     batch: dict[str, torch.Tensor],
     cfg: OnPolicyConfig,
-) -> dict[str, torch.Tensor]:
-    """One minibatch step: clipped surrogate on the hybrid advantage, plus vf_coef times the
-    summed per-head value loss, minus ent_coef times the entropy.
-
-    Shapes: obs (B, obs_dim), actions (B, act_dim), log_prob (B,), advantage (B,) (already
-    sum_k m_k A_k), returns (B, K) (in the value heads' scale).
-    """
-    dist = policy(batch["obs"])
-    log_prob = dist.log_prob(batch["actions"]).sum(-1)
-    adv = batch["advantage"]
-    if cfg.adv_norm:
-        adv = (adv - adv.mean()) / (adv.std() + 1e-8)
-    policy_loss, clip_fraction, approx_kl = ppo_clip_loss(
-        log_prob, batch["log_prob"], adv, cfg.clip
-    )
-    v = value(batch["obs"])
-    value_loss, value_loss_per_head = multihead_critic_loss(v, batch["returns"])
-    entropy = dist.entropy().sum(-1).mean()
-    loss = policy_loss + cfg.vf_coef * value_loss - cfg.ent_coef * entropy
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """One minibatch step on :func:`ppo_loss`, gradient norm clipped to ``max_grad_norm``.
+    Returns the detached (policy_loss, value_loss)."""
+    loss, policy_loss, value_loss = ppo_loss(policy, value, batch, cfg)
     optimizer.zero_grad(set_to_none=True)
     loss.backward()
-    params = [p for g in optimizer.param_groups for p in g["params"]]
-    nn.utils.clip_grad_norm_(params, cfg.max_grad_norm)
+    nn.utils.clip_grad_norm_(optimizer.param_groups[0]["params"], cfg.max_grad_norm, foreach=True)
     optimizer.step()
-    return {
-        "policy_loss": policy_loss.detach(),
-        "value_loss": value_loss.detach(),
-        "value_loss_per_head": value_loss_per_head.detach(),
-        "entropy": entropy.detach(),
-        "clip_fraction": clip_fraction,
-        "approx_kl": approx_kl,
-    }
+    return policy_loss.detach(), value_loss.detach()
 
 
 class OnPolicyAgent(Agent):
@@ -180,7 +205,8 @@ class OnPolicyAgent(Agent):
         self.policy.to(dev)
         self.value.to(dev)
         params = [*self.policy.parameters(), *self.value.parameters()]
-        self.optimizer = torch.optim.Adam(params, lr=cfg.lr)
+        fused = {"fused": True} if cfg.fused_adam else {}
+        self.optimizer = torch.optim.Adam(params, lr=cfg.lr, **fused)
         if cfg.weights == "dynamic":
             self.weight_scheduler: DynamicWeights | StaticWeights = DynamicWeights(
                 self.num_components,
@@ -211,8 +237,8 @@ class OnPolicyAgent(Agent):
         return self.weight_scheduler.weights
 
     def _policy_actions(self, obs: torch.Tensor, deterministic: bool) -> torch.Tensor:
-        dist = self.policy(self.obs_norm(obs))
-        a = dist.mean if deterministic else dist.sample()
+        obs = self.obs_norm(obs)
+        a = self.policy(obs) if deterministic else self.policy.sample(obs)[0]
         return a.clamp(-1.0, 1.0)
 
     def _value_scale(self) -> torch.Tensor:
@@ -243,9 +269,7 @@ class OnPolicyAgent(Agent):
             self.obs_norm.update(obs)
             obs_t = self.obs_norm(torch.as_tensor(np.asarray(obs, np.float32)))
             with torch.no_grad():
-                dist = self.policy(obs_t.to(self.device))
-                action = dist.sample()
-                logp = dist.log_prob(action).sum(-1)
+                action, logp = self.policy.sample(obs_t.to(self.device))
             a = action.cpu().numpy().astype(np.float64)
             next_obs, _, terminated, truncated, info = self.envs.step(self.to_env_action(a))
             vec = step_reward_vectors(info)
@@ -352,41 +376,48 @@ class OnPolicyAgent(Agent):
         cfg = self.config
         T, n = roll["log_prob"].shape
         flat = {k: v.reshape(T * n, *v.shape[2:]) for k, v in roll.items()}
-        metrics: list[dict[str, torch.Tensor]] = []
-        gen = self.torch_gen
+        keys = ("obs", "actions", "log_prob", "advantage", "returns")
+        sums = torch.zeros(2)
+        count = 0
         for repeat in range(cfg.repeats):
             if repeat == 0 or cfg.recompute_advantage:
                 adv, ret_k, _ = self._advantages(roll)
                 if repeat == 0:
                     raw_returns = ret_k
-                scale = self._value_scale()
                 flat["advantage"] = adv.reshape(-1)
-                flat["returns"] = (ret_k / scale).reshape(T * n, -1)
-            order = torch.randperm(T * n, generator=gen)
+                flat["returns"] = (ret_k / self._value_scale()).reshape(T * n, -1)
+            order = torch.randperm(T * n, generator=self.torch_gen).to(self.device)
+            shuffled = {k: flat[k][order] for k in keys}
             for start in range(0, T * n, cfg.minibatch_size):
-                idx = order[start : start + cfg.minibatch_size].to(self.device)
-                batch = {
-                    k: flat[k][idx] for k in ("obs", "actions", "log_prob", "advantage", "returns")
-                }
-                m = ppo_update(self.policy, self.value, self.optimizer, batch, cfg)
-                losses = torch.stack([m["policy_loss"], m["value_loss"]])
-                if not bool(torch.isfinite(losses).all()):
-                    raise NonFiniteLossError(
-                        f"non-finite loss at step {self.num_steps} "
-                        f"(rollout {self.num_updates + 1}): "
-                        f"policy loss {m['policy_loss'].item()}, value loss "
-                        f"{m['value_loss'].item()}; the last good checkpoint is kept"
-                    )
-                metrics.append(m)
+                end = start + cfg.minibatch_size
+                batch = {k: v[start:end] for k, v in shuffled.items()}
+                losses = ppo_update(self.policy, self.value, self.optimizer, batch, cfg)
+                sums += torch.stack(losses).cpu()
+                count += 1
+            if not bool(torch.isfinite(sums).all()):
+                raise NonFiniteLossError(
+                    f"non-finite loss at step {self.num_steps} (rollout {self.num_updates + 1}, "
+                    f"epoch {repeat + 1}): mean policy loss {sums[0].item() / count}, mean value "
+                    f"loss {sums[1].item() / count}; the last good checkpoint is kept"
+                )
         self.ret_norm.update(raw_returns.reshape(-1, raw_returns.shape[-1]).cpu().numpy())
-        with torch.no_grad():
+        with torch.no_grad():  # diagnostics of the updated policy on the whole rollout
+            mu = self.policy(flat["obs"])
+            log_prob = self.policy.log_prob_of(mu, flat["actions"])
+            _, clip_fraction, approx_kl = ppo_clip_loss(
+                log_prob, flat["log_prob"], flat["advantage"], cfg.clip
+            )
             v = self.value(flat["obs"])
-            ev = explained_variance(v, flat["returns"])
-        self._last_metrics = {
-            key: torch.stack([m[key] for m in metrics]).mean(dim=0) for key in metrics[0]
-        }
-        self._last_metrics["explained_variance"] = ev
-        self._last_metrics["value_per_head"] = (v * self._value_scale()).mean(dim=0)
+            self._last_metrics = {
+                "policy_loss": sums[0] / count,
+                "value_loss": sums[1] / count,
+                "value_loss_per_head": (v - flat["returns"]).pow(2).mean(dim=0),
+                "entropy": self.policy.entropy(),
+                "clip_fraction": clip_fraction,
+                "approx_kl": approx_kl,
+                "explained_variance": explained_variance(v, flat["returns"]),
+                "value_per_head": (v * self._value_scale()).mean(dim=0),
+            }
 
     def _log_training(self) -> None:
         step, log, m = self.num_steps, self.logger, self._last_metrics
