@@ -128,3 +128,47 @@ def test_cli_errors(capsys, tmp_path):
     assert "set by the algorithm" in capsys.readouterr().err
     assert cli.main(["eval", str(tmp_path / "nothing.pt")]) == 2
     assert "no checkpoint" in capsys.readouterr().err
+
+
+def test_train_and_eval_ppo_from_the_cli(tmp_path, capsys):
+    args = [
+        "train",
+        "--algo",
+        "hdppo",
+        "--env",
+        "Hopper-v5",
+        "--steps",
+        "512",
+        "--logdir",
+        str(tmp_path),
+        "--no-progress",
+        "--set",
+        "num_envs=2",
+        "steps_per_collect=256",
+        "repeats=1",
+        "eval_every=256",
+        "eval_episodes=1",
+    ]
+    assert cli.main(args) == 0
+    assert "hdppo Hopper-v5 seed 0: 512 steps" in capsys.readouterr().out
+    assert cli.main(["eval", str(tmp_path / "checkpoint.pt"), "--episodes", "1"]) == 0
+    assert "hdppo on Hopper-v5" in capsys.readouterr().out
+    assert (
+        cli.main(
+            [
+                "train",
+                "--algo",
+                "ppo",
+                "--env",
+                "Hopper-v5",
+                "--steps",
+                "10",
+                "--logdir",
+                str(tmp_path / "x"),
+                "--preset",
+                "aida",
+            ]
+        )
+        == 2
+    )
+    assert "unknown preset 'aida'" in capsys.readouterr().err
