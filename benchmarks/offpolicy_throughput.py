@@ -13,16 +13,15 @@ as ratios. Each measurement: ``--warmup`` steps (random actions, then a few upda
 from __future__ import annotations
 
 import argparse
-import json
-import statistics
 import time
 
 import gymnasium as gym
 import numpy as np
 import torch
+from rounds import run_rounds
 
 
-def ours(algo: str, warmup: int, steps: int, seed: int, dtype: str) -> float:
+def ours(algo: str, warmup: int, steps: int, seed: int) -> float:
     from rewdecomp.algos import DDPG, HDPG, OffPolicyConfig
 
     cls = {"ddpg": DDPG, "hdpg": HDPG}[algo]
@@ -72,36 +71,11 @@ def main() -> None:
     torch.set_num_threads(args.threads)
     runs = {
         "sb3_ddpg": lambda s: sb3(args.warmup, args.steps, s),
-        "ddpg": lambda s: ours("ddpg", args.warmup, args.steps, s, "float32"),
-        "hdpg": lambda s: ours("hdpg", args.warmup, args.steps, s, "float32"),
+        "ddpg": lambda s: ours("ddpg", args.warmup, args.steps, s),
+        "hdpg": lambda s: ours("hdpg", args.warmup, args.steps, s),
     }
-    results: dict[str, list[float]] = {k: [] for k in runs}
-    for r in range(args.rounds):
-        order = list(runs) if r % 2 == 0 else list(reversed(runs))
-        for name in order:
-            sps = runs[name](r)
-            results[name].append(sps)
-            print(f"round {r + 1}: {name:<9} {sps:7.1f} steps/s", flush=True)
-    med = {k: statistics.median(v) for k, v in results.items()}
-    print(
-        f"\nHopper-v5, torch {torch.__version__}, {args.threads} thread(s), median of {args.rounds}"
-    )
-    for k, v in med.items():
-        print(f"  {k:<9} {v:7.1f} env steps/s")
-    ratios = {
-        "ddpg / sb3_ddpg": med["ddpg"] / med["sb3_ddpg"],
-        "hdpg / sb3_ddpg": med["hdpg"] / med["sb3_ddpg"],
-        "hdpg / ddpg": med["hdpg"] / med["ddpg"],
-    }
-    for k, v in ratios.items():
-        print(f"  {k:<16} {v:5.2f}x")
-    if args.json:
-        with open(args.json, "w") as f:
-            json.dump(
-                {"threads": args.threads, "runs": results, "median": med, "ratios": ratios},
-                f,
-                indent=2,
-            )
+    ratios = [("ddpg", "sb3_ddpg"), ("hdpg", "sb3_ddpg"), ("hdpg", "ddpg")]
+    run_rounds(runs, args.rounds, ratios, args.threads, args.json)
 
 
 if __name__ == "__main__":

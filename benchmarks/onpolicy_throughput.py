@@ -15,11 +15,10 @@ in rounds of alternating order; evaluation and checkpoints off.
 from __future__ import annotations
 
 import argparse
-import json
-import statistics
 import time
 
 import torch
+from rounds import run_rounds
 
 
 def ours(algo: str, steps: int, seed: int) -> float:
@@ -81,33 +80,8 @@ def main() -> None:
         "ppo": lambda s: ours("ppo", args.steps, s),
         "hdppo": lambda s: ours("hdppo", args.steps, s),
     }
-    results: dict[str, list[float]] = {k: [] for k in runs}
-    for r in range(args.rounds):
-        order = list(runs) if r % 2 == 0 else list(reversed(runs))
-        for name in order:
-            sps = runs[name](r)
-            results[name].append(sps)
-            print(f"round {r + 1}: {name:<8} {sps:8.1f} steps/s", flush=True)
-    med = {k: statistics.median(v) for k, v in results.items()}
-    print(
-        f"\nHopper-v5, torch {torch.__version__}, {args.threads} thread(s), median of {args.rounds}"
-    )
-    for k, v in med.items():
-        print(f"  {k:<8} {v:8.1f} env steps/s")
-    ratios = {
-        "ppo / sb3_ppo": med["ppo"] / med["sb3_ppo"],
-        "hdppo / sb3_ppo": med["hdppo"] / med["sb3_ppo"],
-        "hdppo / ppo": med["hdppo"] / med["ppo"],
-    }
-    for k, v in ratios.items():
-        print(f"  {k:<16} {v:5.2f}x")
-    if args.json:
-        with open(args.json, "w") as f:
-            json.dump(
-                {"threads": args.threads, "runs": results, "median": med, "ratios": ratios},
-                f,
-                indent=2,
-            )
+    ratios = [("ppo", "sb3_ppo"), ("hdppo", "sb3_ppo"), ("hdppo", "ppo")]
+    run_rounds(runs, args.rounds, ratios, args.threads, args.json)
 
 
 if __name__ == "__main__":

@@ -37,3 +37,26 @@ def small_config(**overrides) -> OffPolicyConfig:
         "weight_period": 3,
     }
     return OffPolicyConfig(**{**base, **overrides})
+
+
+def kill_once_checkpointed(cmd: list[str], checkpoint: Path, min_steps: int, env: dict) -> int:
+    """Start ``cmd``, SIGKILL it as soon as ``checkpoint`` holds at least ``min_steps`` steps,
+    and return the step count of the checkpoint it left."""
+    import signal
+    import subprocess
+    import time
+
+    from rewdecomp.training.checkpoint import load_checkpoint
+
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 120
+    while time.time() < deadline and proc.poll() is None:
+        if (
+            checkpoint.exists()
+            and load_checkpoint(checkpoint)["counters"]["num_steps"] >= min_steps
+        ):
+            break
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    return load_checkpoint(checkpoint)["counters"]["num_steps"]

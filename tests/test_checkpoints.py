@@ -1,14 +1,12 @@
 import json
 import os
-import signal
 import subprocess
 import sys
-import time
 
 import numpy as np
 import pytest
 import torch
-from helpers import ROOT, small_config
+from helpers import ROOT, kill_once_checkpointed, small_config
 
 from rewdecomp.algos import HDPG, MHDDPG
 from rewdecomp.training.agent import Agent, NonFiniteLossError
@@ -126,18 +124,8 @@ def test_sigkill_and_resume_equals_uninterrupted(tmp_path):
     full, killed = tmp_path / "full", tmp_path / "killed"
     subprocess.run(_train_cmd(full), check=True, env=env, capture_output=True)
 
-    proc = subprocess.Popen(
-        _train_cmd(killed), env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
-    )
     ckpt = killed / "checkpoint.pt"
-    deadline = time.time() + 120
-    while time.time() < deadline:
-        if ckpt.exists() and load_checkpoint(ckpt)["counters"]["num_steps"] >= 1_000:
-            break
-        time.sleep(0.05)
-    proc.send_signal(signal.SIGKILL)
-    proc.wait()
-    killed_at = load_checkpoint(ckpt)["counters"]["num_steps"]
+    killed_at = kill_once_checkpointed(_train_cmd(killed), ckpt, 1_000, env)
     assert 1_000 <= killed_at < 2_400
     out = subprocess.run(
         _train_cmd(killed, resume=True), check=True, env=env, capture_output=True, text=True

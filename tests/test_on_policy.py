@@ -2,16 +2,14 @@ import copy
 import functools
 import json
 import os
-import signal
 import subprocess
 import sys
-import time
 
 import gymnasium as gym
 import numpy as np
 import pytest
 import torch
-from helpers import ROOT, pendulum_env
+from helpers import ROOT, kill_once_checkpointed, pendulum_env
 
 import rewdecomp
 from rewdecomp import Component, Decomposition
@@ -241,18 +239,8 @@ def test_sigkill_and_resume_equals_uninterrupted(tmp_path):
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     full, killed = tmp_path / "full", tmp_path / "killed"
     subprocess.run(_cmd(full, 3_072), check=True, env=env, capture_output=True)
-    proc = subprocess.Popen(
-        _cmd(killed, 3_072), env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
-    )
     ckpt = killed / "checkpoint.pt"
-    deadline = time.time() + 120
-    while time.time() < deadline:
-        if ckpt.exists() and load_checkpoint(ckpt)["counters"]["num_steps"] >= 1_024:
-            break
-        time.sleep(0.05)
-    proc.send_signal(signal.SIGKILL)
-    proc.wait()
-    at = load_checkpoint(ckpt)["counters"]["num_steps"]
+    at = kill_once_checkpointed(_cmd(killed, 3_072), ckpt, 1_024, env)
     assert 1_024 <= at < 3_072
     subprocess.run(_cmd(killed, 3_072, resume=True), check=True, env=env, capture_output=True)
     a = json.loads((full / "metrics.json").read_text())

@@ -10,6 +10,7 @@ All three run the same :func:`update`; the presets differ only in ``heads`` and 
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 from typing import Any, ClassVar, Literal
 
@@ -26,7 +27,6 @@ from rewdecomp.networks import MultiHeadCritic, mlp
 from rewdecomp.returns import td_targets
 from rewdecomp.training.agent import Agent, NonFiniteLossError
 from rewdecomp.training.checkpoint import to_storable
-from rewdecomp.weights import DynamicWeights, StaticWeights
 from rewdecomp.wrappers import INFO_KEY
 
 
@@ -181,7 +181,7 @@ class OffPolicyAgent(Agent):
 
     def _build(self) -> None:
         cfg, dev = self.config, self.device
-        self.head_names = ("total",) if cfg.heads == "sum" else self.component_names
+        self._setup_heads_and_weights()
         k = len(self.head_names)
         self.actor = Actor(self.obs_dim, self.act_dim, cfg.actor_hidden).to(dev)
         self.critic = MultiHeadCritic(
@@ -192,17 +192,8 @@ class OffPolicyAgent(Agent):
             action_hidden=cfg.critic_action_hidden,
             shared_hidden=cfg.critic_shared_hidden,
         ).to(dev)
-        self.actor_target = Actor(self.obs_dim, self.act_dim, cfg.actor_hidden).to(dev)
-        self.critic_target = MultiHeadCritic(
-            self.obs_dim,
-            self.act_dim,
-            k,
-            state_hidden=cfg.critic_state_hidden,
-            action_hidden=cfg.critic_action_hidden,
-            shared_hidden=cfg.critic_shared_hidden,
-        ).to(dev)
-        self.actor_target.load_state_dict(self.actor.state_dict())
-        self.critic_target.load_state_dict(self.critic.state_dict())
+        self.actor_target = copy.deepcopy(self.actor)
+        self.critic_target = copy.deepcopy(self.critic)
         for p in (*self.actor_target.parameters(), *self.critic_target.parameters()):
             p.requires_grad_(False)
         fused = {"fused": True} if cfg.fused_adam else {}
@@ -217,16 +208,6 @@ class OffPolicyAgent(Agent):
             self.critic_opt,
         )
 
-        if cfg.weights == "dynamic":
-            self.weight_scheduler: DynamicWeights | StaticWeights = DynamicWeights(
-                self.num_components,
-                period=cfg.weight_period,
-                normalizer=self.decomposition.normalizer(),
-                sigma=cfg.weight_sigma,
-                names=self.component_names,
-            )
-        else:
-            self.weight_scheduler = StaticWeights(self.num_components)
         self._refresh_weights()
         self.buffer = ReplayBuffer(cfg.buffer_size, self.obs_dim, self.act_dim, k, device=dev)
         self.obs_norm = ObsNormalizer(self.obs_dim, cfg.obs_norm)
@@ -237,15 +218,7 @@ class OffPolicyAgent(Agent):
         self._episode = {"return": 0.0, "components": np.zeros(self.num_components), "length": 0}
 
     def _refresh_weights(self) -> None:
-        m = self.weight_scheduler.weights
-        if self.config.heads == "sum":
-            m = np.ones(1)
-        self._weights_t = torch.as_tensor(m, dtype=torch.float32, device=self.device)
-
-    @property
-    def weights(self) -> np.ndarray:
-        """The current m_k (K,) the actor loss uses ([1] for DDPG)."""
-        return self._weights_t.cpu().numpy().astype(np.float64)
+        self._weights_t = torch.as_tensor(self.weights, dtype=torch.float32, device=self.device)
 
     def _policy_actions(self, obs: torch.Tensor, deterministic: bool) -> torch.Tensor:
         a = self.actor(self.obs_norm(obs))
@@ -261,9 +234,6 @@ class OffPolicyAgent(Agent):
         with torch.no_grad():
             a = self.actor(self.obs_norm(t))[0].cpu().numpy().astype(np.float64)
         return np.clip(a + self.noise(), -1.0, 1.0)
-
-    def _reward_for_buffer(self, vec: np.ndarray) -> np.ndarray:
-        return np.array([vec.sum()]) if self.config.heads == "sum" else vec
 
     def _train_step(self) -> None:
         cfg = self.config
@@ -295,7 +265,7 @@ class OffPolicyAgent(Agent):
                 action = self._act(obs)
                 next_obs, _, terminated, truncated, info = self.env.step(self.to_env_action(action))
                 vec = info[INFO_KEY]
-                self.buffer.add(obs, action, self._reward_for_buffer(vec), next_obs, terminated)
+                self.buffer.add(obs, action, self._rewards_for_heads(vec), next_obs, terminated)
                 self.obs_norm.update(next_obs)
                 self.num_steps += 1
                 ep = self._episode

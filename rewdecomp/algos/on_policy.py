@@ -28,7 +28,6 @@ from rewdecomp.networks import MultiHeadValue, mlp
 from rewdecomp.returns import gae
 from rewdecomp.training.agent import Agent, NonFiniteLossError, build_env
 from rewdecomp.training.checkpoint import to_storable
-from rewdecomp.weights import DynamicWeights, StaticWeights
 
 
 @dataclasses.dataclass
@@ -196,7 +195,7 @@ class OnPolicyAgent(Agent):
                 f"steps_per_collect ({cfg.steps_per_collect}) must be a multiple of num_envs "
                 f"({cfg.num_envs})"
             )
-        self.head_names = ("total",) if cfg.heads == "sum" else self.component_names
+        self._setup_heads_and_weights()
         k = len(self.head_names)
         self.policy = GaussianPolicy(self.obs_dim, self.act_dim, cfg.actor_hidden, cfg.log_std_init)
         self.value = MultiHeadValue(self.obs_dim, k, hidden=cfg.critic_hidden, activation=nn.Tanh)
@@ -207,16 +206,6 @@ class OnPolicyAgent(Agent):
         params = [*self.policy.parameters(), *self.value.parameters()]
         fused = {"fused": True} if cfg.fused_adam else {}
         self.optimizer = torch.optim.Adam(params, lr=cfg.lr, **fused)
-        if cfg.weights == "dynamic":
-            self.weight_scheduler: DynamicWeights | StaticWeights = DynamicWeights(
-                self.num_components,
-                period=cfg.weight_period,
-                normalizer=self.decomposition.normalizer(),
-                sigma=cfg.weight_sigma,
-                names=self.component_names,
-            )
-        else:
-            self.weight_scheduler = StaticWeights(self.num_components)
         self.obs_norm = ObsNormalizer(self.obs_dim, cfg.obs_norm)
         self.ret_norm = ObsNormalizer(k, cfg.return_norm)
         make = functools.partial(
@@ -230,12 +219,6 @@ class OnPolicyAgent(Agent):
         self._last_metrics: dict[str, Any] = {}
         self._pending_snapshots: list[dict[str, Any]] | None = None
 
-    @property
-    def weights(self) -> np.ndarray:
-        if self.config.heads == "sum":
-            return np.ones(1)
-        return self.weight_scheduler.weights
-
     def _policy_actions(self, obs: torch.Tensor, deterministic: bool) -> torch.Tensor:
         obs = self.obs_norm(obs)
         a = self.policy(obs) if deterministic else self.policy.sample(obs)[0]
@@ -248,9 +231,6 @@ class OnPolicyAgent(Agent):
         return torch.as_tensor(
             np.sqrt(self.ret_norm.var + 1e-8), dtype=torch.float32, device=self.device
         )
-
-    def _rewards_for_heads(self, vec: np.ndarray) -> np.ndarray:
-        return vec.sum(axis=-1, keepdims=True) if self.config.heads == "sum" else vec
 
     # ----------------------------------------------------------------- collection
     def _collect(self) -> dict[str, torch.Tensor]:

@@ -40,6 +40,7 @@ from rewdecomp.training.seeding import (
     seed_everything,
     torch_rng_state,
 )
+from rewdecomp.weights import DynamicWeights, StaticWeights
 from rewdecomp.wrappers import RewardVector
 
 EnvSpec = str | Callable[[], gym.Env]
@@ -155,6 +156,35 @@ class Agent(abc.ABC):
 
     @abc.abstractmethod
     def _load_algo_state(self, state: dict[str, Any]) -> None: ...
+
+    # ----------------------------------------------------------------- heads and weights
+    def _setup_heads_and_weights(self) -> None:
+        """Heads: one on the summed reward (``heads="sum"``, K = 1) or one per component. Weights:
+        m_k = 1 (``"static"``) or the paper's :class:`DynamicWeights` (``"dynamic"``), which
+        always watch the K components, also for logging."""
+        cfg = self.config
+        self.head_names = ("total",) if cfg.heads == "sum" else self.component_names
+        if cfg.weights == "dynamic":
+            self.weight_scheduler: DynamicWeights | StaticWeights = DynamicWeights(
+                self.num_components,
+                period=cfg.weight_period,
+                normalizer=self.decomposition.normalizer(),
+                sigma=cfg.weight_sigma,
+                names=self.component_names,
+            )
+        else:
+            self.weight_scheduler = StaticWeights(self.num_components)
+
+    @property
+    def weights(self) -> np.ndarray:
+        """The m_k the loss uses now, one per head ([1] with a single summed head)."""
+        if self.config.heads == "sum":
+            return np.ones(1)
+        return self.weight_scheduler.weights
+
+    def _rewards_for_heads(self, vec: np.ndarray) -> np.ndarray:
+        """Component rewards (..., K) as the heads see them: (..., 1) summed, or unchanged."""
+        return vec.sum(axis=-1, keepdims=True) if self.config.heads == "sum" else vec
 
     # ----------------------------------------------------------------- actions
     def to_env_action(self, action: np.ndarray) -> np.ndarray:

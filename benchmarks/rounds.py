@@ -1,0 +1,39 @@
+"""Running timed variants side by side in alternating rounds and reporting ratios."""
+
+from __future__ import annotations
+
+import json
+import statistics
+from collections.abc import Callable
+
+import torch
+
+
+def run_rounds(
+    runs: dict[str, Callable[[int], float]],
+    rounds: int,
+    ratios: list[tuple[str, str]],
+    threads: int,
+    json_path: str | None = None,
+) -> dict[str, float]:
+    """Run each variant once per round (order reversed every other round, the round number as
+    seed), print medians and the ratios ``a / b`` asked for, and optionally write them as JSON."""
+    results: dict[str, list[float]] = {k: [] for k in runs}
+    for r in range(rounds):
+        order = list(runs) if r % 2 == 0 else list(reversed(runs))
+        for name in order:
+            sps = runs[name](r)
+            results[name].append(sps)
+            print(f"round {r + 1}: {name:<9} {sps:8.1f} steps/s", flush=True)
+    med = {k: statistics.median(v) for k, v in results.items()}
+    print(f"\nHopper-v5, torch {torch.__version__}, {threads} thread(s), median of {rounds}")
+    for k, v in med.items():
+        print(f"  {k:<9} {v:8.1f} env steps/s")
+    out = {f"{a} / {b}": med[a] / med[b] for a, b in ratios}
+    for k, v in out.items():
+        print(f"  {k:<16} {v:5.2f}x")
+    if json_path:
+        with open(json_path, "w") as f:
+            payload = {"threads": threads, "runs": results, "median": med, "ratios": out}
+            json.dump(payload, f, indent=2)
+    return out
