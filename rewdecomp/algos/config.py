@@ -8,7 +8,7 @@ import types
 import typing
 from collections.abc import Iterable, Mapping
 from pathlib import Path
-from typing import Any, ClassVar, TypeVar
+from typing import Any, ClassVar, Literal, TypeVar
 
 C = TypeVar("C", bound="BaseConfig")
 
@@ -86,6 +86,34 @@ class BaseConfig:
         fixed = sorted(set(values) & set(self.FIXED))
         if fixed:
             raise ConfigError(f"{fixed} are set by the algorithm (--algo), not by overrides")
+
+
+@dataclasses.dataclass
+class AgentConfig(BaseConfig):
+    """Fields every rewdecomp algorithm has: the heads, the weights m_k, the state, evaluation,
+    checkpoints and the env."""
+
+    heads: Literal["sum", "components"] = "components"
+    """"sum": one head on the summed reward (DDPG, PPO); "components": one per component."""
+    weights: Literal["static", "dynamic"] = "dynamic"
+    """m_k: "static" (all 1) or "dynamic" (the paper's priority weights)."""
+    weight_period: int = 20
+    """T: episodes between recomputations of the dynamic weights."""
+    weight_sigma: Literal["std", "variance"] = "std"
+    """Reading of sigma in m_k (see rewdecomp.weights.priority_weights)."""
+    frame_stack: int = 1
+    """Observations concatenated into the state (the paper's AIDA policy uses 3)."""
+    eval_every: int = 5_000
+    """Env steps between deterministic evaluations (at the next safe point)."""
+    eval_episodes: int = 10
+    checkpoint_every: int = 50_000
+    """Env steps between checkpoints (at the next safe point); 0: only at the end."""
+    fused_adam: bool = True
+    """Use torch's fused Adam (same maths, less time per step)."""
+    env_kwargs: dict = dataclasses.field(default_factory=dict)
+    """Keyword arguments for gym.make."""
+
+    FIXED: ClassVar[tuple[str, ...]] = ("heads", "weights")
 
 
 def _plain(value: Any) -> Any:

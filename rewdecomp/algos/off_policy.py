@@ -19,7 +19,7 @@ import torch
 from torch import nn
 
 from rewdecomp.algos.buffer import ReplayBuffer
-from rewdecomp.algos.config import BaseConfig
+from rewdecomp.algos.config import AgentConfig
 from rewdecomp.algos.noise import GaussianNoise, OUNoise
 from rewdecomp.algos.obs_norm import ObsNormalizer
 from rewdecomp.losses import hybrid_actor_loss, multihead_critic_loss, soft_update
@@ -31,17 +31,9 @@ from rewdecomp.wrappers import INFO_KEY
 
 
 @dataclasses.dataclass
-class OffPolicyConfig(BaseConfig):
+class OffPolicyConfig(AgentConfig):
     """Settings of the DDPG family. Defaults: tianshou's MuJoCo DDPG (docs/algorithms.md)."""
 
-    heads: Literal["sum", "components"] = "components"
-    """"sum": one head on the summed reward (DDPG); "components": one head per component."""
-    weights: Literal["static", "dynamic"] = "dynamic"
-    """m_k: "static" (all 1, MHDDPG) or "dynamic" (the paper's priority weights, HDPG)."""
-    weight_period: int = 20
-    """T: episodes between recomputations of the dynamic weights."""
-    weight_sigma: Literal["std", "variance"] = "std"
-    """Reading of sigma in m_k (see rewdecomp.weights.priority_weights)."""
     actor_hidden: tuple[int, ...] = (256, 256)
     critic_state_hidden: tuple[int, ...] = ()
     """Layers of the critic's state branch before the concatenation (empty: the raw state)."""
@@ -66,17 +58,7 @@ class OffPolicyConfig(BaseConfig):
     ou_dt: float = 1e-2
     obs_norm: bool = False
     """Running observation normalisation (saved with the model)."""
-    frame_stack: int = 1
-    """Observations concatenated into the state (the paper's AIDA policy uses 3)."""
-    eval_every: int = 5_000
-    eval_episodes: int = 10
-    checkpoint_every: int = 50_000
-    """Env steps between checkpoints (written at the next episode end); 0: only at the end."""
     log_every: int = 1_000
-    fused_adam: bool = True
-    """Use torch's fused Adam (faster on CPU and CUDA; same maths)."""
-    env_kwargs: dict = dataclasses.field(default_factory=dict)
-    """Keyword arguments for gym.make."""
 
     PRESETS: ClassVar[dict[str, dict[str, Any]]] = {
         "tianshou": {},
@@ -94,7 +76,6 @@ class OffPolicyConfig(BaseConfig):
             "frame_stack": 3,
         },
     }
-    FIXED: ClassVar[tuple[str, ...]] = ("heads", "weights")
 
 
 class Actor(nn.Module):

@@ -20,7 +20,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from rewdecomp.algos.config import BaseConfig, ConfigError
+from rewdecomp.algos.config import AgentConfig, ConfigError
 from rewdecomp.algos.obs_norm import ObsNormalizer
 from rewdecomp.envs import step_reward_vectors
 from rewdecomp.losses import hybrid_advantage, multihead_critic_loss, ppo_clip_loss
@@ -31,15 +31,9 @@ from rewdecomp.training.checkpoint import to_storable
 
 
 @dataclasses.dataclass
-class OnPolicyConfig(BaseConfig):
+class OnPolicyConfig(AgentConfig):
     """Settings of the PPO family. Defaults: tianshou's MuJoCo PPO (docs/ppo.md)."""
 
-    heads: Literal["sum", "components"] = "components"
-    """"sum": one value head on the summed reward (PPO); "components": one per component."""
-    weights: Literal["static", "dynamic"] = "dynamic"
-    """m_k: "static" (all 1) or "dynamic" (the paper's priority weights, HD-PPO)."""
-    weight_period: int = 20
-    weight_sigma: Literal["std", "variance"] = "std"
     num_envs: int = 8
     """Training envs in a Gymnasium vector env (tianshou's published run used 64)."""
     vectorization: Literal["sync", "async"] = "sync"
@@ -70,19 +64,12 @@ class OnPolicyConfig(BaseConfig):
     """Normalise the hybrid advantage per minibatch."""
     recompute_advantage: bool = True
     """Recompute values and advantages before each repeat."""
-    fused_adam: bool = True
-    """Use torch's fused Adam (same maths, less time per step)."""
-    frame_stack: int = 1
     eval_every: int = 10_000
     """Evaluate at the first rollout end after every this many env steps."""
-    eval_episodes: int = 10
-    checkpoint_every: int = 50_000
     log_every: int = 1
     """Rollouts between training logs."""
-    env_kwargs: dict = dataclasses.field(default_factory=dict)
 
     PRESETS: ClassVar[dict[str, dict[str, Any]]] = {"tianshou": {}}
-    FIXED: ClassVar[tuple[str, ...]] = ("heads", "weights")
 
 
 _LOG_SQRT_2PI = 0.5 * math.log(2.0 * math.pi)
