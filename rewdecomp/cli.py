@@ -200,9 +200,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    from rewdecomp.algos.config import ConfigError
     from rewdecomp.decomposition import DecompositionError
     from rewdecomp.training.checkpoint import CheckpointError
+    from rewdecomp.training.config import ConfigError
 
     try:
         return args.func(args)

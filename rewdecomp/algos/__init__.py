@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-from rewdecomp.algos.config import BaseConfig, ConfigError
 from rewdecomp.algos.off_policy import DDPG, HDPG, MHDDPG, OffPolicyAgent, OffPolicyConfig
 from rewdecomp.algos.on_policy import HDPPO, MHPPO, PPO, OnPolicyAgent, OnPolicyConfig
+from rewdecomp.training.config import BaseConfig, ConfigError
 
 ALGORITHMS = {cls.algo: cls for cls in (DDPG, MHDDPG, HDPG, PPO, MHPPO, HDPPO)}
 

@@ -19,7 +19,6 @@ import torch
 from torch import nn
 
 from rewdecomp.algos.buffer import ReplayBuffer
-from rewdecomp.algos.config import AgentConfig
 from rewdecomp.algos.noise import GaussianNoise, OUNoise
 from rewdecomp.algos.obs_norm import ObsNormalizer
 from rewdecomp.losses import hybrid_actor_loss, multihead_critic_loss, soft_update
@@ -27,6 +26,7 @@ from rewdecomp.networks import MultiHeadCritic, mlp
 from rewdecomp.returns import td_targets
 from rewdecomp.training.agent import Agent, NonFiniteLossError
 from rewdecomp.training.checkpoint import to_storable
+from rewdecomp.training.config import AgentConfig
 from rewdecomp.wrappers import INFO_KEY
 
 

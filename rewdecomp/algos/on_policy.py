@@ -20,7 +20,6 @@ import numpy as np
 import torch
 from torch import nn
 
-from rewdecomp.algos.config import AgentConfig, ConfigError
 from rewdecomp.algos.obs_norm import ObsNormalizer
 from rewdecomp.envs import step_reward_vectors
 from rewdecomp.losses import hybrid_advantage, multihead_critic_loss, ppo_clip_loss
@@ -28,6 +27,7 @@ from rewdecomp.networks import MultiHeadValue, mlp
 from rewdecomp.returns import gae
 from rewdecomp.training.agent import Agent, NonFiniteLossError, build_env
 from rewdecomp.training.checkpoint import to_storable
+from rewdecomp.training.config import AgentConfig, ConfigError
 
 
 @dataclasses.dataclass

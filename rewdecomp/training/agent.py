@@ -23,7 +23,6 @@ import numpy as np
 import torch
 
 import rewdecomp
-from rewdecomp.algos.config import BaseConfig, ConfigError
 from rewdecomp.envs import make as make_env
 from rewdecomp.training.checkpoint import (
     CheckpointError,
@@ -31,6 +30,7 @@ from rewdecomp.training.checkpoint import (
     save_checkpoint,
     write_text_atomic,
 )
+from rewdecomp.training.config import BaseConfig, ConfigError
 from rewdecomp.training.evaluation import EvalResult, run_episodes
 from rewdecomp.training.logger import Logger
 from rewdecomp.training.seeding import (

@@ -1,0 +1,302 @@
+"""A grid of training runs with named budgets, each run resumable and recorded in its own file.
+
+Every run lives in ``OUT/runs/ENV/ALGO/seedS/``: its checkpoint, TensorBoard events and
+``metrics.json`` (written by the agent) and ``result.json`` (written when the run ends, done or
+failed). Running the same grid again skips runs whose result says done, resumes runs that left
+a checkpoint, and retries failed ones.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import time
+import traceback
+from collections.abc import Callable, Iterable, Sequence
+from pathlib import Path
+from typing import Any
+
+ALGOS = ("ddpg", "mhddpg", "hdpg", "ppo", "hdppo")
+ENVS = {
+    "v5": ("Hopper-v5", "Walker2d-v5", "HalfCheetah-v5"),
+    "v4": ("Hopper-v4", "Walker2d-v4", "HalfCheetah-v4"),
+}
+OFF_POLICY = ("ddpg", "mhddpg", "hdpg")
+
+
+@dataclasses.dataclass(frozen=True)
+class Budget:
+    """How much each run gets: env steps and evaluation cadence per algorithm family."""
+
+    name: str
+    off_policy_steps: int
+    on_policy_steps: int
+    seeds: int
+    eval_every: int
+    eval_episodes: int
+    off_policy_overrides: tuple[str, ...] = ()
+    on_policy_overrides: tuple[str, ...] = ()
+    description: str = ""
+
+    def steps(self, algo: str) -> int:
+        return self.off_policy_steps if algo in OFF_POLICY else self.on_policy_steps
+
+    def overrides(self, algo: str) -> tuple[str, ...]:
+        base = (f"eval_every={self.eval_every}", f"eval_episodes={self.eval_episodes}")
+        extra = self.off_policy_overrides if algo in OFF_POLICY else self.on_policy_overrides
+        return base + extra
+
+
+BUDGETS = {
+    "paper": Budget(
+        "paper",
+        1_000_000,
+        1_000_000,
+        10,
+        5_000,
+        10,
+        description="the paper's protocol: 1M env steps, 10 seeds, 10 test episodes every "
+        "5,000 steps",
+    ),
+    "quick": Budget(
+        "quick",
+        60_000,
+        300_000,
+        3,
+        5_000,
+        5,
+        off_policy_overrides=("start_steps=10000", "checkpoint_every=20000"),
+        description="60k steps (DDPG family) / 300k (PPO family), 3 seeds: a few hours on 2 cores",
+    ),
+    "smoke": Budget(
+        "smoke",
+        1_500,
+        4_096,
+        1,
+        750,
+        2,
+        off_policy_overrides=(
+            "start_steps=500",
+            "batch_size=64",
+            "actor_hidden=[64,64]",
+            "critic_shared_hidden=[64,64]",
+            "buffer_size=10000",
+            "checkpoint_every=1000",
+        ),
+        on_policy_overrides=("steps_per_collect=1024", "repeats=2", "checkpoint_every=2048"),
+        description="a few minutes on 2 cores: a check that everything runs, not a result",
+    ),
+}
+
+
+@dataclasses.dataclass(frozen=True)
+class RunSpec:
+    """One training run of the grid."""
+
+    algo: str
+    env: str
+    seed: int
+    steps: int
+    overrides: tuple[str, ...] = ()
+
+    @property
+    def key(self) -> str:
+        return f"{self.env}/{self.algo}/seed{self.seed}"
+
+    def folder(self, out: str | os.PathLike[str]) -> Path:
+        return Path(out) / "runs" / self.env / self.algo / f"seed{self.seed}"
+
+
+def make_grid(
+    budget: Budget,
+    algos: Sequence[str] = ALGOS,
+    envs: Sequence[str] = ENVS["v5"],
+    seeds: Sequence[int] | None = None,
+) -> list[RunSpec]:
+    """All (algo, env, seed) runs of ``budget``; seeds default to 0 .. budget.seeds - 1."""
+    seeds = list(range(budget.seeds)) if seeds is None else list(seeds)
+    return [
+        RunSpec(algo, env, seed, budget.steps(algo), budget.overrides(algo))
+        for env in envs
+        for algo in algos
+        for seed in seeds
+    ]
+
+
+RESULT_NAME = "result.json"
+
+
+def read_result(folder: Path) -> dict[str, Any] | None:
+    path = folder / RESULT_NAME
+    if not path.is_file():
+        return None
+    try:
+        return json.loads(path.read_text())
+    except json.JSONDecodeError:
+        return None
+
+
+def is_done(spec: RunSpec, out: str | os.PathLike[str]) -> bool:
+    result = read_result(spec.folder(out))
+    return bool(
+        result and result.get("status") == "done" and result.get("num_steps", 0) >= spec.steps
+    )
+
+
+def run_one(spec: RunSpec, out: str, threads: int = 1) -> dict[str, Any]:
+    """Train one run (resuming its checkpoint if there is one) and return its result record.
+    Never raises: a failure is returned (and recorded) with its error and traceback."""
+    import torch
+
+    from rewdecomp.training.agent import CHECKPOINT_NAME, algorithm_class
+
+    torch.set_num_threads(threads)
+    folder = spec.folder(out)
+    folder.mkdir(parents=True, exist_ok=True)
+    started = time.time()
+    record: dict[str, Any] = {**dataclasses.asdict(spec), "key": spec.key}
+    try:
+        cls = algorithm_class(spec.algo)
+        ckpt = folder / CHECKPOINT_NAME
+        if ckpt.exists():
+            agent = cls.load(ckpt, logdir=folder)
+            record["resumed_from_step"] = agent.num_steps
+        else:
+            config = cls.Config().with_overrides(spec.overrides)
+            agent = cls(spec.env, config, seed=spec.seed, logdir=folder)
+        agent.learn(spec.steps, progress=False)
+        record.update(status="done", **agent.metrics())
+    except Exception as exc:
+        record.update(
+            status="failed", error=f"{type(exc).__name__}: {exc}", traceback=traceback.format_exc()
+        )
+    record["session_seconds"] = time.time() - started
+    write_result(folder, record)
+    return record
+
+
+def write_result(folder: Path, record: dict[str, Any]) -> None:
+    from rewdecomp.training.checkpoint import write_text_atomic
+
+    write_text_atomic(folder / RESULT_NAME, json.dumps(record, indent=2, default=str))
+
+
+class Progress:
+    """Runs done / running / failed and the estimated time left, on one terminal line."""
+
+    def __init__(self, total: int, skipped: int, workers: int, echo: Callable[[str], None]):
+        self.total, self.skipped, self.workers, self.echo = total, skipped, workers, echo
+        self.done = self.failed = 0
+        self.start = time.time()
+
+    def line(self) -> str:
+        finished = self.done + self.failed
+        todo = self.total - self.skipped
+        running = min(self.workers, todo - finished)
+        elapsed = time.time() - self.start
+        eta = "?"
+        if finished:
+            left = elapsed / finished * (todo - finished)
+            eta = f"{left / 60:.1f} min"
+        return (
+            f"runs: {self.skipped + self.done}/{self.total} done ({self.skipped} earlier), "
+            f"{running} running, {self.failed} failed, elapsed {elapsed / 60:.1f} min, left ~{eta}"
+        )
+
+    def finish(self, record: dict[str, Any]) -> None:
+        if record["status"] == "done":
+            self.done += 1
+            what = f"best {record['best_return']:.1f}, final {record['final_return']:.1f}"
+        else:
+            self.failed += 1
+            what = f"FAILED: {record['error'][:200]}"
+        self.echo(f"[{record['key']}] {what}\n  {self.line()}")
+
+
+def run_grid(
+    specs: Iterable[RunSpec],
+    out: str | os.PathLike[str],
+    workers: int | None = None,
+    ray_address: str | None = None,
+    echo: Callable[[str], None] = print,
+) -> list[dict[str, Any]]:
+    """Run every unfinished run of ``specs``: in local worker processes (one per core by
+    default), or as Ray tasks on the cluster at ``ray_address`` (``"local"`` starts one here).
+    Returns the records of the runs it ran."""
+    out = str(out)
+    specs = list(specs)
+    todo = [s for s in specs if not is_done(s, out)]
+    workers = workers or os.cpu_count() or 1
+    progress = Progress(len(specs), len(specs) - len(todo), workers, echo)
+    echo(progress.line())
+    if not todo:
+        return []
+    if ray_address is not None:
+        return _run_ray(todo, out, ray_address, workers, progress)
+    return _run_local(todo, out, workers, progress)
+
+
+def _run_local(todo: list[RunSpec], out: str, workers: int, progress: Progress) -> list[dict]:
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
+    records = []
+    with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn")) as pool:
+        futures = {pool.submit(run_one, spec, out): spec for spec in todo}
+        for future in as_completed(futures):
+            try:
+                record = future.result()
+            except Exception as exc:  # the worker process itself died
+                spec = futures[future]
+                record = {
+                    **dataclasses.asdict(spec),
+                    "key": spec.key,
+                    "status": "failed",
+                    "error": f"worker died: {type(exc).__name__}: {exc}",
+                }
+                write_result(spec.folder(out), record)
+            records.append(record)
+            progress.finish(record)
+    return records
+
+
+def _run_ray(
+    todo: list[RunSpec], out: str, address: str, workers: int, progress: Progress
+) -> list[dict]:
+    try:
+        import ray
+    except ModuleNotFoundError:
+        raise RuntimeError("--ray needs Ray: pip install 'rewdecomp[ray]'") from None
+    started_here = not ray.is_initialized()
+    if started_here:
+        if address == "local":
+            ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False)
+        else:
+            ray.init(address=address, log_to_driver=False)
+    remote = ray.remote(num_cpus=1, max_retries=0)(run_one)
+    pending = {remote.remote(spec, out): spec for spec in todo}
+    records = []
+    try:
+        while pending:
+            ready, _ = ray.wait(list(pending), num_returns=1)
+            ref = ready[0]
+            spec = pending.pop(ref)
+            try:
+                record = ray.get(ref)
+            except Exception as exc:  # the task's worker died
+                record = {
+                    **dataclasses.asdict(spec),
+                    "key": spec.key,
+                    "status": "failed",
+                    "error": f"ray task failed: {type(exc).__name__}: {exc}",
+                }
+            # The driver writes the record too, so results land here even if the run's own
+            # folder lives on another machine of the cluster.
+            write_result(spec.folder(out), record)
+            records.append(record)
+            progress.finish(record)
+    finally:
+        if started_here:
+            ray.shutdown()
+    return records

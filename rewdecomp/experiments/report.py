@@ -1,0 +1,318 @@
+"""Tables, robust statistics and plots from the runs of a grid."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import os
+from collections import defaultdict
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from rewdecomp.experiments.grid import ALGOS, RESULT_NAME
+
+#: The paper's MuJoCo table (gym v3 envs, mean +- std over 10 runs, best average test return
+#: within 1M steps), from ../shared/ANCHORS.md.
+PAPER = {
+    "ddpg": {
+        "Hopper": (3476.5, 98.0),
+        "Walker2d": (2398.5, 1169.7),
+        "HalfCheetah": (12422.9, 620.4),
+    },
+    "mhddpg": {
+        "Hopper": (3539.3, 23.9),
+        "Walker2d": (3162.0, 1263.8),
+        "HalfCheetah": (12748.9, 501.8),
+    },
+    "hdpg": {
+        "Hopper": (3600.4, 30.5),
+        "Walker2d": (3217.5, 1144.8),
+        "HalfCheetah": (12895.3, 528.1),
+    },
+    "ppo": {
+        "Hopper": (2609.3, 700.8),
+        "Walker2d": (3588.5, 756.6),
+        "HalfCheetah": (5783.9, 1244.0),
+    },
+    "hdppo": {
+        "Hopper": (3263.5, 367.8),
+        "Walker2d": (4688.0, 220.1),
+        "HalfCheetah": (6165.2, 150.4),
+    },
+}
+LABELS = {
+    "ddpg": "DDPG",
+    "mhddpg": "MHDDPG",
+    "hdpg": "HDPG",
+    "ppo": "PPO",
+    "hdppo": "HD-PPO",
+    "mhppo": "MH-PPO",
+}
+METRICS = {"best_return": "best average test return", "final_return": "final test return"}
+
+
+def iqm(x: np.ndarray) -> float:
+    """Interquartile mean: the mean of the middle 50% of the sorted scores (rliable's IQM;
+    with fewer than 4 scores, the fractional ends are weighted in)."""
+    x = np.sort(np.asarray(x, dtype=np.float64))
+    n = len(x)
+    if n == 0:
+        return float("nan")
+    # Weight each sorted score by its overlap with the quantile range [n/4, 3n/4].
+    lo, hi = n / 4, 3 * n / 4
+    edges = np.arange(n + 1)
+    w = np.clip(np.minimum(edges[1:], hi) - np.maximum(edges[:-1], lo), 0, None)
+    return float((w * x).sum() / w.sum())
+
+
+def iqm_ci(
+    x: np.ndarray, reps: int = 2000, level: float = 0.95, seed: int = 0
+) -> tuple[float, float, float]:
+    """(IQM, low, high): a percentile bootstrap confidence interval, resampling seeds."""
+    x = np.asarray(x, dtype=np.float64)
+    if len(x) == 0:
+        return (float("nan"),) * 3
+    rng = np.random.default_rng(seed)
+    samples = x[rng.integers(0, len(x), size=(reps, len(x)))]
+    stats = np.array([iqm(s) for s in samples])
+    a = (1 - level) / 2
+    return iqm(x), float(np.quantile(stats, a)), float(np.quantile(stats, 1 - a))
+
+
+def load_results(out: str | os.PathLike[str]) -> list[dict[str, Any]]:
+    """Every run's ``result.json`` under ``out/runs``."""
+    return [json.loads(p.read_text()) for p in sorted(Path(out).glob(f"runs/*/*/*/{RESULT_NAME}"))]
+
+
+def _family(env: str) -> str:
+    return env.split("-")[0]
+
+
+def _group(results: list[dict[str, Any]], metric: str) -> dict[tuple[str, str], np.ndarray]:
+    groups: dict[tuple[str, str], list[float]] = defaultdict(list)
+    for r in results:
+        if r.get("status") == "done" and r.get(metric) is not None:
+            groups[(r["algo"], r["env"])].append(float(r[metric]))
+    return {k: np.array(v) for k, v in groups.items()}
+
+
+def _order(results: list[dict[str, Any]]) -> tuple[list[str], list[str]]:
+    algos = [a for a in (*ALGOS, "mhppo") if any(r["algo"] == a for r in results)]
+    families = ["Hopper", "Walker2d", "HalfCheetah"]
+    envs = sorted(
+        dict.fromkeys(r["env"] for r in results),
+        key=lambda e: (families.index(_family(e)) if _family(e) in families else 9, e),
+    )
+    return algos, envs
+
+
+def markdown_table(results: list[dict[str, Any]], metric: str = "best_return") -> str:
+    """The paper's layout: one row per algorithm, one column per env; ours mean +- std (n seeds)
+    and the paper's figure beside it."""
+    algos, envs = _order(results)
+    groups = _group(results, metric)
+    head = "| method | " + " | ".join(f"{e} (ours) | {_family(e)} (paper, v3)" for e in envs) + " |"
+    rows = [head, "|---|" + "---|---|" * len(envs)]
+    for algo in algos:
+        cells = []
+        for env in envs:
+            x = groups.get((algo, env))
+            ours = f"{x.mean():.1f} ± {x.std():.1f} (n={len(x)})" if x is not None else "—"
+            paper = PAPER.get(algo, {}).get(_family(env))
+            cells += [ours, f"{paper[0]:.1f} ± {paper[1]:.1f}" if paper else "—"]
+        rows.append(f"| {LABELS.get(algo, algo)} | " + " | ".join(cells) + " |")
+    return "\n".join(rows)
+
+
+def latex_table(results: list[dict[str, Any]], metric: str = "best_return") -> str:
+    algos, envs = _order(results)
+    groups = _group(results, metric)
+    cols = "l" + "rr" * len(envs)
+    lines = [
+        f"\\begin{{tabular}}{{{cols}}}",
+        "\\toprule",
+        "Method & " + " & ".join(f"\\multicolumn{{2}}{{c}}{{{e}}}" for e in envs) + " \\\\",
+        " & " + " & ".join("ours & paper (v3)" for _ in envs) + " \\\\",
+        "\\midrule",
+    ]
+    for algo in algos:
+        cells = []
+        for env in envs:
+            x = groups.get((algo, env))
+            cells.append(f"{x.mean():.1f} $\\pm$ {x.std():.1f}" if x is not None else "--")
+            p = PAPER.get(algo, {}).get(_family(env))
+            cells.append(f"{p[0]:.1f} $\\pm$ {p[1]:.1f}" if p else "--")
+        lines.append(f"{LABELS.get(algo, algo)} & " + " & ".join(cells) + " \\\\")
+    lines += ["\\bottomrule", "\\end{tabular}"]
+    return "\n".join(lines)
+
+
+def iqm_table(results: list[dict[str, Any]], metric: str = "best_return") -> str:
+    algos, envs = _order(results)
+    groups = _group(results, metric)
+    rows = ["| method | " + " | ".join(envs) + " |", "|---|" + "---|" * len(envs)]
+    for algo in algos:
+        cells = []
+        for env in envs:
+            x = groups.get((algo, env))
+            if x is None:
+                cells.append("—")
+                continue
+            m, lo, hi = iqm_ci(x)
+            cells.append(f"{m:.1f} [{lo:.1f}, {hi:.1f}]")
+        rows.append(f"| {LABELS.get(algo, algo)} | " + " | ".join(cells) + " |")
+    return "\n".join(rows)
+
+
+def runs_csv(results: list[dict[str, Any]]) -> str:
+    fields = [
+        "algo",
+        "env",
+        "seed",
+        "status",
+        "num_steps",
+        "best_return",
+        "final_return",
+        "wall_time_s",
+        "error",
+    ]
+    buf = io.StringIO()
+    writer = csv.DictWriter(buf, fieldnames=fields, extrasaction="ignore")
+    writer.writeheader()
+    for r in results:
+        writer.writerow({k: r.get(k) for k in fields})
+    return buf.getvalue()
+
+
+def plot_learning_curves(results: list[dict[str, Any]], path: Path) -> Path:
+    """One panel per env, one line per algorithm: mean test return over seeds, shaded +- std."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    algos, envs = _order(results)
+    fig, axes = plt.subplots(1, len(envs), figsize=(5 * len(envs), 3.6), squeeze=False)
+    for ax, env in zip(axes[0], envs):
+        for algo in algos:
+            curves = [
+                r["evaluations"]
+                for r in results
+                if r["env"] == env and r["algo"] == algo and r.get("evaluations")
+            ]
+            if not curves:
+                continue
+            steps, mean, std = _stack(curves, lambda e: e["mean"])
+            ax.plot(steps, mean, label=LABELS.get(algo, algo))
+            ax.fill_between(steps, mean - std, mean + std, alpha=0.2)
+        ax.set_title(env)
+        ax.set_xlabel("env steps")
+        ax.set_ylabel("test return")
+        ax.grid(alpha=0.3)
+    axes[0][0].legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def plot_components(
+    results: list[dict[str, Any]], env: str, path: Path, algos: Sequence[str] = ("mhddpg", "hdpg")
+) -> Path | None:
+    """Per-component test returns of MHDDPG and HDPG side by side (the paper's training-curve
+    figure, middle and right panels), mean over seeds."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    present = [a for a in algos if any(r["algo"] == a and r["env"] == env for r in results)]
+    if not present:
+        return None
+    fig, axes = plt.subplots(1, len(present), figsize=(5 * len(present), 3.6), squeeze=False)
+    for ax, algo in zip(axes[0], present):
+        runs = [
+            r for r in results if r["algo"] == algo and r["env"] == env and r.get("evaluations")
+        ]
+        names = runs[0]["components"]
+        for k, name in enumerate(names):
+            steps, mean, std = _stack(
+                [r["evaluations"] for r in runs], lambda e, k=k: e["components"][k]
+            )
+            ax.plot(steps, mean, label=name)
+            ax.fill_between(steps, mean - std, mean + std, alpha=0.2)
+        ax.set_title(f"{LABELS.get(algo, algo)} on {env}: per-component test return")
+        ax.set_xlabel("env steps")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def _stack(curves: list[list[dict]], value) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    n = min(len(c) for c in curves)
+    steps = np.array([e["step"] for e in curves[0][:n]])
+    vals = np.array([[value(e) for e in c[:n]] for c in curves])
+    return steps, vals.mean(axis=0), vals.std(axis=0)
+
+
+def write_report(out: str | os.PathLike[str], title: str = "MuJoCo comparison") -> dict[str, Path]:
+    """Write tables (Markdown, LaTeX), the IQM table, CSV/JSON of every run and the plots into
+    ``out``; return the paths written."""
+    from rewdecomp.training.checkpoint import write_text_atomic
+
+    out = Path(out)
+    results = load_results(out)
+    paths: dict[str, Path] = {}
+    done = [r for r in results if r.get("status") == "done"]
+    failed = [r for r in results if r.get("status") != "done"]
+    versions = done[0].get("versions", {}) if done else {}
+    md = [f"# {title}", ""]
+    md.append(
+        f"{len(done)} runs done, {len(failed)} failed. Ours: Gymnasium "
+        f"{versions.get('gymnasium', '?')} envs as named in each column (MuJoCo "
+        f"{versions.get('mujoco', '?')}); the paper's: gym v3 envs (mujoco-py), 1M steps, "
+        "10 seeds. "
+        "Figures are whatever the runs produced; ± is one standard deviation over seeds."
+    )
+    budgets = sorted({(r["algo"], r["steps"]) for r in done})
+    if budgets:
+        md.append(
+            "Env steps per run: " + ", ".join(f"{LABELS.get(a, a)} {s:,}" for a, s in budgets) + "."
+        )
+    for metric, label in METRICS.items():
+        md += ["", f"## {label} (mean ± std over seeds)", "", markdown_table(results, metric)]
+        md += [
+            "",
+            f"### {label}: interquartile mean [95% bootstrap CI over seeds]",
+            "",
+            iqm_table(results, metric),
+        ]
+        tex = out / f"table_{metric}.tex"
+        write_text_atomic(tex, latex_table(results, metric) + "\n")
+        paths[f"latex_{metric}"] = tex
+    if failed:
+        md += ["", "## Failed runs", ""] + [f"- {r['key']}: {r.get('error', '?')}" for r in failed]
+    if done:
+        curves = plot_learning_curves(done, out / "learning_curves.png")
+        md += ["", "## Learning curves", "", f"![learning curves]({curves.name})"]
+        paths["learning_curves"] = curves
+        for env in dict.fromkeys(r["env"] for r in done):
+            p = plot_components(done, env, out / f"components_{env}.png")
+            if p is not None:
+                md += ["", f"![per-component curves {env}]({p.name})"]
+                paths[f"components_{env}"] = p
+    table = out / "table.md"
+    write_text_atomic(table, "\n".join(md) + "\n")
+    paths["markdown"] = table
+    write_text_atomic(out / "runs.csv", runs_csv(results))
+    slim = [{k: v for k, v in r.items() if k != "traceback"} for r in results]
+    write_text_atomic(out / "runs.json", json.dumps(slim, indent=2, default=str))
+    paths["csv"], paths["json"] = out / "runs.csv", out / "runs.json"
+    return paths
