@@ -3,10 +3,10 @@ PYTHON ?= $(shell command -v python3.11 || command -v python3)
 VENV   ?= .venv
 # The CPU build of torch 2.13.0; override for a CUDA machine, e.g. make TORCH="torch>=2.2" test
 TORCH  ?= torch==2.13.0
-EXTRAS ?= dev,mo
+EXTRAS ?= dev,mo,ray
 BIN     = $(VENV)/bin
 
-.PHONY: install demo test test-all lint format clean
+.PHONY: install table demo test test-all lint format clean
 
 $(BIN)/.installed: pyproject.toml Makefile
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -17,7 +17,10 @@ $(BIN)/.installed: pyproject.toml Makefile
 
 install: $(BIN)/.installed
 
-demo: install  ## the main job on a small default budget
+table: install  ## the main job: the MuJoCo comparison table on the smoke budget
+	$(BIN)/python examples/mujoco_table.py --budget smoke --out results/smoke $(ARGS)
+
+demo: install  ## the core alone: per-component returns and dynamic weights on Hopper-v5
 	$(BIN)/rewdecomp demo $(ARGS)
 
 test: install  ## the default (fast) test suite

@@ -1,0 +1,135 @@
+import csv
+import io
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from helpers import ROOT, kill_once_checkpointed
+
+from rewdecomp.experiments import BUDGETS, RunSpec, iqm, iqm_ci, make_grid, run_grid, write_report
+from rewdecomp.experiments.grid import read_result
+from rewdecomp.experiments.report import latex_table, markdown_table
+
+SMOKE = BUDGETS["smoke"]
+
+
+def test_iqm_on_hand_made_scores():
+    assert iqm([1, 2, 3, 4]) == pytest.approx(2.5)
+    assert iqm([1, 2, 3, 4, 5, 6, 7, 100]) == pytest.approx(4.5)  # the middle four
+    assert iqm([5.0]) == 5.0
+    assert iqm([0, 10, 20]) == pytest.approx(10.0)
+    m, lo, hi = iqm_ci(np.array([1.0, 2, 3, 4, 5, 6, 7, 8]), reps=500)
+    assert lo <= m <= hi
+    assert lo < hi
+    assert iqm_ci(np.array([3.0, 3.0, 3.0])) == (3.0, 3.0, 3.0)
+
+
+def test_grid_and_budgets():
+    specs = make_grid(BUDGETS["paper"], ["ddpg", "ppo"], ["Hopper-v4"])
+    assert len(specs) == 20
+    assert {s.steps for s in specs} == {1_000_000}
+    assert specs[0].folder("out").as_posix() == "out/runs/Hopper-v4/ddpg/seed0"
+    assert "eval_episodes=10" in specs[0].overrides
+
+
+@pytest.fixture(scope="module")
+def smoke_out(tmp_path_factory):
+    out = tmp_path_factory.mktemp("smoke")
+    specs = make_grid(SMOKE, envs=["Hopper-v5"])
+    specs.append(RunSpec("hdpg", "NoSuchEnv-v0", 0, 100))  # fails, must not stop the others
+    lines: list[str] = []
+    records = run_grid(specs, out, workers=2, echo=lines.append)
+    return out, specs, records, lines
+
+
+def test_smoke_grid_runs_locally_and_records_failures(smoke_out):
+    out, specs, records, lines = smoke_out
+    assert len(records) == 6
+    status = {r["key"]: r["status"] for r in records}
+    assert status.pop("NoSuchEnv-v0/hdpg/seed0") == "failed"
+    assert set(status.values()) == {"done"}
+    failed = read_result(specs[-1].folder(out))
+    assert "NoSuchEnv-v0" in failed["error"]
+    assert "traceback" in failed
+    done = read_result(specs[0].folder(out))
+    assert done["best_return"] is not None
+    assert done["versions"]["gymnasium"]
+    assert done["wall_time_s"] > 0
+    assert any("1 failed" in line for line in lines)
+
+
+def test_rerun_skips_finished_runs(smoke_out):
+    out, specs, _, _ = smoke_out
+    lines: list[str] = []
+    records = run_grid(specs[:-1], out, workers=2, echo=lines.append)
+    assert records == []
+    assert "5/5 done (5 earlier)" in lines[0]
+
+
+def test_report_files(smoke_out):
+    out, *_ = smoke_out
+    paths = write_report(out)
+    table = paths["markdown"].read_text()
+    assert "HD-PPO" in table and "3263.5 ± 367.8" in table  # the paper's figure beside ours
+    assert "interquartile mean" in table
+    assert "NoSuchEnv-v0/hdpg/seed0" in table  # failed runs are listed
+    assert "\\begin{tabular}" in paths["latex_best_return"].read_text()
+    rows = list(csv.DictReader(io.StringIO(paths["csv"].read_text())))
+    assert len(rows) == 6
+    assert {r["status"] for r in rows} == {"done", "failed"}
+    assert len(json.loads(paths["json"].read_text())) == 6
+    for key in ("learning_curves", "components_Hopper-v5"):
+        assert paths[key].stat().st_size > 10_000
+
+
+def test_interrupted_run_resumes_from_its_checkpoint(tmp_path):
+    spec = RunSpec("ddpg", "Hopper-v5", 3, 3_000, SMOKE.overrides("ddpg"))
+    code = (
+        "import sys; from rewdecomp.experiments import run_grid, RunSpec; "
+        f"run_grid([RunSpec(*{('ddpg', 'Hopper-v5', 3, 3_000)!r}, {spec.overrides!r})], "
+        f"{str(tmp_path)!r}, workers=1)"
+    )
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    at = kill_once_checkpointed(
+        [sys.executable, "-c", code], spec.folder(tmp_path) / "checkpoint.pt", 1_000, env
+    )
+    assert at < 3_000
+    assert read_result(spec.folder(tmp_path)) is None
+    subprocess.run([sys.executable, "-c", code], check=True, env=env, capture_output=True)
+    result = read_result(spec.folder(tmp_path))
+    assert result["status"] == "done"
+    assert result["resumed_from_step"] == at
+    assert result["num_steps"] == 3_000
+
+
+def test_tables_from_hand_made_results():
+    results = [
+        {
+            "algo": a,
+            "env": "Hopper-v5",
+            "seed": s,
+            "status": "done",
+            "best_return": v,
+            "final_return": v - 1,
+        }
+        for a, vals in {"ddpg": [10.0, 20.0], "hdpg": [30.0, 50.0]}.items()
+        for s, v in enumerate(vals)
+    ]
+    md = markdown_table(results)
+    assert "| DDPG | 15.0 ± 5.0 (n=2) | 3476.5 ± 98.0 |" in md
+    assert "| HDPG | 40.0 ± 10.0 (n=2) | 3600.4 ± 30.5 |" in md
+    assert "40.0 $\\pm$ 10.0" in latex_table(results)
+
+
+def test_smoke_grid_on_a_local_ray_instance(tmp_path):
+    pytest.importorskip("ray")
+    specs = make_grid(SMOKE, algos=["hdpg", "hdppo"], envs=["Hopper-v5"])
+    records = run_grid(specs, tmp_path, workers=2, ray_address="local", echo=lambda _: None)
+    assert sorted(r["status"] for r in records) == ["done", "done"]
+    for spec in specs:
+        result = read_result(spec.folder(tmp_path))
+        assert result["status"] == "done"
+        assert (spec.folder(tmp_path) / "metrics.json").exists()
