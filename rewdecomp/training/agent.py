@@ -41,7 +41,6 @@ from rewdecomp.training.seeding import (
     torch_rng_state,
 )
 from rewdecomp.weights import DynamicWeights, StaticWeights
-from rewdecomp.wrappers import RewardVector
 
 EnvSpec = str | Callable[[], gym.Env]
 CHECKPOINT_NAME = "checkpoint.pt"
@@ -471,4 +470,4 @@ def algorithm_class(name: str) -> type[Agent]:
         raise ConfigError(f"unknown algorithm {name!r}; known: {sorted(ALGORITHMS)}") from None
 
 
-__all__ = ["Agent", "CheckpointError", "NonFiniteLossError", "RewardVector", "build_env"]
+__all__ = ["Agent", "CheckpointError", "NonFiniteLossError", "build_env"]
