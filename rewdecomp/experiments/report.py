@@ -281,7 +281,10 @@ def write_report(out: str | os.PathLike[str], title: str = "MuJoCo comparison") 
         "10 seeds. "
         "Figures are whatever the runs produced; ± is one standard deviation over seeds."
     )
-    budgets = sorted({(r["algo"], r["steps"]) for r in done})
+    algos, _ = _order(done)
+    budgets = sorted(
+        {(r["algo"], r["steps"]) for r in done}, key=lambda b: (algos.index(b[0]), b[1])
+    )
     if budgets:
         md.append(
             "Env steps per run: " + ", ".join(f"{LABELS.get(a, a)} {s:,}" for a, s in budgets) + "."
