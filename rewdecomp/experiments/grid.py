@@ -155,7 +155,7 @@ def run_one(spec: RunSpec, out: str, threads: int = 1) -> dict[str, Any]:
     folder = spec.folder(out)
     folder.mkdir(parents=True, exist_ok=True)
     started = time.time()
-    record: dict[str, Any] = {**dataclasses.asdict(spec), "key": spec.key}
+    record = _record(spec)
     try:
         cls = algorithm_class(spec.algo)
         ckpt = folder / CHECKPOINT_NAME
@@ -174,6 +174,14 @@ def run_one(spec: RunSpec, out: str, threads: int = 1) -> dict[str, Any]:
     record["session_seconds"] = time.time() - started
     write_result(folder, record)
     return record
+
+
+def _record(spec: RunSpec) -> dict[str, Any]:
+    return {**dataclasses.asdict(spec), "key": spec.key}
+
+
+def _failed(spec: RunSpec, error: str) -> dict[str, Any]:
+    return {**_record(spec), "status": "failed", "error": error}
 
 
 def write_result(folder: Path, record: dict[str, Any]) -> None:
@@ -249,12 +257,7 @@ def _run_local(todo: list[RunSpec], out: str, workers: int, progress: Progress) 
                 record = future.result()
             except Exception as exc:  # the worker process itself died
                 spec = futures[future]
-                record = {
-                    **dataclasses.asdict(spec),
-                    "key": spec.key,
-                    "status": "failed",
-                    "error": f"worker died: {type(exc).__name__}: {exc}",
-                }
+                record = _failed(spec, f"worker died: {type(exc).__name__}: {exc}")
                 write_result(spec.folder(out), record)
             records.append(record)
             progress.finish(record)
@@ -285,12 +288,7 @@ def _run_ray(
             try:
                 record = ray.get(ref)
             except Exception as exc:  # the task's worker died
-                record = {
-                    **dataclasses.asdict(spec),
-                    "key": spec.key,
-                    "status": "failed",
-                    "error": f"ray task failed: {type(exc).__name__}: {exc}",
-                }
+                record = _failed(spec, f"ray task failed: {type(exc).__name__}: {exc}")
             # The driver writes the record too, so results land here even if the run's own
             # folder lives on another machine of the cluster.
             write_result(spec.folder(out), record)
