@@ -45,6 +45,23 @@ __all__ = [
 ]
 
 
+def _register_envs() -> None:
+    """Register ``rewdecomp/AidaWalk-v0`` with Gymnasium (skipped where gymnasium is absent)."""
+    try:
+        import gymnasium
+    except ImportError:
+        return
+    if "rewdecomp/AidaWalk-v0" not in gymnasium.registry:
+        gymnasium.register(
+            "rewdecomp/AidaWalk-v0",
+            entry_point="rewdecomp.envs.aida:AidaWalkEnv",
+            disable_env_checker=True,
+        )
+
+
+_register_envs()
+
+
 def __getattr__(name: str) -> Any:
     if name in _LAZY:
         value = getattr(importlib.import_module(_LAZY[name]), name)

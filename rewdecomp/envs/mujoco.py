@@ -126,7 +126,13 @@ def half_cheetah_v4(env: Any) -> Decomposition:
     return Decomposition(comps, name="HalfCheetah-v4")
 
 
+def aida(env: Any) -> Decomposition:
+    """rewdecomp/AidaWalk-v0: the paper's six components (rewdecomp.envs.aida)."""
+    return env.decomposition
+
+
 MUJOCO_DECOMPOSITIONS = {
+    "rewdecomp/AidaWalk-v0": aida,
     "Hopper-v5": functools.partial(hopper_walker_v5, family="Hopper"),
     "Walker2d-v5": functools.partial(hopper_walker_v5, family="Walker2d"),
     "HalfCheetah-v5": half_cheetah_v5,

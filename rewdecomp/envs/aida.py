@@ -1,0 +1,362 @@
+"""``rewdecomp/AidaWalk-v0``: the paper's 10-DoF AIDA biped rebuilt in MuJoCo (docs/aida.md).
+
+Each control step (25 Hz by default) takes 10 target joint angles in [-1, 1] (mapped to the joint
+ranges), plans a minimum-jerk trajectory to them from the planner's current position, velocity
+and acceleration, and lets the servos track it at every physics step (500 Hz). The reward is the
+sum of the paper's six components, reported in ``info["reward_gait"]`` ... ``info["reward_fall"]``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any, ClassVar
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+
+from rewdecomp.decomposition import Component, Decomposition
+from rewdecomp.envs import aida_model as am
+
+G = 9.81
+#: Paper, "Reward normalization": w1 (gait) = 1, w2 (step) = 1, w3 (torque) = 0.001, w4 = w5 = 1.
+WEIGHTS = {"gait": 1.0, "step": 1.0, "torque": 0.001, "height": 1.0, "orientation": 1.0}
+FALL_REWARD = -50.0
+H0 = 0.294  # pelvis height in the stand pose (the spec's, checked when the model settles)
+COMPONENTS = ("gait", "step", "torque", "height", "orientation", "fall")
+V_MAX = 0.5  # m/s, the spec's bound on walking speed for the step component's normalisation
+
+
+def min_jerk_coeffs(x0, v0, a0, xf, T):
+    """Minimum-jerk polynomial from (x0, v0, a0) to (xf, 0, 0) over T (Flash and Hogan 1985):
+    coefficients c0..c5, each shaped like x0."""
+    D = xf - x0
+    c3 = (20 * D - 12 * v0 * T - 3 * a0 * T**2) / (2 * T**3)
+    c4 = (-30 * D + 16 * v0 * T + 3 * a0 * T**2) / (2 * T**4)
+    c5 = (12 * D - 6 * v0 * T - a0 * T**2) / (2 * T**5)
+    return np.stack([x0, v0, a0 / 2, c3, c4, c5])
+
+
+def min_jerk_eval(c: np.ndarray, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Position, velocity, acceleration of the polynomial ``c`` at time t."""
+    x = c[0] + t * (c[1] + t * (c[2] + t * (c[3] + t * (c[4] + t * c[5]))))
+    v = c[1] + t * (2 * c[2] + t * (3 * c[3] + t * (4 * c[4] + t * 5 * c[5])))
+    a = 2 * c[2] + t * (6 * c[3] + t * (12 * c[4] + t * 20 * c[5]))
+    return x, v, a
+
+
+def quat_to_rpy(q: np.ndarray) -> np.ndarray:
+    """(w, x, y, z) -> roll, pitch, yaw."""
+    w, x, y, z = q
+    roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+    pitch = math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x))))
+    yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    return np.array([roll, pitch, yaw])
+
+
+def aida_decomposition() -> Decomposition:
+    """The six components from info, with the spec's physical normalisation bounds."""
+    bounds = {
+        "gait": (-WEIGHTS["gait"] * 0.15, WEIGHTS["gait"] * 0.15),
+        "step": (-WEIGHTS["step"] * V_MAX * 0.04, WEIGHTS["step"] * V_MAX * 0.04),
+        "torque": (-WEIGHTS["torque"] * 25.0, 0.0),
+        "height": (-WEIGHTS["height"] * H0, 0.0),
+        "orientation": (-WEIGHTS["orientation"] * math.pi / 2, 0.0),
+        "fall": (FALL_REWARD, 0.0),
+    }
+    return Decomposition(
+        [
+            Component(n, info_key=f"reward_{n}", low=bounds[n][0], high=bounds[n][1])
+            for n in COMPONENTS
+        ],
+        name="AidaWalk-v0",
+    )
+
+
+class AidaWalkEnv(gym.Env):
+    """The AIDA biped walking forward (+x). See the module docstring and docs/aida.md.
+
+    Args:
+        control_hz: policy rate (the physics runs at 500 Hz).
+        duration: seconds until truncation.
+        frame_stack: observations concatenated (3 gives the paper's 69-D state); the frames are
+            filled with the first observation at reset.
+        slope_deg, slope_start: a slope rising with x from ``slope_start`` (m).
+        obstacles: (x, height) of thin boxes across the path.
+        pushes: (time s, (fx, fy, fz) N, duration s) applied to the pelvis.
+        com_offset: the pelvis CoM is moved uniformly within +-com_offset (m) per axis at reset
+            (the paper's randomisation).
+        mass_scale, kp_scale, friction_range: optional ranges (low, high) for randomisation.
+    """
+
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["human", "rgb_array"], "render_fps": 25}
+
+    def __init__(
+        self,
+        control_hz: int = 25,
+        duration: float = 20.0,
+        frame_stack: int = 1,
+        slope_deg: float = 0.0,
+        slope_start: float = 0.3,
+        obstacles: Sequence[tuple[float, float]] = (),
+        pushes: Sequence[tuple[float, Sequence[float], float]] = (),
+        com_offset: float = 0.0,
+        mass_scale: tuple[float, float] | None = None,
+        kp_scale: tuple[float, float] | None = None,
+        friction_range: tuple[float, float] | None = None,
+        render_mode: str | None = None,
+        width: int = 480,
+        height: int = 360,
+    ) -> None:
+        self.substeps = round(1.0 / (control_hz * am.TIMESTEP))
+        self.dt = self.substeps * am.TIMESTEP
+        self.metadata = {**self.metadata, "render_fps": control_hz}
+        self.max_steps = round(duration / self.dt)
+        self.frame_stack = frame_stack
+        self.slope_deg, self.slope_start = float(slope_deg), float(slope_start)
+        self.pushes = [(float(t), np.asarray(f, np.float64), float(d)) for t, f, d in pushes]
+        self.com_offset = com_offset
+        self.mass_scale, self.kp_scale, self.friction_range = mass_scale, kp_scale, friction_range
+        self.model = mujoco.MjModel.from_xml_string(am.build_xml(slope_deg, slope_start, obstacles))
+        self.data = mujoco.MjData(self.model)
+        m = self.model
+        self.pelvis = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "pelvis")
+        m.body_sameframe[self.pelvis] = 0  # else body_ipos changes are ignored (spec pitfall)
+        self._nominal = {
+            "body_ipos": m.body_ipos.copy(),
+            "body_mass": m.body_mass.copy(),
+            "actuator_gainprm": m.actuator_gainprm.copy(),
+            "actuator_biasprm": m.actuator_biasprm.copy(),
+            "geom_friction": m.geom_friction.copy(),
+        }
+        self.qadr = np.array(
+            [m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, j)] for j in am.JOINTS]
+        )
+        self.vadr = np.array(
+            [m.jnt_dofadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, j)] for j in am.JOINTS]
+        )
+        ranges = np.array([am.joint_range(j) for j in am.JOINTS])
+        self.low, self.high = ranges[:, 0], ranges[:, 1]
+        self.stand = np.array(am.STAND_POSE * 2)
+        self.feet = [
+            mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f"{s}_foot_geom")
+            for s in ("left", "right")
+        ]
+        ground = ["floor", "slope"] + [f"obstacle{i}" for i in range(len(obstacles))]
+        self.ground = {
+            g for g in (mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, n) for n in ground) if g >= 0
+        }
+        self.foot_threshold = (
+            0.1 * m.body_subtreemass[self.pelvis] * G,
+            0.05 * m.body_subtreemass[self.pelvis] * G,
+        )
+        frame = 23
+        self.observation_space = gym.spaces.Box(-np.inf, np.inf, (frame * frame_stack,), np.float64)
+        self.action_space = gym.spaces.Box(-1.0, 1.0, (10,), np.float32)
+        self.decomposition = aida_decomposition()
+        self.render_mode = render_mode
+        self._renderer = None
+        self._render_size = (width, height)
+
+    # ------------------------------------------------------------------ helpers
+    def action_to_targets(self, action: np.ndarray) -> np.ndarray:
+        a = np.clip(np.asarray(action, np.float64), -1.0, 1.0)
+        return self.low + (a + 1.0) * 0.5 * (self.high - self.low)
+
+    def targets_to_action(self, targets: np.ndarray) -> np.ndarray:
+        """The action that commands ``targets`` (rad), e.g. the stand pose."""
+        return (2.0 * (np.asarray(targets) - self.low) / (self.high - self.low) - 1.0).astype(
+            np.float32
+        )
+
+    def terrain_height(self, x: float) -> float:
+        return am.terrain_height(x, self.slope_deg, self.slope_start)
+
+    def pelvis_height(self) -> float:
+        x, _, z = self.data.xpos[self.pelvis]
+        return float(z - self.terrain_height(float(x)))
+
+    def rpy(self) -> np.ndarray:
+        return quat_to_rpy(self.data.xquat[self.pelvis])
+
+    def _foot_forces(self) -> np.ndarray:
+        """Normal force of each foot on the ground (N)."""
+        out = np.zeros(2)
+        f6 = np.zeros(6)
+        for i in range(self.data.ncon):
+            c = self.data.contact[i]
+            for k, foot in enumerate(self.feet):
+                if (c.geom1 == foot and c.geom2 in self.ground) or (
+                    c.geom2 == foot and c.geom1 in self.ground
+                ):
+                    mujoco.mj_contactForce(self.model, self.data, i, f6)
+                    out[k] += abs(f6[0])
+        return out
+
+    def _non_foot_contact(self) -> bool:
+        for i in range(self.data.ncon):
+            c = self.data.contact[i]
+            g1, g2 = c.geom1, c.geom2
+            if (g1 in self.ground) != (g2 in self.ground):
+                other = g2 if g1 in self.ground else g1
+                if other not in self.feet:
+                    return True
+        return False
+
+    def fallen(self) -> bool:
+        """The spec's fall: pelvis below 0.6 h0 above the terrain, |roll| or |pitch| > 0.785,
+        or a non-foot geom touching the ground."""
+        roll, pitch, _ = self.rpy()
+        return (
+            self.pelvis_height() < 0.6 * H0
+            or abs(roll) > 0.785
+            or abs(pitch) > 0.785
+            or self._non_foot_contact()
+        )
+
+    def _frame(self) -> np.ndarray:
+        d = self.data
+        q = d.qpos[self.qadr]
+        q = np.round(q / am.ENCODER_RAD) * am.ENCODER_RAD
+        quat, gyro, acc = d.sensordata[0:4], d.sensordata[4:7], d.sensordata[7:10]
+        return np.concatenate([q, quat, gyro, acc, quat_to_rpy(quat)])
+
+    def _obs(self) -> np.ndarray:
+        return np.concatenate(list(self._frames))
+
+    # ------------------------------------------------------------------ randomisation
+    def _randomise(self) -> None:
+        m, nom, rng = self.model, self._nominal, self.np_random
+        m.body_ipos[:] = nom["body_ipos"]
+        m.body_mass[:] = nom["body_mass"]
+        m.actuator_gainprm[:] = nom["actuator_gainprm"]
+        m.actuator_biasprm[:] = nom["actuator_biasprm"]
+        m.geom_friction[:] = nom["geom_friction"]
+        if self.com_offset:
+            m.body_ipos[self.pelvis] = nom["body_ipos"][self.pelvis] + rng.uniform(
+                -self.com_offset, self.com_offset, 3
+            )
+        if self.mass_scale:
+            m.body_mass[1:] = nom["body_mass"][1:] * rng.uniform(*self.mass_scale, m.nbody - 1)
+        if self.kp_scale:
+            s = rng.uniform(*self.kp_scale, m.nu)
+            m.actuator_gainprm[:, 0] = nom["actuator_gainprm"][:, 0] * s
+            m.actuator_biasprm[:, 1] = nom["actuator_biasprm"][:, 1] * s
+        if self.friction_range:
+            m.geom_friction[:, 0] = rng.uniform(*self.friction_range)
+
+    # ------------------------------------------------------------------ gym API
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        self._randomise()
+        mujoco.mj_resetData(self.model, self.data)
+        d = self.data
+        d.qpos[2] = H0 + 0.004 + self.terrain_height(0.0)
+        d.qpos[self.qadr] = self.stand
+        d.ctrl[:] = self.stand
+        mujoco.mj_forward(self.model, self.data)
+        self._plan = min_jerk_coeffs(self.stand, np.zeros(10), np.zeros(10), self.stand, self.dt)
+        self._plan_state = (self.stand.copy(), np.zeros(10), np.zeros(10))
+        self.t = 0
+        self._contact = self._foot_forces() > self.foot_threshold[0]
+        self._phase_since = 0.0
+        self._lift_pos = [d.geom_xpos[f].copy() for f in self.feet]
+        self._gait_origin = d.xpos[self.pelvis, :2].copy()
+        self._frames = [self._frame()] * self.frame_stack
+        return self._obs(), self._info(np.zeros(6))
+
+    def step(self, action: np.ndarray):
+        d, m = self.data, self.model
+        targets = self.action_to_targets(action)
+        x0, v0, a0 = self._plan_state
+        self._plan = min_jerk_coeffs(x0, v0, a0, targets, self.dt)
+        before = d.xpos[self.pelvis, :2].copy()
+        torque = 0.0
+        for k in range(1, self.substeps + 1):
+            time_s = (self.t * self.substeps + k) * am.TIMESTEP
+            d.xfrc_applied[self.pelvis, :3] = self._push_force(time_s)
+            x, _, _ = min_jerk_eval(self._plan, k * am.TIMESTEP)
+            d.ctrl[:] = x
+            mujoco.mj_step(m, d)
+            torque += float(np.abs(d.actuator_force).sum())
+        self._plan_state = min_jerk_eval(self._plan, self.dt)
+        self.t += 1
+        torque /= self.substeps
+        moved = d.xpos[self.pelvis, :2] - before
+        fell = self.fallen()
+        gait = self._gait_event()
+        r = np.array(
+            [
+                WEIGHTS["gait"] * gait,
+                WEIGHTS["step"] * float(moved[0]),  # |d| cos(angle to the walking direction +x)
+                -WEIGHTS["torque"] * torque,
+                -WEIGHTS["height"] * abs(self.pelvis_height() - H0),
+                -WEIGHTS["orientation"] * float(np.abs(self.rpy()[:2]).sum()),
+                FALL_REWARD if fell else 0.0,
+            ]
+        )
+        self._frames = [*self._frames[1:], self._frame()]
+        truncated = self.t >= self.max_steps and not fell
+        if self.render_mode == "human":
+            self.render()
+        return self._obs(), float(r.sum()), fell, truncated, self._info(r)
+
+    def _push_force(self, time_s: float) -> np.ndarray:
+        f = np.zeros(3)
+        for start, force, duration in self.pushes:
+            if start <= time_s < start + duration:
+                f += force
+        return f
+
+    def _gait_event(self) -> float:
+        """The spec's gait detection, once per control step; returns d_gait cos(theta_gait) when a
+        gait (single -> double support, landing with the swing foot) occurs, else 0."""
+        d = self.data
+        forces = self._foot_forces()
+        on, off = self.foot_threshold
+        contact = np.where(self._contact, forces > off, forces > on)
+        was_single = self._contact.sum() == 1
+        self._phase_since += self.dt
+        reward = 0.0
+        for k in range(2):
+            if self._contact[k] and not contact[k]:
+                self._lift_pos[k] = d.geom_xpos[self.feet[k]].copy()
+        if was_single and contact.all():
+            swing = int(np.flatnonzero(~self._contact)[0])
+            landed = d.geom_xpos[self.feet[swing]]
+            if (
+                self._phase_since >= 0.08
+                and np.linalg.norm(landed[:2] - self._lift_pos[swing][:2]) >= 0.005
+            ):
+                disp = d.xpos[self.pelvis, :2] - self._gait_origin
+                reward = float(disp[0])  # |d_gait| cos(angle between it and +x)
+                self._gait_origin = d.xpos[self.pelvis, :2].copy()
+        if (contact != self._contact).any():
+            self._phase_since = 0.0
+        self._contact = contact
+        return reward
+
+    def _info(self, r: np.ndarray) -> dict[str, Any]:
+        info = {f"reward_{n}": float(v) for n, v in zip(COMPONENTS, r)}
+        info["x_position"] = float(self.data.xpos[self.pelvis, 0])
+        info["pelvis_height"] = self.pelvis_height()
+        info["contact"] = self._contact.copy()
+        return info
+
+    def render(self):
+        if self.render_mode is None:
+            return None
+        if self._renderer is None:
+            from gymnasium.envs.mujoco.mujoco_rendering import MujocoRenderer
+
+            w, h = self._render_size
+            self._renderer = MujocoRenderer(
+                self.model, self.data, width=w, height=h, camera_name="track"
+            )
+        return self._renderer.render(self.render_mode)
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None

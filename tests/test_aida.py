@@ -1,0 +1,170 @@
+import math
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import rewdecomp
+from rewdecomp.envs.aida import H0, AidaWalkEnv, min_jerk_coeffs, min_jerk_eval
+
+ENV_ID = "rewdecomp/AidaWalk-v0"
+
+
+def hold(env, targets, steps):
+    action = env.unwrapped.targets_to_action(targets)
+    for i in range(steps):
+        _, _, terminated, truncated, info = env.step(action)
+        if terminated or truncated:
+            return i, terminated, info
+    return steps, False, info
+
+
+def test_registered_and_check_env():
+    env = gym.make(ENV_ID)
+    check_env(env.unwrapped, skip_render_check=True)
+    assert env.observation_space.shape == (23,)
+    assert env.action_space.shape == (10,)
+    stacked = gym.make(ENV_ID, frame_stack=3)
+    obs, _ = stacked.reset(seed=0)
+    assert obs.shape == (69,)
+    np.testing.assert_array_equal(obs[:23], obs[46:])  # frames filled with the first at reset
+
+
+def test_decomposition_through_make_sums_to_reward():
+    env = rewdecomp.make(ENV_ID, wrapper_kwargs={"check_sum": "always"})
+    assert env.decomposition.names == ("gait", "step", "torque", "height", "orientation", "fall")
+    env.reset(seed=0)
+    for _ in range(20):
+        _, reward, *_, info = env.step(env.action_space.sample())
+        assert info["reward_vector"].sum() == pytest.approx(reward)
+
+
+def test_determinism_per_seed():
+    def run(seed):
+        env = gym.make(ENV_ID, com_offset=0.015)
+        env.reset(seed=seed)
+        env.action_space.seed(seed)
+        return np.array([env.step(env.action_space.sample())[0] for _ in range(30)])
+
+    np.testing.assert_array_equal(run(3), run(3))
+    assert not np.array_equal(run(3), run(4))
+
+
+def test_stand_pose_holds_10_s_on_flat_ground():
+    env = gym.make(ENV_ID, duration=10.0)
+    env.reset(seed=0)
+    steps, fell, info = hold(env, env.unwrapped.stand, 10_000)
+    assert not fell
+    assert steps == 249  # truncated at 10 s (250 control steps)
+    assert info["pelvis_height"] == pytest.approx(H0, abs=0.005)
+
+
+def test_stand_pose_holds_on_a_9_degree_slope_with_ankle_compensation():
+    env = gym.make(ENV_ID, slope_deg=9, slope_start=-0.5)
+    env.reset(seed=0)
+    targets = env.unwrapped.stand.copy()
+    targets[[3, 8]] -= math.radians(9)  # toes up by the slope angle
+    _, fell, _ = hold(env, targets, 250)
+    assert not fell
+
+
+@pytest.mark.parametrize("direction", [(1, 0, 0), (-1, 0, 0), (0, 1, 0), (0, -1, 0)])
+def test_push_topples_the_passive_standing_robot(direction):
+    env = gym.make(ENV_ID, pushes=[(1.0, 14.0 * np.array(direction), 0.2)])
+    env.reset(seed=0)
+    steps, fell, info = hold(env, env.unwrapped.stand, 250)
+    assert fell
+    assert steps < 100
+    assert info["reward_fall"] == -50.0
+
+
+def test_components_match_their_formulas():
+    env = AidaWalkEnv(control_hz=500)  # one physics step per control step
+    env.reset(seed=0)
+    before = env.data.xpos[env.pelvis, 0]
+    info = env.step(env.action_space.sample())[4]
+    roll, pitch, _ = env.rpy()
+    assert info["reward_height"] == pytest.approx(-abs(env.pelvis_height() - H0))
+    assert info["reward_orientation"] == pytest.approx(-(abs(roll) + abs(pitch)))
+    assert info["reward_torque"] == pytest.approx(-0.001 * np.abs(env.data.actuator_force).sum())
+    assert info["reward_step"] == pytest.approx(env.data.xpos[env.pelvis, 0] - before)
+    assert info["reward_fall"] == 0.0
+    # A hand-built tilted state: roll 0.2, pitch -0.1.
+    q = np.zeros(4)
+    mujoco.mju_euler2Quat(q, np.array([0.2, -0.1, 0.0]), "XYZ")  # extrinsic: roll, pitch, yaw
+    env.data.qpos[3:7] = q
+    mujoco.mj_forward(env.model, env.data)
+    np.testing.assert_allclose(env.rpy()[:2], [0.2, -0.1], atol=1e-9)
+
+
+def test_gait_reward_fires_once_per_single_to_double_transition(monkeypatch):
+    env = AidaWalkEnv()
+    env.reset(seed=0)
+    on = env.foot_threshold[0] * 2
+    script = []  # (left force, right force, pelvis x)
+    x = 0.0
+    for _ in range(2):  # four gaits: left swing, right swing, twice; 0.12 s of single support each
+        script += [(on, on, x)]
+        for _ in range(3):
+            x += 0.01
+            script += [(0.0, on, x)]
+        script += [(on, on, x)]
+        for _ in range(3):
+            x += 0.01
+            script += [(on, 0.0, x)]
+    script += [(on, on, x)]
+    script += [(0.0, on, x), (on, on, x)]  # too short a single support: no gait
+    rewards = []
+    for left, right, px in script:
+        env.data.qpos[0] = px
+        mujoco.mj_forward(env.model, env.data)
+        monkeypatch.setattr(env, "_foot_forces", lambda lr=(left, right): np.array(lr))
+        rewards.append(env._gait_event())
+    fired = [r for r in rewards if r != 0.0]
+    assert len(fired) == 4
+    np.testing.assert_allclose(fired, [0.03] * 4, atol=1e-9)  # pelvis x moved since the last gait
+    assert rewards[-1] == 0.0
+
+
+def test_raw_components_stay_within_their_bounds():
+    """Before a fall every bound but the step's is a hard limit (the fall test triggers at
+    |roll| or |pitch| > 0.785, so their sum stays below 1.57); the step's (0.5 m/s walking) is an
+    estimate that a falling robot exceeds. Values beyond a bound normalise to 0 or 1."""
+    env = rewdecomp.make(ENV_ID)
+    low, high = env.decomposition.low, env.decomposition.high
+    hard = np.array([n != "step" for n in env.decomposition.names])
+    norm = env.decomposition.normalizer()
+    env.reset(seed=1)
+    env.action_space.seed(1)
+    for _ in range(200):
+        _, _, terminated, truncated, info = env.step(env.action_space.sample())
+        vec = info["reward_vector"]
+        if not terminated:
+            assert np.all(vec[hard] >= low[hard] - 1e-9), vec
+            assert np.all(vec[hard] <= high[hard] + 1e-9), vec
+        x = norm(vec)
+        assert np.all((x >= 0) & (x <= 1))
+        if terminated or truncated:
+            env.reset()
+
+
+def test_com_randomisation_moves_the_simulated_com():
+    base = AidaWalkEnv()
+    base.reset(seed=2)
+    moved = AidaWalkEnv(com_offset=0.02)
+    moved.reset(seed=2)
+    offset = moved.data.xipos[moved.pelvis] - moved.data.xpos[moved.pelvis]
+    assert np.linalg.norm(offset) > 1e-3
+    assert np.linalg.norm(moved.data.subtree_com[0] - base.data.subtree_com[0]) > 1e-4
+    moved.reset(seed=3)
+    assert not np.allclose(moved.data.xipos[moved.pelvis] - moved.data.xpos[moved.pelvis], offset)
+
+
+def test_min_jerk_boundary_conditions():
+    c = min_jerk_coeffs(np.array([0.0]), np.array([0.5]), np.array([1.0]), np.array([0.2]), 0.04)
+    x0, v0, a0 = min_jerk_eval(c, 0.0)
+    xf, vf, af = min_jerk_eval(c, 0.04)
+    np.testing.assert_allclose([x0[0], v0[0], a0[0]], [0.0, 0.5, 1.0], atol=1e-9)
+    np.testing.assert_allclose([xf[0], vf[0], af[0]], [0.2, 0.0, 0.0], atol=1e-9)
