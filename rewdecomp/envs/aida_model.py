@@ -119,6 +119,7 @@ def build_xml(
   </default>
   <visual><global offwidth="640" offheight="480"/></visual>
   <asset>
+    <texture type="skybox" builtin="gradient" rgb1=".5 .7 .9" rgb2=".1 .1 .2" width="32" height="512"/>
     <texture name="grid" type="2d" builtin="checker" rgb1=".8 .8 .8" rgb2=".6 .6 .6" width="256" height="256"/>
     <material name="grid" texture="grid" texrepeat="8 8"/>
   </asset>
@@ -127,7 +128,7 @@ def build_xml(
     <geom name="floor" type="plane" size="20 2 0.1" material="grid"/>
     {terrain}
     <body name="pelvis" pos="{init_x} 0 {init_z}">
-      <camera name="track" mode="trackcom" pos="0.2 -0.9 0.15" xyaxes="1 0.2 0 0 0 1"/>
+      <camera name="track" mode="trackcom" pos="0.4 -0.8 0.1" xyaxes="0.894 0.447 0 -0.045 0.089 0.894"/>
       <freejoint name="root"/>
       <inertial pos="0 0 0" mass="1.6" diaginertia="3.9e-3 2.6e-3 4.0e-3"/>
       <geom name="pelvis_geom" type="box" size="0.05 0.07 0.05" rgba=".9 .9 .9 1"/>
