@@ -6,7 +6,9 @@ import rewdecomp
 from rewdecomp import INFO_KEY, DecompositionError
 from rewdecomp.envs import component_names, make_vec
 
-ALL_IDS = rewdecomp.bundled_env_ids()
+ALL_IDS = [
+    i for i in rewdecomp.bundled_env_ids() if not i.startswith("rewdecomp/")
+]  # AIDA: test_aida
 EXPECTED = {
     "Hopper-v5": ("forward", "ctrl", "healthy"),
     "Walker2d-v5": ("forward", "ctrl", "healthy"),
