@@ -1,0 +1,254 @@
+"""The paper's three AIDA challenges (push recovery, obstacles, slopes) for any controller.
+
+A controller is ``"zmp"`` (the ZMP walker), ``"stand"`` (holds the stand pose) or the path of a
+trained policy's checkpoint. Each (challenge, setting) is run over seeded trials in worker
+processes; success rates come with Wilson 95% confidence intervals.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import os
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+PUSH_FORCES = (6.0, 8.0, 10.0, 12.0, 14.0)
+PUSH_DIRECTIONS = {
+    "forward": (1, 0, 0),
+    "backward": (-1, 0, 0),
+    "left": (0, 1, 0),
+    "right": (0, -1, 0),
+}
+OBSTACLE_HEIGHTS_CM = (0.6, 0.8, 1.0, 1.2, 1.4)
+SLOPES_DEG = (3.0, 6.0, 9.0, 12.0, 15.0)
+ENV_ID = "rewdecomp/AidaWalk-v0"
+
+
+@dataclasses.dataclass(frozen=True)
+class Trial:
+    controller: str
+    challenge: str  # push | obstacle | slope
+    value: float  # force (N), obstacle height (cm) or slope (deg)
+    direction: str  # push direction, "" otherwise
+    seed: int
+
+
+def trials_for(controller: str, challenges: Sequence[str], n: int) -> list[Trial]:
+    """Every setting of the paper's challenges, ``n`` seeded trials each."""
+    out = []
+    for ch in challenges:
+        if ch == "push":
+            settings = [(f, d) for d in PUSH_DIRECTIONS for f in PUSH_FORCES]
+        elif ch == "obstacle":
+            settings = [(h, "") for h in OBSTACLE_HEIGHTS_CM]
+        elif ch == "slope":
+            settings = [(a, "") for a in SLOPES_DEG]
+        else:
+            raise ValueError(f"unknown challenge {ch!r}; known: push, obstacle, slope")
+        out += [Trial(controller, ch, v, d, s) for v, d in settings for s in range(n)]
+    return out
+
+
+def _env_kwargs(trial: Trial, rng: np.random.Generator) -> tuple[dict[str, Any], float | None]:
+    if trial.challenge == "push":
+        t_push = 3.0 + float(rng.uniform(0.0, 0.5))  # a random gait phase after 3 s of walking
+        force = trial.value * np.array(PUSH_DIRECTIONS[trial.direction], dtype=np.float64)
+        return {"pushes": [(t_push, force.tolist(), 0.2)], "duration": 8.0}, t_push
+    if trial.challenge == "obstacle":
+        xs, x = [], 0.3
+        while x < 2.0:
+            xs.append(x)
+            x += float(rng.uniform(0.2, 0.5))
+        return {"obstacles": [(p, trial.value / 100.0) for p in xs], "duration": 10.0}, None
+    return {"slope_deg": trial.value, "slope_start": 0.3, "duration": 10.0}, None
+
+
+class _Controller:
+    def __init__(self, spec: str) -> None:
+        self.spec = spec
+        self.agent = None
+        if spec not in ("zmp", "stand"):
+            from rewdecomp.training.agent import Agent
+
+            self.agent = Agent.load(spec)
+
+    def make_env(self, kwargs: dict[str, Any]):
+        from rewdecomp.training.agent import build_env
+
+        if self.agent is None:
+            return build_env(ENV_ID, kwargs, 1)
+        cfg = self.agent.config
+        return build_env(ENV_ID, {**cfg.env_kwargs, **kwargs}, cfg.frame_stack)
+
+    def reset(self, env) -> None:
+        if self.spec == "zmp":
+            from rewdecomp.control.zmp import ZMPWalker
+
+            self.walker = ZMPWalker()
+            self.walker.reset(env.unwrapped.dt)
+
+    def act(self, obs: np.ndarray, env) -> np.ndarray:
+        if self.spec == "zmp":
+            return self.walker.action(env)
+        if self.spec == "stand":
+            return env.unwrapped.targets_to_action(env.unwrapped.stand)
+        return self.agent.predict(obs)
+
+
+def run_trial(trial: Trial) -> dict[str, Any]:
+    """Run one trial; success as in AIDA_SPEC (push: no fall and walking resumes, i.e. the mean
+    forward speed over the last 2 s is at least half that of the 2 s before the push; obstacle
+    and slope: 10 s without a fall)."""
+    code = {"push": 1, "obstacle": 2, "slope": 3}[trial.challenge]
+    rng = np.random.default_rng([trial.seed, code, int(trial.value * 100)])
+    kwargs, t_push = _env_kwargs(trial, rng)
+    ctrl = _Controller(trial.controller)
+    env = ctrl.make_env(kwargs)
+    obs, _ = env.reset(seed=trial.seed)
+    ctrl.reset(env)
+    dt = env.unwrapped.dt
+    xs, fell, t = [], False, 0.0
+    while True:
+        obs, _, terminated, truncated, info = env.step(ctrl.act(obs, env))
+        t += dt
+        xs.append(info["x_position"])
+        if terminated:
+            fell = True
+            break
+        if truncated:
+            break
+    record = {**dataclasses.asdict(trial), "fell": fell, "time": t, "distance": xs[-1]}
+    success = not fell
+    if trial.challenge == "push" and success:
+        n2 = round(2.0 / dt)
+        k = round(t_push / dt)
+        before = (xs[k - 1] - xs[max(k - 1 - n2, 0)]) / 2.0
+        after = (xs[-1] - xs[-1 - n2]) / 2.0
+        record.update(speed_before=before, speed_after=after)
+        success = before <= 0.0 or after >= 0.5 * before
+    record["success"] = bool(success)
+    env.close()
+    return record
+
+
+def wilson_interval(successes: int, n: int, z: float = 1.96) -> tuple[float, float]:
+    """Wilson score interval of a success rate (95% for z = 1.96)."""
+    if n == 0:
+        return (float("nan"), float("nan"))
+    p = successes / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    return (max(0.0, centre - half), min(1.0, centre + half))
+
+
+def summarise(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    groups: dict[tuple, list[bool]] = {}
+    for r in records:
+        groups.setdefault((r["controller"], r["challenge"], r["direction"], r["value"]), []).append(
+            r["success"]
+        )
+    rows = []
+    for (c, ch, d, v), s in sorted(groups.items()):
+        lo, hi = wilson_interval(sum(s), len(s))
+        rows.append(
+            {
+                "controller": c,
+                "challenge": ch,
+                "direction": d,
+                "value": v,
+                "trials": len(s),
+                "success_rate": sum(s) / len(s),
+                "ci_low": lo,
+                "ci_high": hi,
+            }
+        )
+    return rows
+
+
+def run_challenges(
+    controllers: Sequence[str],
+    challenges: Sequence[str],
+    trials: int,
+    out: str | os.PathLike[str],
+    workers: int | None = None,
+    echo: Callable[[str], None] = print,
+) -> list[dict[str, Any]]:
+    """Run every trial in worker processes; write trials.json/.csv, summary.json/.md and plots."""
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
+
+    from rewdecomp.training.checkpoint import write_text_atomic
+
+    todo = [t for c in controllers for t in trials_for(c, challenges, trials)]
+    echo(f"{len(todo)} trials on {workers or os.cpu_count()} workers")
+    with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn")) as pool:
+        records = list(pool.map(run_trial, todo, chunksize=4))
+    out = Path(out)
+    rows = summarise(records)
+    write_text_atomic(out / "trials.json", json.dumps(records, indent=2))
+    write_text_atomic(out / "summary.json", json.dumps(rows, indent=2))
+    lines = [
+        "| controller | challenge | direction | setting | trials | success rate [95% CI] |",
+        "|---|---|---|---|---|---|",
+    ]
+    unit = {"push": "N", "obstacle": "cm", "slope": "deg"}
+    for r in rows:
+        lines.append(
+            f"| {r['controller']} | {r['challenge']} | {r['direction'] or '-'} | "
+            f"{r['value']:g} {unit[r['challenge']]} | {r['trials']} | "
+            f"{r['success_rate']:.2f} [{r['ci_low']:.2f}, {r['ci_high']:.2f}] |"
+        )
+    write_text_atomic(out / "summary.md", "\n".join(lines) + "\n")
+    plot_success(rows, out)
+    return records
+
+
+def plot_success(rows: list[dict[str, Any]], out: Path) -> list[Path]:
+    """The paper's figures: success rate against force per push direction, against obstacle
+    height, against slope angle; one line per controller, with the Wilson interval as a band."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    paths = []
+    panels = [("push", d) for d in PUSH_DIRECTIONS] + [("obstacle", ""), ("slope", "")]
+    xlabel = {"push": "push force (N)", "obstacle": "obstacle height (cm)", "slope": "slope (deg)"}
+    for challenge in ("push", "obstacle", "slope"):
+        subs = [p for p in panels if p[0] == challenge]
+        if not any(r["challenge"] == challenge for r in rows):
+            continue
+        fig, axes = plt.subplots(1, len(subs), figsize=(4 * len(subs), 3.2), squeeze=False)
+        for ax, (_, direction) in zip(axes[0], subs):
+            for c in dict.fromkeys(r["controller"] for r in rows):
+                sel = [
+                    r
+                    for r in rows
+                    if r["controller"] == c
+                    and r["challenge"] == challenge
+                    and r["direction"] == direction
+                ]
+                if not sel:
+                    continue
+                x = [r["value"] for r in sel]
+                ax.plot(x, [r["success_rate"] for r in sel], marker="o", label=Path(c).stem)
+                ax.fill_between(
+                    x, [r["ci_low"] for r in sel], [r["ci_high"] for r in sel], alpha=0.2
+                )
+            ax.set_ylim(-0.05, 1.05)
+            ax.set_xlabel(xlabel[challenge])
+            ax.set_title(f"{challenge} {direction}".strip())
+            ax.grid(alpha=0.3)
+        axes[0][0].set_ylabel("success rate")
+        axes[0][0].legend(fontsize=8)
+        fig.tight_layout()
+        path = out / f"success_{challenge}.png"
+        fig.savefig(path, dpi=120)
+        plt.close(fig)
+        paths.append(path)
+    return paths
