@@ -60,3 +60,33 @@ def kill_once_checkpointed(cmd: list[str], checkpoint: Path, min_steps: int, env
     proc.send_signal(signal.SIGKILL)
     proc.wait()
     return load_checkpoint(checkpoint)["counters"]["num_steps"]
+
+
+def train_cmd(
+    algo: str, logdir: Path, steps: int, seed: int, overrides: list[str], resume: bool = False
+) -> list[str]:
+    """``python -m rewdecomp.cli train`` on Hopper-v5 with one torch thread and no progress bar."""
+    import sys
+
+    cmd = [
+        sys.executable,
+        "-m",
+        "rewdecomp.cli",
+        "train",
+        "--algo",
+        algo,
+        "--env",
+        "Hopper-v5",
+        "--steps",
+        str(steps),
+        "--seed",
+        str(seed),
+        "--logdir",
+        str(logdir),
+        "--no-progress",
+        "--threads",
+        "1",
+        "--set",
+        *overrides,
+    ]
+    return [*cmd, "--resume"] if resume else cmd

@@ -1,12 +1,11 @@
 import json
 import os
 import subprocess
-import sys
 
 import numpy as np
 import pytest
 import torch
-from helpers import ROOT, kill_once_checkpointed, small_config
+from helpers import ROOT, kill_once_checkpointed, small_config, train_cmd
 
 from rewdecomp.algos import HDPG, MHDDPG
 from rewdecomp.training.agent import Agent, NonFiniteLossError
@@ -95,28 +94,7 @@ def _train_cmd(logdir, steps=2_400, resume=False):
         "log_every=100",
         "weight_period=3",
     ]
-    cmd = [
-        sys.executable,
-        "-m",
-        "rewdecomp.cli",
-        "train",
-        "--algo",
-        "hdpg",
-        "--env",
-        "Hopper-v5",
-        "--steps",
-        str(steps),
-        "--seed",
-        "5",
-        "--logdir",
-        str(logdir),
-        "--no-progress",
-        "--threads",
-        "1",
-        "--set",
-        *overrides,
-    ]
-    return [*cmd, "--resume"] if resume else cmd
+    return train_cmd("hdpg", logdir, steps, 5, overrides, resume)
 
 
 def test_sigkill_and_resume_equals_uninterrupted(tmp_path):

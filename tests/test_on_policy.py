@@ -3,13 +3,12 @@ import functools
 import json
 import os
 import subprocess
-import sys
 
 import gymnasium as gym
 import numpy as np
 import pytest
 import torch
-from helpers import ROOT, kill_once_checkpointed, pendulum_env
+from helpers import ROOT, kill_once_checkpointed, pendulum_env, train_cmd
 
 import rewdecomp
 from rewdecomp import Component, Decomposition
@@ -211,28 +210,7 @@ def _cmd(logdir, steps, resume=False):
         "critic_hidden=[32,32]",
         "weight_period=3",
     ]
-    cmd = [
-        sys.executable,
-        "-m",
-        "rewdecomp.cli",
-        "train",
-        "--algo",
-        "hdppo",
-        "--env",
-        "Hopper-v5",
-        "--steps",
-        str(steps),
-        "--seed",
-        "4",
-        "--logdir",
-        str(logdir),
-        "--no-progress",
-        "--threads",
-        "1",
-        "--set",
-        *overrides,
-    ]
-    return [*cmd, "--resume"] if resume else cmd
+    return train_cmd("hdppo", logdir, steps, 4, overrides, resume)
 
 
 def test_sigkill_and_resume_equals_uninterrupted(tmp_path):

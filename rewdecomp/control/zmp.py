@@ -123,6 +123,8 @@ class ZMPWalker:
         self.p = params or GaitParams()
         self.n_preview = round(self.p.preview_time / self.p.dt)
         self.gains = preview_gains(self.p.zc, self.p.dt, self.n_preview)
+        self.low = np.array([am.joint_range(j)[0] for j in am.JOINTS])
+        self.high = np.array([am.joint_range(j)[1] for j in am.JOINTS])
         self._plan()
 
     def _plan(self) -> None:
@@ -203,10 +205,7 @@ class ZMPWalker:
         for side, y in (("left", 0.04), ("right", -0.04)):
             foot = self._foot(side, self.t) - pelvis
             out.append(leg_ik(foot, np.array([0.0, y, -0.055])))
-        q = np.concatenate(out)
-        low = np.array([am.joint_range(j)[0] for j in am.JOINTS])
-        high = np.array([am.joint_range(j)[1] for j in am.JOINTS])
-        return np.clip(q, low, high)
+        return np.clip(np.concatenate(out), self.low, self.high)
 
     def action(self, env) -> np.ndarray:
         return env.unwrapped.targets_to_action(self.act())
