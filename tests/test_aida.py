@@ -168,3 +168,25 @@ def test_min_jerk_boundary_conditions():
     xf, vf, af = min_jerk_eval(c, 0.04)
     np.testing.assert_allclose([x0[0], v0[0], a0[0]], [0.0, 0.5, 1.0], atol=1e-9)
     np.testing.assert_allclose([xf[0], vf[0], af[0]], [0.2, 0.0, 0.0], atol=1e-9)
+
+
+def test_action_zero_is_the_stand_pose_and_the_mapping_round_trips():
+    env = AidaWalkEnv()
+    np.testing.assert_allclose(env.action_to_targets(np.zeros(10)), env.stand)
+    np.testing.assert_allclose(env.action_to_targets(-np.ones(10)), env.low)
+    np.testing.assert_allclose(env.action_to_targets(np.ones(10)), env.high)
+    rng = np.random.default_rng(0)
+    a = rng.uniform(-1, 1, 10)
+    np.testing.assert_allclose(env.targets_to_action(env.action_to_targets(a)), a, atol=1e-6)
+
+    scaled = AidaWalkEnv(action_scale=0.5)
+    np.testing.assert_allclose(scaled.action_to_targets(np.zeros(10)), scaled.stand)
+    t = scaled.action_to_targets(np.full(10, 0.4))
+    np.testing.assert_allclose(t, np.clip(scaled.stand + 0.2, scaled.low, scaled.high))
+    small = rng.uniform(-0.3, 0.3, 10)  # within every joint's range around the stand pose
+    np.testing.assert_allclose(
+        scaled.targets_to_action(scaled.action_to_targets(small)), small, atol=1e-6
+    )
+    assert (scaled.action_to_targets(np.ones(10)) <= scaled.high).all()
+    with pytest.raises(ValueError, match="action_scale"):
+        AidaWalkEnv(action_scale=0.0)

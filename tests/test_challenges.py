@@ -4,8 +4,11 @@ import pytest
 
 from rewdecomp.control.challenges import (
     Trial,
+    record_video,
     run_challenges,
     run_trial,
+    summarise,
+    summary_markdown,
     trials_for,
     wilson_interval,
 )
@@ -22,6 +25,7 @@ def test_wilson_interval():
 def test_trial_grid():
     trials = trials_for("zmp", ["push", "obstacle", "slope"], 2)
     assert len(trials) == (4 * 5 + 5 + 5) * 2
+    assert [t.challenge for t in trials_for("stand", ["flat"], 3)] == ["flat"] * 3
     with pytest.raises(ValueError, match="unknown challenge"):
         trials_for("zmp", ["stairs"], 1)
 
@@ -31,6 +35,34 @@ def test_push_topples_the_standing_robot_and_zmp_climbs_a_gentle_slope():
     record = run_trial(Trial("zmp", "slope", 3.0, "", 0))
     assert record["success"]
     assert record["distance"] > 0.9
+
+
+def test_flat_walk_records_the_distance_and_summary_averages_it():
+    zmp = run_trial(Trial("zmp", "flat", 0.0, "", 0))
+    stand = run_trial(Trial("stand", "flat", 0.0, "", 0))
+    assert zmp["success"] and zmp["distance"] > 1.0
+    assert stand["success"] and abs(stand["distance"]) < 0.05
+    rows = summarise([zmp, stand])
+    assert [r["controller"] for r in rows] == ["stand", "zmp"]
+    assert rows[1]["distance_mean"] == pytest.approx(zmp["distance"])
+    assert "| zmp | flat |" in summary_markdown(rows)
+
+
+def test_record_video_writes_a_gif(tmp_path, monkeypatch):
+    monkeypatch.setenv("MUJOCO_GL", "egl")
+    try:
+        record = record_video(Trial("stand", "flat", 0.0, "", 0), tmp_path / "s.gif", 64, 48)
+    except Exception as exc:  # no EGL on this machine
+        pytest.skip(f"offscreen rendering unavailable: {exc}")
+    from PIL import Image
+
+    with Image.open(record["video"]) as im:
+        assert im.size == (64, 48)
+        total_ms = 0
+        for i in range(im.n_frames):  # Pillow merges identical frames, adding their durations
+            im.seek(i)
+            total_ms += im.info["duration"]
+    assert total_ms == pytest.approx(251 * 40, rel=0.01)  # the first frame + one per 0.04 s
 
 
 def test_trials_are_deterministic():

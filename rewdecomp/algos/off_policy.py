@@ -74,6 +74,7 @@ class OffPolicyConfig(AgentConfig):
             "noise": "ou",
             "noise_sigma": 0.2,
             "frame_stack": 3,
+            "reward_scale": "normalized",
         },
     }
 

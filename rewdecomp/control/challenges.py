@@ -1,4 +1,5 @@
-"""The paper's three AIDA challenges (push recovery, obstacles, slopes) for any controller.
+"""The paper's three AIDA challenges (push recovery, obstacles, slopes) for any controller,
+and ``flat``: 10 s of walking on flat ground (success: no fall; the distance walked is recorded).
 
 A controller is ``"zmp"`` (the ZMP walker), ``"stand"`` (holds the stand pose) or the path of a
 trained policy's checkpoint. Each (challenge, setting) is run over seeded trials in worker
@@ -27,6 +28,10 @@ PUSH_DIRECTIONS = {
 OBSTACLE_HEIGHTS_CM = (0.6, 0.8, 1.0, 1.2, 1.4)
 SLOPES_DEG = (3.0, 6.0, 9.0, 12.0, 15.0)
 ENV_ID = "rewdecomp/AidaWalk-v0"
+CHALLENGES = ("push", "obstacle", "slope", "flat")
+#: what every trial's env has, whatever the controller was trained with: +-1 cm pelvis CoM offsets.
+TRIAL_ENV: dict[str, Any] = {"com_offset": 0.01}
+UNITS = {"push": "N", "obstacle": "cm", "slope": "deg", "flat": ""}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -48,8 +53,10 @@ def trials_for(controller: str, challenges: Sequence[str], n: int) -> list[Trial
             settings = [(h, "") for h in OBSTACLE_HEIGHTS_CM]
         elif ch == "slope":
             settings = [(a, "") for a in SLOPES_DEG]
+        elif ch == "flat":
+            settings = [(0.0, "")]
         else:
-            raise ValueError(f"unknown challenge {ch!r}; known: push, obstacle, slope")
+            raise ValueError(f"unknown challenge {ch!r}; known: {', '.join(CHALLENGES)}")
         out += [Trial(controller, ch, v, d, s) for v, d in settings for s in range(n)]
     return out
 
@@ -65,6 +72,8 @@ def _env_kwargs(trial: Trial, rng: np.random.Generator) -> tuple[dict[str, Any],
             xs.append(x)
             x += float(rng.uniform(0.2, 0.5))
         return {"obstacles": [(p, trial.value / 100.0) for p in xs], "duration": 10.0}, None
+    if trial.challenge == "flat":
+        return {"duration": 10.0}, None
     return {"slope_deg": trial.value, "slope_start": 0.3, "duration": 10.0}, None
 
 
@@ -81,9 +90,9 @@ class _Controller:
         from rewdecomp.training.agent import build_env
 
         if self.agent is None:
-            return build_env(ENV_ID, kwargs, 1)
+            return build_env(ENV_ID, {**TRIAL_ENV, **kwargs}, 1)
         cfg = self.agent.config
-        return build_env(ENV_ID, {**cfg.env_kwargs, **kwargs}, cfg.frame_stack)
+        return build_env(ENV_ID, {**cfg.env_kwargs, **TRIAL_ENV, **kwargs}, cfg.frame_stack)
 
     def reset(self, env) -> None:
         if self.spec == "zmp":
@@ -102,19 +111,47 @@ class _Controller:
 
 def run_trial(trial: Trial) -> dict[str, Any]:
     """Run one trial; success as in AIDA_SPEC (push: no fall and walking resumes, i.e. the mean
-    forward speed over the last 2 s is at least half that of the 2 s before the push; obstacle
-    and slope: 10 s without a fall)."""
-    code = {"push": 1, "obstacle": 2, "slope": 3}[trial.challenge]
+    forward speed over the last 2 s is at least half that of the 2 s before the push; obstacle,
+    slope and flat: 10 s without a fall)."""
+    return _rollout(trial)
+
+
+def record_video(
+    trial: Trial, path: str | os.PathLike[str], width: int = 480, height: int = 360
+) -> dict[str, Any]:
+    """Run ``trial`` with the tracking camera and write it to ``path`` (.gif or .mp4); the
+    trial's record, with ``video`` set to the path."""
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    from rewdecomp.training.video import write_video
+
+    frames: list[np.ndarray] = []
+    render = {"render_mode": "rgb_array", "width": width, "height": height}
+    record = _rollout(trial, render, frames.append)
+    fps = round(1.0 / record["dt"])
+    record["video"] = str(write_video(frames, path, fps=fps))
+    return record
+
+
+def _rollout(
+    trial: Trial,
+    extra_env: dict[str, Any] | None = None,
+    frame_hook: Callable[[np.ndarray], None] | None = None,
+) -> dict[str, Any]:
+    code = {"push": 1, "obstacle": 2, "slope": 3, "flat": 4}[trial.challenge]
     rng = np.random.default_rng([trial.seed, code, int(trial.value * 100)])
     kwargs, t_push = _env_kwargs(trial, rng)
     ctrl = _Controller(trial.controller)
-    env = ctrl.make_env(kwargs)
+    env = ctrl.make_env({**kwargs, **(extra_env or {})})
     obs, _ = env.reset(seed=trial.seed)
     ctrl.reset(env)
     dt = env.unwrapped.dt
     xs, fell, t = [], False, 0.0
+    if frame_hook is not None:
+        frame_hook(env.render())
     while True:
         obs, _, terminated, truncated, info = env.step(ctrl.act(obs, env))
+        if frame_hook is not None:
+            frame_hook(env.render())
         t += dt
         xs.append(info["x_position"])
         if terminated:
@@ -122,7 +159,7 @@ def run_trial(trial: Trial) -> dict[str, Any]:
             break
         if truncated:
             break
-    record = {**dataclasses.asdict(trial), "fell": fell, "time": t, "distance": xs[-1]}
+    record = {**dataclasses.asdict(trial), "fell": fell, "time": t, "distance": xs[-1], "dt": dt}
     success = not fell
     if trial.challenge == "push" and success:
         n2 = round(2.0 / dt)
@@ -147,13 +184,17 @@ def wilson_interval(successes: int, n: int, z: float = 1.96) -> tuple[float, flo
 
 
 def summarise(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
-    groups: dict[tuple, list[bool]] = {}
+    """One row per (controller, challenge, direction, setting): success rate, its Wilson 95%
+    interval, and the mean and standard deviation of the distance walked (m)."""
+    groups: dict[tuple, list[dict[str, Any]]] = {}
     for r in records:
         groups.setdefault((r["controller"], r["challenge"], r["direction"], r["value"]), []).append(
-            r["success"]
+            r
         )
     rows = []
-    for (c, ch, d, v), s in sorted(groups.items()):
+    for (c, ch, d, v), group in sorted(groups.items()):
+        s = [r["success"] for r in group]
+        dist = np.array([r["distance"] for r in group], dtype=np.float64)
         lo, hi = wilson_interval(sum(s), len(s))
         rows.append(
             {
@@ -165,6 +206,8 @@ def summarise(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
                 "success_rate": sum(s) / len(s),
                 "ci_low": lo,
                 "ci_high": hi,
+                "distance_mean": float(dist.mean()),
+                "distance_std": float(dist.std()),
             }
         )
     return rows
@@ -192,20 +235,26 @@ def run_challenges(
     rows = summarise(records)
     write_text_atomic(out / "trials.json", json.dumps(records, indent=2))
     write_text_atomic(out / "summary.json", json.dumps(rows, indent=2))
-    lines = [
-        "| controller | challenge | direction | setting | trials | success rate [95% CI] |",
-        "|---|---|---|---|---|---|",
-    ]
-    unit = {"push": "N", "obstacle": "cm", "slope": "deg"}
-    for r in rows:
-        lines.append(
-            f"| {r['controller']} | {r['challenge']} | {r['direction'] or '-'} | "
-            f"{r['value']:g} {unit[r['challenge']]} | {r['trials']} | "
-            f"{r['success_rate']:.2f} [{r['ci_low']:.2f}, {r['ci_high']:.2f}] |"
-        )
-    write_text_atomic(out / "summary.md", "\n".join(lines) + "\n")
+    write_text_atomic(out / "summary.md", summary_markdown(rows))
     plot_success(rows, out)
     return records
+
+
+def summary_markdown(rows: list[dict[str, Any]]) -> str:
+    lines = [
+        "| controller | challenge | direction | setting | trials | success rate [95% CI] "
+        "| distance (m) |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        setting = f"{r['value']:g} {UNITS[r['challenge']]}" if r["challenge"] != "flat" else "-"
+        lines.append(
+            f"| {r['controller']} | {r['challenge']} | {r['direction'] or '-'} | "
+            f"{setting} | {r['trials']} | "
+            f"{r['success_rate']:.2f} [{r['ci_low']:.2f}, {r['ci_high']:.2f}] | "
+            f"{r['distance_mean']:.2f} ± {r['distance_std']:.2f} |"
+        )
+    return "\n".join(lines) + "\n"
 
 
 def plot_success(rows: list[dict[str, Any]], out: Path) -> list[Path]:

@@ -1,9 +1,10 @@
 """``rewdecomp/AidaWalk-v0``: the paper's 10-DoF AIDA biped rebuilt in MuJoCo (docs/aida.md).
 
-Each control step (25 Hz by default) takes 10 target joint angles in [-1, 1] (mapped to the joint
-ranges), plans a minimum-jerk trajectory to them from the planner's current position, velocity
-and acceleration, and lets the servos track it at every physics step (500 Hz). The reward is the
-sum of the paper's six components, reported in ``info["reward_gait"]`` ... ``info["reward_fall"]``.
+Each control step (25 Hz by default) takes 10 target joint angles as actions in [-1, 1] (0 is
+the stand pose; see ``action_scale``), plans a minimum-jerk trajectory to them from the
+planner's current position, velocity and acceleration, and lets the servos track it at every
+physics step (500 Hz). The reward is the sum of the paper's six components, reported in
+``info["reward_gait"]`` ... ``info["reward_fall"]``.
 """
 
 from __future__ import annotations
@@ -88,6 +89,9 @@ class AidaWalkEnv(gym.Env):
         com_offset: the pelvis CoM is moved uniformly within +-com_offset (m) per axis at reset
             (the paper's randomisation).
         mass_scale, kp_scale, friction_range: optional ranges (low, high) for randomisation.
+        action_scale: None maps each action coordinate piecewise linearly onto the whole joint
+            range, -1 -> lower limit, 0 -> stand pose, 1 -> upper limit; a number r (rad) maps
+            it to stand + r * a, clipped to the range (a smaller, easier space to learn in).
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["human", "rgb_array"], "render_fps": 25}
@@ -105,6 +109,7 @@ class AidaWalkEnv(gym.Env):
         mass_scale: tuple[float, float] | None = None,
         kp_scale: tuple[float, float] | None = None,
         friction_range: tuple[float, float] | None = None,
+        action_scale: float | None = None,
         render_mode: str | None = None,
         width: int = 480,
         height: int = 360,
@@ -117,6 +122,11 @@ class AidaWalkEnv(gym.Env):
         self.slope_deg, self.slope_start = float(slope_deg), float(slope_start)
         self.pushes = [(float(t), np.asarray(f, np.float64), float(d)) for t, f, d in pushes]
         self.com_offset = com_offset
+        if action_scale is not None and not action_scale > 0:
+            raise ValueError(
+                f"action_scale must be a positive angle in radians, got {action_scale}"
+            )
+        self.action_scale = action_scale
         self.mass_scale, self.kp_scale, self.friction_range = mass_scale, kp_scale, friction_range
         self.model = mujoco.MjModel.from_xml_string(am.build_xml(slope_deg, slope_start, obstacles))
         self.data = mujoco.MjData(self.model)
@@ -161,14 +171,20 @@ class AidaWalkEnv(gym.Env):
 
     # ------------------------------------------------------------------ helpers
     def action_to_targets(self, action: np.ndarray) -> np.ndarray:
+        """Joint targets (rad) of an action in [-1, 1]^10 (see ``action_scale``)."""
         a = np.clip(np.asarray(action, np.float64), -1.0, 1.0)
-        return self.low + (a + 1.0) * 0.5 * (self.high - self.low)
+        if self.action_scale is not None:
+            return np.clip(self.stand + self.action_scale * a, self.low, self.high)
+        return self.stand + a * np.where(a < 0, self.stand - self.low, self.high - self.stand)
 
     def targets_to_action(self, targets: np.ndarray) -> np.ndarray:
-        """The action that commands ``targets`` (rad), e.g. the stand pose."""
-        return (2.0 * (np.asarray(targets) - self.low) / (self.high - self.low) - 1.0).astype(
-            np.float32
-        )
+        """The action that commands ``targets`` (rad), clipped to [-1, 1]; 0 is the stand pose."""
+        d = np.asarray(targets, np.float64) - self.stand
+        if self.action_scale is not None:
+            a = d / self.action_scale
+        else:
+            a = d / np.where(d < 0, self.stand - self.low, self.high - self.stand)
+        return np.clip(a, -1.0, 1.0).astype(np.float32)
 
     def terrain_height(self, x: float) -> float:
         return am.terrain_height(x, self.slope_deg, self.slope_start)

@@ -24,6 +24,7 @@ import torch
 
 import rewdecomp
 from rewdecomp.envs import make as make_env
+from rewdecomp.normalization import minmax_normalize
 from rewdecomp.training.checkpoint import (
     CheckpointError,
     load_checkpoint,
@@ -163,6 +164,15 @@ class Agent(abc.ABC):
         always watch the K components, also for logging."""
         cfg = self.config
         self.head_names = ("total",) if cfg.heads == "sum" else self.component_names
+        if cfg.reward_scale == "normalized":
+            norm = self.decomposition.normalizer()
+            if not norm.declared.all():
+                missing = [n for n, d in zip(self.component_names, norm.declared) if not d]
+                raise ConfigError(
+                    f"reward_scale='normalized' needs declared bounds (low, high) for every "
+                    f"component; {missing} of {self.env_id} have none"
+                )
+            self._reward_low, self._reward_high = norm.low.copy(), norm.high.copy()
         if cfg.weights == "dynamic":
             self.weight_scheduler: DynamicWeights | StaticWeights = DynamicWeights(
                 self.num_components,
@@ -182,7 +192,10 @@ class Agent(abc.ABC):
         return self.weight_scheduler.weights
 
     def _rewards_for_heads(self, vec: np.ndarray) -> np.ndarray:
-        """Component rewards (..., K) as the heads see them: (..., 1) summed, or unchanged."""
+        """Component rewards (..., K) as the heads see them: normalised if ``reward_scale`` says
+        so, then (..., 1) summed (one head) or left per component."""
+        if self.config.reward_scale == "normalized":
+            vec = minmax_normalize(vec, self._reward_low, self._reward_high)
         return vec.sum(axis=-1, keepdims=True) if self.config.heads == "sum" else vec
 
     # ----------------------------------------------------------------- actions

@@ -101,6 +101,9 @@ class AgentConfig(BaseConfig):
     """T: episodes between recomputations of the dynamic weights."""
     weight_sigma: Literal["std", "variance"] = "std"
     """Reading of sigma in m_k (see rewdecomp.weights.priority_weights)."""
+    reward_scale: Literal["raw", "normalized"] = "raw"
+    """What the heads learn from: the raw components, or each min-max normalised to [0, 1] with
+    the decomposition's declared bounds (the paper's AIDA setting; every component needs bounds)."""
     frame_stack: int = 1
     """Observations concatenated into the state (the paper's AIDA policy uses 3)."""
     eval_every: int = 5_000

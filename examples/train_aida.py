@@ -1,0 +1,142 @@
+"""Train DDPG, MHDDPG or HDPG to walk the AIDA biped, with the paper's AIDA settings.
+
+    python examples/train_aida.py --algo hdpg --steps 1000000 --out runs/aida-hdpg
+    python examples/train_aida.py --algo hdpg --steps 2000000 --out runs/aida-hdpg   # continues
+
+The paper's preset (``--preset aida``: actor 69-128-256-10, critic with 128-unit state and action
+branches and a 256-unit shared layer, lr 1e-5/1e-4, batch 64, OU noise, weights updated every
+T = 20 episodes, 3 stacked frames) on ``rewdecomp/AidaWalk-v0`` with pelvis centre-of-mass
+randomisation. Rerunning with the same ``--out`` resumes from its checkpoint (also after a kill).
+At the end it writes, under ``--out``: ``components.png`` (the six per-component training
+curves), ``walk.json`` (distance walked in 10 s over seeded episodes) and ``policy.pt`` (a small
+checkpoint without the replay buffer, for ``aida_benchmark.py`` and ``rewdecomp eval``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import sys
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from rewdecomp.algos.off_policy import OffPolicyConfig
+from rewdecomp.control.challenges import Trial, run_trial
+from rewdecomp.training.agent import CHECKPOINT_NAME, algorithm_class
+from rewdecomp.training.checkpoint import write_text_atomic
+from rewdecomp.training.config import ConfigError
+from rewdecomp.training.curves import plot_component_curves
+
+ENV_ID = "rewdecomp/AidaWalk-v0"
+
+
+def build_config(args: argparse.Namespace) -> OffPolicyConfig:
+    """The preset, the AIDA env settings, then ``--set`` overrides."""
+    env_kwargs = {"com_offset": args.com_offset, "duration": args.duration}
+    if args.action_scale > 0:
+        env_kwargs["action_scale"] = args.action_scale
+    config = OffPolicyConfig.preset(
+        args.preset,
+        env_kwargs=env_kwargs,
+        start_steps=args.start_steps,
+        eval_every=args.eval_every,
+        eval_episodes=args.eval_episodes,
+        checkpoint_every=args.checkpoint_every,
+    )
+    return config.with_overrides(args.set or [])
+
+
+def walk_report(policy: Path, episodes: int) -> dict:
+    """Seeded 10 s episodes on flat ground: falls and the distance walked."""
+    records = [run_trial(Trial(str(policy), "flat", 0.0, "", s)) for s in range(episodes)]
+    dist = np.array([r["distance"] for r in records])
+    return {
+        "episodes": episodes,
+        "falls": int(sum(r["fell"] for r in records)),
+        "distance_mean_m": float(dist.mean()),
+        "distance_std_m": float(dist.std()),
+        "distance_max_m": float(dist.max()),
+        "time_mean_s": float(np.mean([r["time"] for r in records])),
+        "trials": records,
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--algo", choices=["ddpg", "mhddpg", "hdpg"], default="hdpg")
+    parser.add_argument("--steps", type=int, default=20_000, help="total environment steps")
+    parser.add_argument("--out", default="runs/aida-hdpg", help="run folder (resumed if present)")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--preset", default="aida", help="aida (the paper's) or tianshou")
+    parser.add_argument("--com-offset", type=float, default=0.015, help="pelvis CoM +- (m)")
+    parser.add_argument(
+        "--action-scale",
+        type=float,
+        default=0.0,
+        help="rad around the stand pose per unit action; 0: the whole joint range",
+    )
+    parser.add_argument("--duration", type=float, default=10.0, help="episode length (s)")
+    parser.add_argument("--start-steps", type=int, default=10_000)
+    parser.add_argument("--eval-every", type=int, default=10_000)
+    parser.add_argument("--eval-episodes", type=int, default=5)
+    parser.add_argument("--checkpoint-every", type=int, default=25_000)
+    parser.add_argument("--walk-episodes", type=int, default=10, help="for walk.json; 0: skip")
+    parser.add_argument("--set", nargs="*", metavar="KEY=VALUE", help="config overrides")
+    parser.add_argument("--export", help="also copy the small policy checkpoint here")
+    parser.add_argument("--threads", type=int, default=1)
+    parser.add_argument("--no-progress", action="store_true")
+    args = parser.parse_args(argv)
+    torch.set_num_threads(args.threads)
+
+    try:
+        config = build_config(args)
+    except ConfigError as exc:
+        print(f"train_aida.py: error: {exc}", file=sys.stderr)
+        return 2
+    cls = algorithm_class(args.algo)
+    out = Path(args.out)
+    ckpt = out / CHECKPOINT_NAME
+    if ckpt.exists():
+        agent = cls.load(ckpt, logdir=out)
+        saved, wanted = agent.config.to_dict(), cls.Config().replace(**config.to_dict())
+        differs = {k: (saved[k], v) for k, v in wanted.to_dict().items() if saved[k] != v}
+        if differs or agent.algo != args.algo or agent.seed != args.seed:
+            print(
+                f"train_aida.py: error: {out} holds a {agent.algo} run (seed {agent.seed}) with "
+                f"other settings {differs}; use another --out",
+                file=sys.stderr,
+            )
+            return 2
+        print(f"resuming {out} at step {agent.num_steps:,}", file=sys.stderr)
+    else:
+        agent = cls(ENV_ID, config, seed=args.seed, logdir=out)
+    agent.learn(args.steps, progress=not args.no_progress)
+
+    policy = agent.save(out / "policy.pt", include_buffer=False)
+    curves = plot_component_curves(
+        out,
+        agent.component_names,
+        out / "components.png",
+        title=f"{args.algo.upper()} on AIDA, seed {args.seed}: per-component episode returns",
+    )
+    summary = {"algo": args.algo, "steps": agent.num_steps, "metrics": str(out / "metrics.json")}
+    if args.walk_episodes > 0:
+        walk = walk_report(policy, args.walk_episodes)
+        write_text_atomic(out / "walk.json", json.dumps(walk, indent=2))
+        summary.update({k: v for k, v in walk.items() if k != "trials"})
+    if args.export:
+        export = Path(args.export)
+        export.parent.mkdir(parents=True, exist_ok=True)
+        tmp = export.with_name(export.name + ".tmp")
+        shutil.copyfile(policy, tmp)
+        os.replace(tmp, export)
+    print(json.dumps({**summary, "policy": str(policy), "curves": str(curves)}, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

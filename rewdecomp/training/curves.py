@@ -1,0 +1,86 @@
+"""Training curves read back from a run's TensorBoard event files, and the per-component figure."""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+
+def read_scalars(logdir: str | os.PathLike[str], tags: Sequence[str]) -> dict[str, np.ndarray]:
+    """``tag -> array (n, 2)`` of (step, value) from the event files under ``logdir`` (all of a
+    resumed run's files; a step written twice keeps its last value). Missing tags are empty."""
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    acc = EventAccumulator(str(logdir), size_guidance={"scalars": 0})
+    acc.Reload()
+    have = set(acc.Tags().get("scalars", []))
+    out = {}
+    for tag in tags:
+        points = {e.step: e.value for e in acc.Scalars(tag)} if tag in have else {}
+        steps = sorted(points)
+        out[tag] = np.array([[s, points[s]] for s in steps], dtype=np.float64).reshape(-1, 2)
+    return out
+
+
+def moving_average(x: np.ndarray, window: int) -> np.ndarray:
+    """Trailing mean over up to ``window`` points (shape of ``x``)."""
+    if len(x) == 0:
+        return x
+    c = np.cumsum(np.insert(np.asarray(x, np.float64), 0, 0.0))
+    idx = np.arange(1, len(x) + 1)
+    lo = np.maximum(idx - window, 0)
+    return (c[idx] - c[lo]) / (idx - lo)
+
+
+def plot_component_curves(
+    logdir: str | os.PathLike[str],
+    names: Sequence[str],
+    path: str | os.PathLike[str],
+    title: str = "",
+    window: int = 100,
+) -> Path:
+    """One panel per reward component: each training episode's return of that component (faint),
+    its moving average over ``window`` episodes, and the deterministic test episodes' mean (dots);
+    a last panel with the episode length. Written as a PNG at ``path``."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    tags = [f"train/component_return/{n}" for n in names]
+    tags += [f"eval/component_return/{n}" for n in names]
+    tags += ["train/episode_length", "eval/episode_length"]
+    data = read_scalars(logdir, tags)
+    panels = [*names, "episode length"]
+    cols = 4 if len(panels) > 6 else 3
+    rows = -(-len(panels) // cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(4 * cols, 2.8 * rows), squeeze=False)
+    for ax, name in zip(axes.flat, panels):
+        key = "episode_length" if name == "episode length" else f"component_return/{name}"
+        train, test = data[f"train/{key}"], data[f"eval/{key}"]
+        if len(train):
+            ax.plot(train[:, 0], train[:, 1], color="tab:blue", alpha=0.15, lw=0.5)
+            ax.plot(
+                train[:, 0], moving_average(train[:, 1], window), color="tab:blue", label="train"
+            )
+        if len(test):
+            ax.plot(test[:, 0], test[:, 1], "o-", color="tab:orange", ms=3, label="test")
+        ax.set_title(name)
+        ax.set_xlabel("environment steps")
+        ax.grid(alpha=0.3)
+    for ax in list(axes.flat)[len(panels) :]:
+        ax.axis("off")
+    axes[0][0].legend(fontsize=8)
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".tmp.png")
+    fig.savefig(tmp, dpi=110)
+    plt.close(fig)
+    os.replace(tmp, path)
+    return path

@@ -1,0 +1,82 @@
+"""examples/train_aida.py end to end on a tiny budget, and reward_scale='normalized'."""
+
+import json
+
+import numpy as np
+import pytest
+from helpers import load_example, pendulum_env, small_config
+
+import rewdecomp
+from rewdecomp.algos import DDPG, HDPG
+from rewdecomp.training.checkpoint import load_checkpoint
+from rewdecomp.training.config import ConfigError
+from rewdecomp.training.curves import moving_average, read_scalars
+
+train_aida = load_example("train_aida")
+
+TINY = [
+    "--steps", "400", "--start-steps", "200", "--eval-every", "200", "--eval-episodes", "1",
+    "--checkpoint-every", "200", "--walk-episodes", "2", "--action-scale", "0.5",
+    "--duration", "2", "--no-progress",
+]  # fmt: skip
+
+
+def test_train_aida_trains_resumes_and_reports(tmp_path, capsys):
+    out = tmp_path / "run"
+    export = tmp_path / "checkpoints" / "aida.pt"
+    assert train_aida.main([*TINY, "--out", str(out), "--export", str(export)]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["steps"] == 400
+    policy = load_checkpoint(export)
+    assert policy["algo"] == "hdpg"
+    assert policy["config"]["reward_scale"] == "normalized"
+    assert policy["config"]["frame_stack"] == 3
+    assert policy["config"]["env_kwargs"]["action_scale"] == 0.5
+    assert policy["algo_state"]["buffer"] is None
+    assert export.stat().st_size < 3_000_000
+
+    walk = json.loads((out / "walk.json").read_text())
+    assert walk["episodes"] == 2 and len(walk["trials"]) == 2
+    assert walk["distance_mean_m"] == pytest.approx(
+        np.mean([t["distance"] for t in walk["trials"]])
+    )
+    assert (out / "components.png").stat().st_size > 10_000
+    names = ["gait", "step", "torque", "height", "orientation", "fall"]
+    curves = read_scalars(out, [f"train/component_return/{n}" for n in names])
+    assert all(len(c) >= 1 for c in curves.values())
+
+    assert train_aida.main([*TINY, "--out", str(out), "--steps", "600"]) == 0
+    captured = capsys.readouterr()
+    assert "resuming" in captured.err
+    assert json.loads(captured.out)["steps"] == 600
+
+    code = train_aida.main([*TINY, "--out", str(out), "--steps", "800", "--com-offset", "0.0"])
+    assert code == 2
+    assert "other settings" in capsys.readouterr().err
+    assert load_checkpoint(out / "checkpoint.pt")["counters"]["num_steps"] == 600
+
+
+def test_normalized_rewards_reach_the_heads_in_unit_range():
+    hd = HDPG(pendulum_env, small_config(reward_scale="normalized", start_steps=300), seed=0)
+    hd.learn(300, progress=False)
+    r = hd.buffer.rewards[: len(hd.buffer)].numpy()
+    assert r.shape[1] == 3 and r.min() >= 0.0 and r.max() <= 1.0
+    assert r.std(axis=0).min() > 0.0
+    dd = DDPG(pendulum_env, small_config(reward_scale="normalized", start_steps=300), seed=0)
+    dd.learn(300, progress=False)
+    summed = dd.buffer.rewards[: len(dd.buffer)].numpy()
+    np.testing.assert_allclose(summed[:, 0], r.sum(axis=1), rtol=1e-5)
+
+
+def test_normalized_rewards_need_declared_bounds():
+    cost = rewdecomp.Decomposition([rewdecomp.Component("cost", remainder=True)])
+
+    def env():
+        return rewdecomp.make("Pendulum-v1", decomposition=cost)
+
+    with pytest.raises(ConfigError, match="declared bounds"):
+        HDPG(env, small_config(reward_scale="normalized"))
+
+
+def test_moving_average():
+    np.testing.assert_allclose(moving_average(np.array([1.0, 3.0, 5.0, 7.0]), 2), [1, 2, 4, 6])
