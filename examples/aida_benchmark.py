@@ -1,17 +1,19 @@
 """The paper's AIDA challenges for the controllers given: success rates with 95% intervals,
 all trials as JSON, and plots like the paper's figures.
 
-    python examples/aida_benchmark.py --controllers zmp stand --challenges push obstacle slope \
-        --trials 100 --out results/aida
-    python examples/aida_benchmark.py --controllers zmp examples/checkpoints/hdpg.pt --trials 20
+    python examples/aida_benchmark.py --controllers zmp stand \
+        --challenges flat push obstacle slope --trials 100 --out results/aida
+    python examples/aida_benchmark.py --controllers zmp examples/checkpoints/aida_hdpg.pt
+    python examples/aida_benchmark.py --controllers zmp --challenges --video docs/images
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
-from rewdecomp.control.challenges import run_challenges
+from rewdecomp.control.challenges import CHALLENGES, Trial, record_video, run_challenges
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -24,17 +26,27 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument(
         "--challenges",
-        nargs="+",
-        default=["push", "obstacle", "slope"],
-        choices=["push", "obstacle", "slope"],
+        nargs="*",
+        default=["flat", "push", "obstacle", "slope"],
+        choices=list(CHALLENGES),
     )
     parser.add_argument("--trials", type=int, default=100, help="trials per setting")
     parser.add_argument("--out", default="results/aida")
     parser.add_argument("--workers", type=int, help="worker processes (default: one per core)")
+    parser.add_argument(
+        "--video",
+        metavar="DIR",
+        help="also render each controller's first flat-ground trial to DIR/<controller>.gif",
+    )
     args = parser.parse_args(argv)
-    run_challenges(args.controllers, args.challenges, args.trials, args.out, args.workers)
-    with open(f"{args.out}/summary.md") as f:
-        print(f.read())
+    if args.video:
+        for c in args.controllers:
+            path = Path(args.video) / f"{Path(c).stem}.gif"
+            r = record_video(Trial(c, "flat", 0.0, "", 0), path, 320, 240, every=2)
+            print(f"{path}: {r['distance']:.2f} m in {r['time']:.1f} s, fell: {r['fell']}")
+    if args.challenges:
+        run_challenges(args.controllers, args.challenges, args.trials, args.out, args.workers)
+        print((Path(args.out) / "summary.md").read_text())
     return 0
 
 

@@ -10,6 +10,10 @@ randomisation. Rerunning with the same ``--out`` resumes from its checkpoint (al
 At the end it writes, under ``--out``: ``components.png`` (the six per-component training
 curves), ``walk.json`` (distance walked in 10 s over seeded episodes) and ``policy.pt`` (a small
 checkpoint without the replay buffer, for ``aida_benchmark.py`` and ``rewdecomp eval``).
+
+``--demos N`` (beyond the paper) starts a fresh run from the ZMP walker instead of random actions:
+N steps of its (noisy) walking go into the replay buffer, the actor is behaviour-cloned on them
+and the critic pretrained on them before HDPG's own updates begin (``demos.json`` records it).
 """
 
 from __future__ import annotations
@@ -50,6 +54,37 @@ def build_config(args: argparse.Namespace) -> OffPolicyConfig:
     return config.with_overrides(args.set or [])
 
 
+def start_from_zmp(agent, args: argparse.Namespace, out: Path) -> None:
+    """ZMP demonstrations, behaviour cloning, critic pretraining; then a checkpoint."""
+    from rewdecomp.algos.demos import behaviour_clone, collect_demonstrations, pretrain_critic
+    from rewdecomp.control.zmp import ZMPWalker
+
+    walker = ZMPWalker()
+    demos = collect_demonstrations(
+        agent,
+        controller=walker.action,
+        steps=args.demos,
+        reset=lambda env: walker.reset(env.unwrapped.dt),
+        noise_sigma=args.demo_noise,
+        seed=agent.seed + 7_000_000,
+    )
+    bc = behaviour_clone(agent, demos["obs"], demos["actions"], epochs=args.bc_epochs)
+    critic = pretrain_critic(agent, args.critic_pretrain)
+    record = {k: v for k, v in demos.items() if k not in ("obs", "actions")}
+    record.update(
+        noise_sigma=args.demo_noise,
+        bc_epochs=args.bc_epochs,
+        bc_loss_first=bc[0] if bc else None,
+        bc_loss_last=bc[-1] if bc else None,
+        critic_pretrain_updates=args.critic_pretrain,
+        critic_loss_last=critic,
+    )
+    out.mkdir(parents=True, exist_ok=True)
+    write_text_atomic(out / "demos.json", json.dumps(record, indent=2))
+    agent.save(out / CHECKPOINT_NAME)
+    print(f"started from the ZMP walker: {json.dumps(record)}", file=sys.stderr)
+
+
 def walk_report(policy: Path, episodes: int) -> dict:
     """Seeded 10 s episodes on flat ground: falls and the distance walked."""
     records = [run_trial(Trial(str(policy), "flat", 0.0, "", s)) for s in range(episodes)]
@@ -85,6 +120,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--eval-episodes", type=int, default=5)
     parser.add_argument("--checkpoint-every", type=int, default=25_000)
     parser.add_argument("--walk-episodes", type=int, default=10, help="for walk.json; 0: skip")
+    parser.add_argument("--demos", type=int, default=0, help="ZMP demonstration steps (fresh run)")
+    parser.add_argument("--demo-noise", type=float, default=0.05, help="on the ZMP's actions")
+    parser.add_argument("--bc-epochs", type=int, default=20)
+    parser.add_argument("--critic-pretrain", type=int, default=20_000, help="critic updates")
     parser.add_argument("--set", nargs="*", metavar="KEY=VALUE", help="config overrides")
     parser.add_argument("--export", help="also copy the small policy checkpoint here")
     parser.add_argument("--threads", type=int, default=1)
@@ -114,6 +153,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"resuming {out} at step {agent.num_steps:,}", file=sys.stderr)
     else:
         agent = cls(ENV_ID, config, seed=args.seed, logdir=out)
+        if args.demos > 0:
+            start_from_zmp(agent, args, out)
     agent.learn(args.steps, progress=not args.no_progress)
 
     policy = agent.save(out / "policy.pt", include_buffer=False)

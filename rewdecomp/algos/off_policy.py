@@ -131,15 +131,7 @@ def update(
     Shapes: obs, next_obs (B, obs_dim); actions (B, act_dim); rewards (B, K); terminated (B,);
     weights (K,). Returns detached metrics: losses, per-head losses (K,), mean Q per head (K,).
     """
-    with torch.no_grad():
-        next_q = nets.critic_target(batch["next_obs"], nets.actor_target(batch["next_obs"]))
-        y = td_targets(batch["rewards"], next_q, batch["terminated"], gamma)
-    q = nets.critic(batch["obs"], batch["actions"])
-    critic_loss, per_head = multihead_critic_loss(q, y)
-    nets.critic_opt.zero_grad(set_to_none=True)
-    critic_loss.backward()
-    nets.critic_opt.step()
-
+    critic_loss, per_head, q = critic_step(nets, batch, gamma)
     actor_loss = hybrid_actor_loss(nets.critic(batch["obs"], nets.actor(batch["obs"])), weights)
     nets.actor_opt.zero_grad(set_to_none=True)
     actor_loss.backward(inputs=nets.actor_params)
@@ -153,6 +145,23 @@ def update(
         "critic_loss_per_head": per_head.detach(),
         "q_per_head": q.detach().mean(dim=0),
     }
+
+
+def critic_step(
+    nets: ActorCritic, batch: dict[str, torch.Tensor], gamma: float
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """Step 1 of :func:`update`: one optimiser step of the critic on
+    sum_k E[(y_k - Q_k(s, a))^2], y_k = r_k + gamma (1 - terminated) Q'_k(s', pi'(s')).
+    Returns the loss, the per-head losses (K,) and Q(s, a) (B, K), before the step."""
+    with torch.no_grad():
+        next_q = nets.critic_target(batch["next_obs"], nets.actor_target(batch["next_obs"]))
+        y = td_targets(batch["rewards"], next_q, batch["terminated"], gamma)
+    q = nets.critic(batch["obs"], batch["actions"])
+    critic_loss, per_head = multihead_critic_loss(q, y)
+    nets.critic_opt.zero_grad(set_to_none=True)
+    critic_loss.backward()
+    nets.critic_opt.step()
+    return critic_loss, per_head, q
 
 
 class OffPolicyAgent(Agent):

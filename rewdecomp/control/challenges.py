@@ -117,18 +117,22 @@ def run_trial(trial: Trial) -> dict[str, Any]:
 
 
 def record_video(
-    trial: Trial, path: str | os.PathLike[str], width: int = 480, height: int = 360
+    trial: Trial,
+    path: str | os.PathLike[str],
+    width: int = 480,
+    height: int = 360,
+    every: int = 1,
 ) -> dict[str, Any]:
-    """Run ``trial`` with the tracking camera and write it to ``path`` (.gif or .mp4); the
-    trial's record, with ``video`` set to the path."""
+    """Run ``trial`` with the tracking camera and write every ``every``-th control step's frame
+    to ``path`` (.gif or .mp4) in real time; the trial's record, with ``video`` set to the path."""
     os.environ.setdefault("MUJOCO_GL", "egl")
     from rewdecomp.training.video import write_video
 
     frames: list[np.ndarray] = []
     render = {"render_mode": "rgb_array", "width": width, "height": height}
     record = _rollout(trial, render, frames.append)
-    fps = round(1.0 / record["dt"])
-    record["video"] = str(write_video(frames, path, fps=fps))
+    fps = 1.0 / (record["dt"] * every)
+    record["video"] = str(write_video(frames[::every], path, fps=fps))
     return record
 
 

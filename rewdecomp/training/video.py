@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 
 
-def write_video(frames: list[np.ndarray], path: str | Path, fps: int) -> Path:
+def write_video(frames: list[np.ndarray], path: str | Path, fps: float) -> Path:
     """Write RGB frames (H, W, 3) to ``path``; the suffix (.gif or .mp4) picks the format."""
     path = Path(path)
     if not frames:
@@ -18,7 +18,7 @@ def write_video(frames: list[np.ndarray], path: str | Path, fps: int) -> Path:
 
         images = [Image.fromarray(np.asarray(f, dtype=np.uint8)) for f in frames]
         images[0].save(
-            path, save_all=True, append_images=images[1:], duration=int(1000 / fps), loop=0
+            path, save_all=True, append_images=images[1:], duration=round(1000 / fps), loop=0
         )
         return path
     if path.suffix.lower() == ".mp4":

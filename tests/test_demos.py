@@ -1,0 +1,36 @@
+import numpy as np
+import torch
+from helpers import pendulum_env, small_config
+
+from rewdecomp.algos import HDPG
+from rewdecomp.algos.demos import behaviour_clone, collect_demonstrations, pretrain_critic
+
+
+def test_demonstrations_fill_the_buffer_and_cloning_copies_the_controller():
+    agent = HDPG(pendulum_env, small_config(), seed=0)
+    resets = []
+
+    def controller(env):  # a fixed torque of +1 N m (half the range)
+        return np.array([1.0])
+
+    demos = collect_demonstrations(agent, controller, 450, reset=resets.append, seed=3)
+    assert len(agent.buffer) == 450 and agent.num_steps == 0
+    assert demos["episodes"] == 2 and len(resets) == 3  # Pendulum truncates at 200 steps
+    np.testing.assert_allclose(agent.buffer.actions[:450].numpy(), 0.5)
+    assert agent.buffer.rewards[:450].shape == (450, 3)
+
+    history = behaviour_clone(agent, demos["obs"], demos["actions"], epochs=30, lr=3e-3)
+    assert history[-1] < 0.1 * history[0]
+    out = agent.predict(demos["obs"][:50])
+    np.testing.assert_allclose(out, 1.0, atol=0.15)
+    for p, q in zip(agent.actor.parameters(), agent.actor_target.parameters()):
+        torch.testing.assert_close(p, q)
+
+    actor_before = [p.clone() for p in agent.actor.parameters()]
+    critic_before = [p.clone() for p in agent.critic.parameters()]
+    loss = pretrain_critic(agent, 50)
+    assert np.isfinite(loss)
+    assert all(torch.equal(a, b) for a, b in zip(actor_before, agent.actor.parameters()))
+    assert any(not torch.equal(a, b) for a, b in zip(critic_before, agent.critic.parameters()))
+    agent.learn(300, progress=False)  # training goes on from there
+    assert agent.num_steps == 300
