@@ -30,7 +30,7 @@ import torch
 
 from rewdecomp.algos.off_policy import OffPolicyConfig
 from rewdecomp.control.challenges import Trial, run_trial
-from rewdecomp.training.agent import CHECKPOINT_NAME, algorithm_class
+from rewdecomp.training.agent import CHECKPOINT_NAME, algorithm_class, resume_mismatch
 from rewdecomp.training.checkpoint import write_text_atomic
 from rewdecomp.training.config import ConfigError
 from rewdecomp.training.curves import plot_component_curves
@@ -41,6 +41,8 @@ ENV_ID = "rewdecomp/AidaWalk-v0"
 def build_config(args: argparse.Namespace) -> OffPolicyConfig:
     """The preset, the AIDA env settings, then ``--set`` overrides."""
     env_kwargs = {"com_offset": args.com_offset, "duration": args.duration}
+    if args.step_vmax is not None:
+        env_kwargs["step_vmax"] = args.step_vmax
     if args.action_scale > 0:
         env_kwargs["action_scale"] = args.action_scale
     config = OffPolicyConfig.preset(
@@ -114,6 +116,11 @@ def main(argv: list[str] | None = None) -> int:
         default=0.0,
         help="rad around the stand pose per unit action; 0: the whole joint range",
     )
+    parser.add_argument(
+        "--step-vmax",
+        type=float,
+        help="top speed (m/s) in the step component's bounds (default: the env's, 0.5)",
+    )
     parser.add_argument("--duration", type=float, default=10.0, help="episode length (s)")
     parser.add_argument("--start-steps", type=int, default=10_000)
     parser.add_argument("--eval-every", type=int, default=10_000)
@@ -141,14 +148,12 @@ def main(argv: list[str] | None = None) -> int:
     ckpt = out / CHECKPOINT_NAME
     if ckpt.exists():
         agent = cls.load(ckpt, logdir=out)
-        saved, wanted = agent.config.to_dict(), cls.Config().replace(**config.to_dict())
-        differs = {k: (saved[k], v) for k, v in wanted.to_dict().items() if saved[k] != v}
-        if differs or agent.algo != args.algo or agent.seed != args.seed:
-            print(
-                f"train_aida.py: error: {out} holds a {agent.algo} run (seed {agent.seed}) with "
-                f"other settings {differs}; use another --out",
-                file=sys.stderr,
-            )
+        mismatch = resume_mismatch(agent, config, ENV_ID, args.seed)
+        if agent.algo != args.algo:
+            mismatch = f"algorithm {agent.algo} vs {args.algo}"
+        if mismatch:
+            print(f"train_aida.py: error: {out} holds a run with other {mismatch}", file=sys.stderr)
+            print("use another --out", file=sys.stderr)
             return 2
         print(f"resuming {out} at step {agent.num_steps:,}", file=sys.stderr)
     else:

@@ -55,7 +55,7 @@ def build_config(args: argparse.Namespace):
 
 
 def _train(args: argparse.Namespace) -> int:
-    from rewdecomp.training.agent import CHECKPOINT_NAME, algorithm_class
+    from rewdecomp.training.agent import CHECKPOINT_NAME, algorithm_class, resume_mismatch
 
     _set_threads(args.threads)
     cls = algorithm_class(args.algo)
@@ -71,15 +71,9 @@ def _train(args: argparse.Namespace) -> int:
         return 2
     if args.resume and ckpt.exists():
         agent = cls.load(ckpt, logdir=logdir, device=args.device)
-        saved = agent.config.to_dict()
-        differs = {k: (saved[k], v) for k, v in config.to_dict().items() if saved[k] != v}
-        if differs or agent.env_id != args.env or agent.seed != args.seed:
-            print(
-                f"rewdecomp: error: --resume with other settings than the saved run: {differs}"
-                f"{'' if agent.env_id == args.env else f', env {agent.env_id} vs {args.env}'}"
-                f"{'' if agent.seed == args.seed else f', seed {agent.seed} vs {args.seed}'}",
-                file=sys.stderr,
-            )
+        mismatch = resume_mismatch(agent, config, args.env, args.seed)
+        if mismatch:
+            print(f"rewdecomp: error: --resume with other {mismatch}", file=sys.stderr)
             return 2
         print(f"resuming {logdir} at step {agent.num_steps:,}", file=sys.stderr)
     else:

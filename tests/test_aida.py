@@ -190,3 +190,12 @@ def test_action_zero_is_the_stand_pose_and_the_mapping_round_trips():
     assert (scaled.action_to_targets(np.ones(10)) <= scaled.high).all()
     with pytest.raises(ValueError, match="action_scale"):
         AidaWalkEnv(action_scale=0.0)
+
+
+def test_step_vmax_sets_the_step_bounds():
+    step = AidaWalkEnv().decomposition.components[1]
+    assert (step.name, step.low, step.high) == ("step", -0.02, 0.02)  # 0.5 m/s over 0.04 s
+    slow = AidaWalkEnv(step_vmax=0.2, control_hz=50).decomposition.components[1]
+    assert (slow.low, slow.high) == pytest.approx((-0.004, 0.004))  # 0.2 m/s over 0.02 s
+    with pytest.raises(ValueError, match="step_vmax"):
+        AidaWalkEnv(step_vmax=-1.0)

@@ -5,10 +5,10 @@ import subprocess
 import numpy as np
 import pytest
 import torch
-from helpers import ROOT, kill_once_checkpointed, small_config, train_cmd
+from helpers import ROOT, kill_once_checkpointed, pendulum_env, small_config, train_cmd
 
-from rewdecomp.algos import HDPG, MHDDPG
-from rewdecomp.training.agent import Agent, NonFiniteLossError
+from rewdecomp.algos import DDPG, HDPG, MHDDPG
+from rewdecomp.training.agent import Agent, NonFiniteLossError, resume_mismatch
 from rewdecomp.training.checkpoint import (
     CheckpointError,
     load_checkpoint,
@@ -148,3 +148,11 @@ def test_corrupt_checkpoint_on_resume_is_a_clear_cli_error(tmp_path):
     assert res.returncode == 2
     assert "truncated or corrupt" in res.stderr
     assert previous_path(ckpt).read_bytes() == prev_bytes
+
+
+@pytest.mark.parametrize("cls", [DDPG, MHDDPG, HDPG])
+def test_resume_mismatch_applies_the_algorithm_preset(cls):
+    agent = cls(pendulum_env, small_config(), seed=3)
+    assert resume_mismatch(agent, small_config(), agent.env_id, 3) == ""
+    why = resume_mismatch(agent, small_config(batch_size=64), "Hopper-v5", 4)
+    assert "batch_size" in why and "Hopper-v5" in why and "seed 3 vs 4" in why

@@ -56,11 +56,12 @@ def quat_to_rpy(q: np.ndarray) -> np.ndarray:
     return np.array([roll, pitch, yaw])
 
 
-def aida_decomposition() -> Decomposition:
-    """The six components from info, with the spec's physical normalisation bounds."""
+def aida_decomposition(v_max: float = V_MAX, dt: float = 0.04) -> Decomposition:
+    """The six components from info, with the spec's physical normalisation bounds (the step
+    component's is +-w2 v_max dt: the distance of a control step at the top walking speed)."""
     bounds = {
         "gait": (-WEIGHTS["gait"] * 0.15, WEIGHTS["gait"] * 0.15),
-        "step": (-WEIGHTS["step"] * V_MAX * 0.04, WEIGHTS["step"] * V_MAX * 0.04),
+        "step": (-WEIGHTS["step"] * v_max * dt, WEIGHTS["step"] * v_max * dt),
         "torque": (-WEIGHTS["torque"] * 25.0, 0.0),
         "height": (-WEIGHTS["height"] * H0, 0.0),
         "orientation": (-WEIGHTS["orientation"] * math.pi / 2, 0.0),
@@ -89,6 +90,8 @@ class AidaWalkEnv(gym.Env):
         com_offset: the pelvis CoM is moved uniformly within +-com_offset (m) per axis at reset
             (the paper's randomisation).
         mass_scale, kp_scale, friction_range: optional ranges (low, high) for randomisation.
+        step_vmax: the top walking speed (m/s) in the step component's normalisation bounds;
+            the spec's 0.5 is an estimate (a lower one makes walking count for more).
         action_scale: None maps each action coordinate piecewise linearly onto the whole joint
             range, -1 -> lower limit, 0 -> stand pose, 1 -> upper limit; a number r (rad) maps
             it to stand + r * a, clipped to the range (a smaller, easier space to learn in).
@@ -110,6 +113,7 @@ class AidaWalkEnv(gym.Env):
         kp_scale: tuple[float, float] | None = None,
         friction_range: tuple[float, float] | None = None,
         action_scale: float | None = None,
+        step_vmax: float = V_MAX,
         render_mode: str | None = None,
         width: int = 480,
         height: int = 360,
@@ -164,7 +168,9 @@ class AidaWalkEnv(gym.Env):
         frame = 23
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, (frame * frame_stack,), np.float64)
         self.action_space = gym.spaces.Box(-1.0, 1.0, (10,), np.float32)
-        self.decomposition = aida_decomposition()
+        if not step_vmax > 0:
+            raise ValueError(f"step_vmax must be a positive speed in m/s, got {step_vmax}")
+        self.decomposition = aida_decomposition(step_vmax, self.dt)
         self.render_mode = render_mode
         self._renderer = None
         self._render_size = (width, height)

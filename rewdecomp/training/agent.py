@@ -473,6 +473,22 @@ def _versions() -> dict[str, str]:
     }
 
 
+def resume_mismatch(agent: Agent, config: BaseConfig, env_id: str, seed: int) -> str:
+    """Why a saved run ``agent`` cannot continue with ``config``, ``env_id`` and ``seed`` (the
+    algorithm's preset fields applied to ``config`` first); "" when it can."""
+    saved = agent.config.to_dict()
+    wanted = config.replace(**agent.PRESET).to_dict()
+    parts = []
+    differs = {k: (saved[k], v) for k, v in wanted.items() if saved[k] != v}
+    if differs:
+        parts.append(f"settings (saved, asked) {differs}")
+    if agent.env_id != env_id:
+        parts.append(f"env {agent.env_id} vs {env_id}")
+    if agent.seed != seed:
+        parts.append(f"seed {agent.seed} vs {seed}")
+    return ", ".join(parts)
+
+
 def algorithm_class(name: str) -> type[Agent]:
     """The agent class registered under ``name`` (ddpg, mhddpg, hdpg, ...)."""
     from rewdecomp.algos import ALGORITHMS
