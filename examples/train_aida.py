@@ -13,7 +13,8 @@ checkpoint without the replay buffer, for ``aida_benchmark.py`` and ``rewdecomp 
 
 ``--demos N`` (beyond the paper) starts a fresh run from the ZMP walker instead of random actions:
 N steps of its (noisy) walking go into the replay buffer, the actor is behaviour-cloned on them
-and the critic pretrained on them before HDPG's own updates begin (``demos.json`` records it).
+and the critic pretrained on them before HDPG's own updates begin (``demos.json`` records it);
+``--set bc_weight=W`` keeps a behaviour-cloning term in the actor loss during training.
 """
 
 from __future__ import annotations
@@ -58,7 +59,12 @@ def build_config(args: argparse.Namespace) -> OffPolicyConfig:
 
 def start_from_zmp(agent, args: argparse.Namespace, out: Path) -> None:
     """ZMP demonstrations, behaviour cloning, critic pretraining; then a checkpoint."""
-    from rewdecomp.algos.demos import behaviour_clone, collect_demonstrations, pretrain_critic
+    from rewdecomp.algos.demos import (
+        behaviour_clone,
+        collect_demonstrations,
+        keep_demonstrations,
+        pretrain_critic,
+    )
     from rewdecomp.control.zmp import ZMPWalker
 
     walker = ZMPWalker()
@@ -70,6 +76,7 @@ def start_from_zmp(agent, args: argparse.Namespace, out: Path) -> None:
         noise_sigma=args.demo_noise,
         seed=agent.seed + 7_000_000,
     )
+    keep_demonstrations(agent, demos["obs"], demos["actions"])
     bc = behaviour_clone(agent, demos["obs"], demos["actions"], epochs=args.bc_epochs)
     critic = pretrain_critic(agent, args.critic_pretrain)
     record = {k: v for k, v in demos.items() if k not in ("obs", "actions")}

@@ -90,3 +90,21 @@ def ppo_clip_loss(
         clip_fraction = ((ratio - 1.0).abs() > clip).float().mean()
         approx_kl = ((ratio - 1.0) - log_ratio).mean()
     return -surrogate.mean(), clip_fraction, approx_kl
+
+
+def bc_regularised_actor_loss(
+    q: torch.Tensor,
+    weights: torch.Tensor,
+    demo_pred: torch.Tensor,
+    demo_actions: torch.Tensor,
+    bc_weight: float,
+) -> torch.Tensor:
+    """-E[sum_k m_k Q_k(s, pi(s))] / E|sum_k m_k Q_k| + bc_weight E[|pi(s_d) - a_d|^2].
+
+    The hybrid objective scaled to unit size (the scale detached, as in TD3+BC) plus a
+    behaviour-cloning term on demonstrated pairs. Shapes: q (B, K), weights (K,), demo_pred and
+    demo_actions (D, act_dim)."""
+    mixed = q @ weights
+    scale = mixed.abs().mean().detach().clamp_min(1e-6)
+    bc = (demo_pred - demo_actions).pow(2).sum(dim=-1).mean()
+    return -mixed.mean() / scale + bc_weight * bc

@@ -5,6 +5,8 @@ walker) in the agent's training env and stores its transitions, reward vectors i
 replay buffer; :func:`behaviour_clone` fits the actor to the demonstrated actions;
 :func:`pretrain_critic` trains the critic heads on the buffer with the actor fixed, so that the
 first actor updates follow a critic that already knows the demonstrations' returns.
+:func:`keep_demonstrations` keeps them for a behaviour-cloning term in the actor loss during
+training (config ``bc_weight``).
 """
 
 from __future__ import annotations
@@ -74,6 +76,19 @@ def collect_demonstrations(
         "falls": falls,
         "return_mean": float(np.mean(returns)) if returns else float("nan"),
         "length_mean": float(np.mean(lengths)) if lengths else float("nan"),
+    }
+
+
+def keep_demonstrations(agent: OffPolicyAgent, obs: np.ndarray, actions: np.ndarray) -> None:
+    """Keep (obs (N, obs_dim), actions (N, act_dim)) with the agent, saved in its checkpoints, for
+    the behaviour-cloning term of the actor loss (config ``bc_weight`` > 0)."""
+    if len(obs) != len(actions) or len(obs) == 0:
+        raise ValueError(
+            f"need as many observations as actions (> 0), got {len(obs)}, {len(actions)}"
+        )
+    agent.demos = {
+        "obs": torch.as_tensor(np.asarray(obs, np.float32)),
+        "actions": torch.as_tensor(np.asarray(actions, np.float32)),
     }
 
 

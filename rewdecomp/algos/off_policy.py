@@ -21,12 +21,17 @@ from torch import nn
 from rewdecomp.algos.buffer import ReplayBuffer
 from rewdecomp.algos.noise import GaussianNoise, OUNoise
 from rewdecomp.algos.obs_norm import ObsNormalizer
-from rewdecomp.losses import hybrid_actor_loss, multihead_critic_loss, soft_update
+from rewdecomp.losses import (
+    bc_regularised_actor_loss,
+    hybrid_actor_loss,
+    multihead_critic_loss,
+    soft_update,
+)
 from rewdecomp.networks import MultiHeadCritic, mlp
 from rewdecomp.returns import td_targets
 from rewdecomp.training.agent import Agent, NonFiniteLossError
 from rewdecomp.training.checkpoint import to_storable
-from rewdecomp.training.config import AgentConfig
+from rewdecomp.training.config import AgentConfig, ConfigError
 from rewdecomp.wrappers import INFO_KEY
 
 
@@ -51,6 +56,10 @@ class OffPolicyConfig(AgentConfig):
     start_steps: int = 25_000
     """Uniformly random actions (and no updates) for this many steps first."""
     updates_per_step: int = 1
+    bc_weight: float = 0.0
+    """> 0 (with demonstrations, rewdecomp.algos.demos): the actor loss becomes
+    -E[sum_k m_k Q_k] / E|sum_k m_k Q_k| + bc_weight E|pi(s_d) - a_d|^2 over demonstrated (s_d, a_d)
+    (TD3+BC's normalisation; beyond the paper). 0: the paper's actor loss."""
     noise: Literal["gaussian", "ou"] = "gaussian"
     noise_sigma: float = 0.1
     """Exploration noise scale, as a fraction of the action range's half-width."""
@@ -118,6 +127,8 @@ def update(
     weights: torch.Tensor,
     gamma: float,
     tau: float,
+    demo: tuple[torch.Tensor, torch.Tensor] | None = None,
+    bc_weight: float = 0.0,
 ) -> dict[str, torch.Tensor]:
     """One DDPG-family update on a batch (observations already normalised).
 
@@ -128,11 +139,20 @@ def update(
        (:func:`hybrid_actor_loss`); gradients reach only the actor's parameters.
     3. Soft target updates of both networks.
 
+    With ``demo`` = (obs (D, obs_dim), actions (D, act_dim)) and ``bc_weight`` > 0 the actor loss
+    is instead :func:`bc_regularised_actor_loss`.
+
     Shapes: obs, next_obs (B, obs_dim); actions (B, act_dim); rewards (B, K); terminated (B,);
     weights (K,). Returns detached metrics: losses, per-head losses (K,), mean Q per head (K,).
     """
     critic_loss, per_head, q = critic_step(nets, batch, gamma)
-    actor_loss = hybrid_actor_loss(nets.critic(batch["obs"], nets.actor(batch["obs"])), weights)
+    q_pi = nets.critic(batch["obs"], nets.actor(batch["obs"]))
+    if demo is not None and bc_weight > 0:
+        actor_loss = bc_regularised_actor_loss(
+            q_pi, weights, nets.actor(demo[0]), demo[1], bc_weight
+        )
+    else:
+        actor_loss = hybrid_actor_loss(q_pi, weights)
     nets.actor_opt.zero_grad(set_to_none=True)
     actor_loss.backward(inputs=nets.actor_params)
     nets.actor_opt.step()
@@ -233,7 +253,10 @@ class OffPolicyAgent(Agent):
             if cfg.obs_norm:
                 batch["obs"] = self.obs_norm(batch["obs"])
                 batch["next_obs"] = self.obs_norm(batch["next_obs"])
-            metrics = update(self.nets, batch, self._weights_t, cfg.gamma, cfg.tau)
+            demo = self._demo_batch() if cfg.bc_weight > 0 else None
+            metrics = update(
+                self.nets, batch, self._weights_t, cfg.gamma, cfg.tau, demo, cfg.bc_weight
+            )
             self.num_updates += 1
             losses = torch.stack([metrics["critic_loss"], metrics["actor_loss"]])
             if not bool(torch.isfinite(losses).all()):
@@ -307,8 +330,25 @@ class OffPolicyAgent(Agent):
             )
             log.per_component("q", self.head_names, m["q_per_head"].cpu(), step)
 
+    demos: dict[str, torch.Tensor] | None = None
+    """Demonstrated {"obs", "actions"} for ``bc_weight`` (see demos.keep_demonstrations)."""
+
+    def _demo_batch(self) -> tuple[torch.Tensor, torch.Tensor]:
+        if self.demos is None:
+            raise ConfigError(
+                "bc_weight > 0 needs demonstrations: call rewdecomp.algos.demos."
+                "keep_demonstrations(agent, obs, actions) before learn()"
+            )
+        n = len(self.demos["obs"])
+        idx = torch.randint(0, n, (self.config.batch_size,), generator=self.torch_gen)
+        obs, actions = self.demos["obs"][idx], self.demos["actions"][idx]
+        if self.device.type != "cpu":
+            obs, actions = obs.to(self.device), actions.to(self.device)
+        return self.obs_norm(obs), actions
+
     def _algo_state(self, include_buffer: bool) -> dict[str, Any]:
         return {
+            "demos": self.demos if include_buffer else None,
             "actor": self.actor.state_dict(),
             "critic": self.critic.state_dict(),
             "actor_target": self.actor_target.state_dict(),
@@ -333,6 +373,8 @@ class OffPolicyAgent(Agent):
         self.noise.load_state_dict(state["noise"])
         if state["buffer"] is not None:
             self.buffer.load_state_dict(state["buffer"])
+        if state.get("demos") is not None:
+            self.demos = dict(state["demos"])
         self._refresh_weights()
 
 
