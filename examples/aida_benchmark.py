@@ -13,7 +13,14 @@ import argparse
 import sys
 from pathlib import Path
 
-from rewdecomp.control.challenges import CHALLENGES, Trial, record_video, run_challenges
+from rewdecomp.control.challenges import (
+    CHALLENGES,
+    Trial,
+    merge_trials,
+    record_video,
+    run_challenges,
+    write_report,
+)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -38,7 +45,17 @@ def main(argv: list[str] | None = None) -> int:
         metavar="DIR",
         help="also render each controller's first flat-ground trial to DIR/<controller>.gif",
     )
+    parser.add_argument(
+        "--merge",
+        nargs="+",
+        metavar="DIR",
+        help="run nothing: combine the trials.json of earlier --out folders into one at --out",
+    )
     args = parser.parse_args(argv)
+    if args.merge:
+        write_report(merge_trials(args.merge), args.out)
+        print((Path(args.out) / "comparison.md").read_text())
+        return 0
     if args.video:
         for c in args.controllers:
             path = Path(args.video) / f"{Path(c).stem}.gif"

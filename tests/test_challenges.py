@@ -4,6 +4,7 @@ import pytest
 
 from rewdecomp.control.challenges import (
     Trial,
+    merge_trials,
     record_video,
     run_challenges,
     run_trial,
@@ -11,6 +12,7 @@ from rewdecomp.control.challenges import (
     summary_markdown,
     trials_for,
     wilson_interval,
+    write_report,
 )
 
 
@@ -43,8 +45,8 @@ def test_flat_walk_records_the_distance_and_summary_averages_it():
     assert zmp["success"] and zmp["distance"] > 1.0
     assert stand["success"] and abs(stand["distance"]) < 0.05
     rows = summarise([zmp, stand])
-    assert [r["controller"] for r in rows] == ["stand", "zmp"]
-    assert rows[1]["distance_mean"] == pytest.approx(zmp["distance"])
+    assert [r["controller"] for r in rows] == ["zmp", "stand"]
+    assert rows[0]["distance_mean"] == pytest.approx(zmp["distance"])
     assert "| zmp | flat |" in summary_markdown(rows)
 
 
@@ -77,3 +79,22 @@ def test_run_challenges_writes_tables_and_plots(tmp_path):
     assert {r["value"] for r in rows} == {3.0, 6.0, 9.0, 12.0, 15.0}
     assert "success rate" in (tmp_path / "summary.md").read_text()
     assert (tmp_path / "success_slope.png").stat().st_size > 5_000
+    assert (tmp_path / "trials.csv").read_text().splitlines()[0].startswith("controller,")
+
+
+def test_merged_report_compares_controllers_side_by_side(tmp_path):
+    for c in ("zmp", "stand"):
+        records = [run_trial(Trial(c, "slope", 3.0, "", s)) for s in range(2)]
+        records.append(run_trial(Trial(c, "flat", 0.0, "", 0)))
+        write_report(records, tmp_path / c)
+    merged = merge_trials([tmp_path / "zmp", tmp_path / "stand"])
+    assert len(merged) == 6
+    rows = write_report(merged, tmp_path / "both")
+    assert len(rows) == 4
+    table = (tmp_path / "both" / "comparison.md").read_text().splitlines()
+    assert table[0] == "| challenge | setting | zmp | stand |"
+    assert table[2].startswith("| slope | 3 deg | 1.00 [")
+    assert table[3].startswith("| flat | - |") and " m |" in table[3]
+    assert len((tmp_path / "both" / "trials.csv").read_text().splitlines()) == 7
+    with pytest.raises(FileNotFoundError, match=r"trials\.json not found"):
+        merge_trials([tmp_path / "missing"])

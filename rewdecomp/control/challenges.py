@@ -188,15 +188,17 @@ def wilson_interval(successes: int, n: int, z: float = 1.96) -> tuple[float, flo
 
 
 def summarise(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
-    """One row per (controller, challenge, direction, setting): success rate, its Wilson 95%
-    interval, and the mean and standard deviation of the distance walked (m)."""
+    """One row per (controller, challenge, direction, setting), controllers in the order they
+    first appear: success rate, its Wilson 95% interval, and the mean and standard deviation of
+    the distance walked (m)."""
     groups: dict[tuple, list[dict[str, Any]]] = {}
     for r in records:
         groups.setdefault((r["controller"], r["challenge"], r["direction"], r["value"]), []).append(
             r
         )
+    order = {c: i for i, c in enumerate(dict.fromkeys(r["controller"] for r in records))}
     rows = []
-    for (c, ch, d, v), group in sorted(groups.items()):
+    for (c, ch, d, v), group in sorted(groups.items(), key=lambda kv: (order[kv[0][0]], kv[0])):
         s = [r["success"] for r in group]
         dist = np.array([r["distance"] for r in group], dtype=np.float64)
         lo, hi = wilson_interval(sum(s), len(s))
@@ -225,23 +227,80 @@ def run_challenges(
     workers: int | None = None,
     echo: Callable[[str], None] = print,
 ) -> list[dict[str, Any]]:
-    """Run every trial in worker processes; write trials.json/.csv, summary.json/.md and plots."""
+    """Run every trial in worker processes; write the report (:func:`write_report`)."""
     import multiprocessing as mp
     from concurrent.futures import ProcessPoolExecutor
-
-    from rewdecomp.training.checkpoint import write_text_atomic
 
     todo = [t for c in controllers for t in trials_for(c, challenges, trials)]
     echo(f"{len(todo)} trials on {workers or os.cpu_count()} workers")
     with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn")) as pool:
         records = list(pool.map(run_trial, todo, chunksize=4))
+    write_report(records, out)
+    return records
+
+
+def write_report(records: list[dict[str, Any]], out: str | os.PathLike[str]) -> list[dict]:
+    """trials.json, trials.csv, summary.json, summary.md, comparison.md and the plots of
+    ``records`` under ``out``; returns the summary rows."""
+    from rewdecomp.training.checkpoint import write_text_atomic
+
     out = Path(out)
     rows = summarise(records)
     write_text_atomic(out / "trials.json", json.dumps(records, indent=2))
+    write_text_atomic(out / "trials.csv", trials_csv(records))
     write_text_atomic(out / "summary.json", json.dumps(rows, indent=2))
     write_text_atomic(out / "summary.md", summary_markdown(rows))
+    write_text_atomic(out / "comparison.md", comparison_markdown(rows))
     plot_success(rows, out)
+    return rows
+
+
+def trials_csv(records: list[dict[str, Any]]) -> str:
+    """Every trial as a CSV row (columns: the union of the records' keys, in first-seen order)."""
+    import csv
+    import io
+
+    columns = list(dict.fromkeys(k for r in records for k in r))
+    buf = io.StringIO()
+    writer = csv.DictWriter(buf, fieldnames=columns, lineterminator="\n")
+    writer.writeheader()
+    writer.writerows(records)
+    return buf.getvalue()
+
+
+def merge_trials(folders: Sequence[str | os.PathLike[str]]) -> list[dict[str, Any]]:
+    """The trials.json records of several runs of the harness, in order."""
+    records = []
+    for folder in folders:
+        path = Path(folder) / "trials.json"
+        if not path.exists():
+            raise FileNotFoundError(f"{path} not found: run aida_benchmark.py --out {folder} first")
+        records += json.loads(path.read_text())
     return records
+
+
+def comparison_markdown(rows: list[dict[str, Any]]) -> str:
+    """One line per setting, one column per controller: success rate [95% CI]; for ``flat``
+    also the mean distance walked."""
+    controllers = list(dict.fromkeys(r["controller"] for r in rows))
+    names = [Path(c).stem for c in controllers]
+    cells: dict[tuple, dict[str, str]] = {}
+    for r in rows:
+        key = (CHALLENGES.index(r["challenge"]), r["challenge"], r["direction"], r["value"])
+        text = f"{r['success_rate']:.2f} [{r['ci_low']:.2f}, {r['ci_high']:.2f}]"
+        if r["challenge"] == "flat":
+            text += f", {r['distance_mean']:.2f} m"
+        cells.setdefault(key, {})[r["controller"]] = text
+    lines = [
+        "| challenge | setting | " + " | ".join(names) + " |",
+        "|---|---|" + "---|" * len(names),
+    ]
+    for (_, ch, d, v), by in sorted(cells.items()):
+        setting = "-" if ch == "flat" else f"{d + ' ' if d else ''}{v:g} {UNITS[ch]}"
+        lines.append(
+            f"| {ch} | {setting} | " + " | ".join(by.get(c, "") for c in controllers) + " |"
+        )
+    return "\n".join(lines) + "\n"
 
 
 def summary_markdown(rows: list[dict[str, Any]]) -> str:
