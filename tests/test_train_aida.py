@@ -80,3 +80,8 @@ def test_normalized_rewards_need_declared_bounds():
 
 def test_moving_average():
     np.testing.assert_allclose(moving_average(np.array([1.0, 3.0, 5.0, 7.0]), 2), [1, 2, 4, 6])
+
+
+def test_read_scalars_names_a_missing_folder(tmp_path):
+    with pytest.raises(FileNotFoundError, match="no run folder"):
+        read_scalars(tmp_path / "nope", ["eval/return"])

@@ -14,6 +14,8 @@ def read_scalars(logdir: str | os.PathLike[str], tags: Sequence[str]) -> dict[st
     resumed run's files; a step written twice keeps its last value). Missing tags are empty."""
     from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
+    if not Path(logdir).is_dir():
+        raise FileNotFoundError(f"no run folder {logdir} (expected TensorBoard event files there)")
     acc = EventAccumulator(str(logdir), size_guidance={"scalars": 0})
     acc.Reload()
     have = set(acc.Tags().get("scalars", []))
