@@ -9,6 +9,7 @@ processes; success rates come with Wilson 95% confidence intervals.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
 import math
 import os
@@ -77,14 +78,20 @@ def _env_kwargs(trial: Trial, rng: np.random.Generator) -> tuple[dict[str, Any],
     return {"slope_deg": trial.value, "slope_start": 0.3, "duration": 10.0}, None
 
 
+@functools.lru_cache(maxsize=4)
+def _load_policy(path: str):
+    """A trained agent, loaded once per worker process."""
+    from rewdecomp.training.agent import Agent
+
+    return Agent.load(path)
+
+
 class _Controller:
     def __init__(self, spec: str) -> None:
         self.spec = spec
         self.agent = None
         if spec not in ("zmp", "stand"):
-            from rewdecomp.training.agent import Agent
-
-            self.agent = Agent.load(spec)
+            self.agent = _load_policy(spec)
 
     def make_env(self, kwargs: dict[str, Any]):
         from rewdecomp.training.agent import build_env
