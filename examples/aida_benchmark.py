@@ -3,7 +3,7 @@ all trials as JSON, and plots like the paper's figures.
 
     python examples/aida_benchmark.py --controllers zmp stand \
         --challenges flat push obstacle slope --trials 100 --out results/aida
-    python examples/aida_benchmark.py --controllers zmp examples/checkpoints/aida_hdpg.pt
+    python examples/aida_benchmark.py --controllers zmp examples/checkpoints/aida_hdpg_scratch.pt
     python examples/aida_benchmark.py --controllers zmp --challenges --video docs/images
 """
 
@@ -43,8 +43,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--video",
         metavar="DIR",
-        help="also render each controller's first flat-ground trial to DIR/<controller>.gif",
+        help="also render each controller's flat-ground trial to DIR/<controller>.gif",
     )
+    parser.add_argument("--video-seed", type=int, default=0, help="the trial seed to render")
     parser.add_argument(
         "--merge",
         nargs="+",
@@ -59,7 +60,8 @@ def main(argv: list[str] | None = None) -> int:
     if args.video:
         for c in args.controllers:
             path = Path(args.video) / f"{Path(c).stem}.gif"
-            r = record_video(Trial(c, "flat", 0.0, "", 0), path, 320, 240, every=2)
+            trial = Trial(c, "flat", 0.0, "", args.video_seed)
+            r = record_video(trial, path, 320, 240, every=2)
             print(f"{path}: {r['distance']:.2f} m in {r['time']:.1f} s, fell: {r['fell']}")
     if args.challenges:
         run_challenges(args.controllers, args.challenges, args.trials, args.out, args.workers)

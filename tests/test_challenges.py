@@ -94,7 +94,7 @@ def test_merged_report_compares_controllers_side_by_side(tmp_path):
     table = (tmp_path / "both" / "comparison.md").read_text().splitlines()
     assert table[0] == "| challenge | setting | zmp | stand |"
     assert table[2].startswith("| slope | 3 deg | 1.00 [")
-    assert table[3].startswith("| flat | - |") and " m |" in table[3]
+    assert table[3].startswith("| flat | - |") and table[3].count(" m |") == 2
     assert len((tmp_path / "both" / "trials.csv").read_text().splitlines()) == 7
     with pytest.raises(FileNotFoundError, match=r"trials\.json not found"):
         merge_trials([tmp_path / "missing"])

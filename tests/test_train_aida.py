@@ -85,3 +85,16 @@ def test_moving_average():
 def test_read_scalars_names_a_missing_folder(tmp_path):
     with pytest.raises(FileNotFoundError, match="no run folder"):
         read_scalars(tmp_path / "nope", ["eval/return"])
+
+
+@pytest.mark.parametrize("name", ["aida_hdpg_scratch", "aida_hdpg_zmp_start", "aida_zmp_clone"])
+def test_committed_aida_policies_load_and_keep_their_balance(name):
+    from helpers import ROOT
+
+    from rewdecomp.control.challenges import Trial, run_trial
+
+    path = ROOT / "examples" / "checkpoints" / f"{name}.pt"
+    policy = load_checkpoint(path)
+    assert policy["algo"] == "hdpg" and policy["algo_state"]["buffer"] is None
+    record = run_trial(Trial(str(path), "push", 6.0, "left", 0))  # 8 s with a push
+    assert record["time"] > 3.0  # still up when the push comes

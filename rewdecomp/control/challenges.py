@@ -78,6 +78,15 @@ def _env_kwargs(trial: Trial, rng: np.random.Generator) -> tuple[dict[str, Any],
     return {"slope_deg": trial.value, "slope_start": 0.3, "duration": 10.0}, None
 
 
+def _one_thread() -> None:
+    """Worker processes run small networks: one torch thread each avoids oversubscription."""
+    try:
+        import torch
+    except ImportError:
+        return
+    torch.set_num_threads(1)
+
+
 @functools.lru_cache(maxsize=4)
 def _load_policy(path: str):
     """A trained agent, loaded once per worker process."""
@@ -240,8 +249,13 @@ def run_challenges(
 
     todo = [t for c in controllers for t in trials_for(c, challenges, trials)]
     echo(f"{len(todo)} trials on {workers or os.cpu_count()} workers")
-    with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn")) as pool:
-        records = list(pool.map(run_trial, todo, chunksize=4))
+    records = []
+    ctx = mp.get_context("spawn")
+    with ProcessPoolExecutor(workers, mp_context=ctx, initializer=_one_thread) as pool:
+        for record in pool.map(run_trial, todo, chunksize=4):
+            records.append(record)
+            if len(records) % max(1, len(todo) // 10) == 0 or len(records) == len(todo):
+                echo(f"  {len(records)}/{len(todo)} trials done")
     write_report(records, out)
     return records
 
@@ -287,16 +301,18 @@ def merge_trials(folders: Sequence[str | os.PathLike[str]]) -> list[dict[str, An
 
 
 def comparison_markdown(rows: list[dict[str, Any]]) -> str:
-    """One line per setting, one column per controller: success rate [95% CI]; for ``flat``
-    also the mean distance walked."""
+    """One line per setting, one column per controller: success rate [95% CI], mean distance
+    walked (m; a controller that stands still survives obstacles and slopes without crossing
+    them)."""
     controllers = list(dict.fromkeys(r["controller"] for r in rows))
     names = [Path(c).stem for c in controllers]
     cells: dict[tuple, dict[str, str]] = {}
     for r in rows:
         key = (CHALLENGES.index(r["challenge"]), r["challenge"], r["direction"], r["value"])
-        text = f"{r['success_rate']:.2f} [{r['ci_low']:.2f}, {r['ci_high']:.2f}]"
-        if r["challenge"] == "flat":
-            text += f", {r['distance_mean']:.2f} m"
+        text = (
+            f"{r['success_rate']:.2f} [{r['ci_low']:.2f}, {r['ci_high']:.2f}], "
+            f"{r['distance_mean']:.2f} m"
+        )
         cells.setdefault(key, {})[r["controller"]] = text
     lines = [
         "| challenge | setting | " + " | ".join(names) + " |",
