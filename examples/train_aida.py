@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import shutil
 import sys
 from pathlib import Path
@@ -32,7 +31,7 @@ import torch
 from rewdecomp.algos.off_policy import OffPolicyConfig
 from rewdecomp.control.challenges import Trial, run_trial
 from rewdecomp.training.agent import CHECKPOINT_NAME, algorithm_class, resume_mismatch
-from rewdecomp.training.checkpoint import write_text_atomic
+from rewdecomp.training.checkpoint import atomic_file, write_text_atomic
 from rewdecomp.training.config import ConfigError
 from rewdecomp.training.curves import plot_component_curves
 
@@ -182,11 +181,8 @@ def main(argv: list[str] | None = None) -> int:
         write_text_atomic(out / "walk.json", json.dumps(walk, indent=2))
         summary.update({k: v for k, v in walk.items() if k != "trials"})
     if args.export:
-        export = Path(args.export)
-        export.parent.mkdir(parents=True, exist_ok=True)
-        tmp = export.with_name(export.name + ".tmp")
-        shutil.copyfile(policy, tmp)
-        os.replace(tmp, export)
+        with atomic_file(args.export) as tmp:
+            shutil.copyfile(policy, tmp)
     print(json.dumps({**summary, "policy": str(policy), "curves": str(curves)}, indent=2))
     return 0
 

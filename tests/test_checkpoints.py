@@ -156,3 +156,23 @@ def test_resume_mismatch_applies_the_algorithm_preset(cls):
     assert resume_mismatch(agent, small_config(), agent.env_id, 3) == ""
     why = resume_mismatch(agent, small_config(batch_size=64), "Hopper-v5", 4)
     assert "batch_size" in why and "Hopper-v5" in why and "seed 3 vs 4" in why
+
+
+def test_atomic_file_keeps_the_suffix_and_the_old_file_on_error(tmp_path):
+    from rewdecomp.training.checkpoint import atomic_file
+
+    target = tmp_path / "plot.png"
+    with atomic_file(target) as tmp:
+        assert tmp.suffix == ".png" and tmp.parent == tmp_path
+        tmp.write_bytes(b"first")
+    assert target.read_bytes() == b"first"
+
+    def failing_writer():
+        with atomic_file(target) as tmp:
+            tmp.write_bytes(b"half")
+            raise RuntimeError("writer failed")
+
+    with pytest.raises(RuntimeError, match="writer failed"):
+        failing_writer()
+    assert target.read_bytes() == b"first"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["plot.png"]

@@ -351,6 +351,8 @@ def plot_success(rows: list[dict[str, Any]], out: Path) -> list[Path]:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from rewdecomp.training.checkpoint import atomic_file
+
     paths = []
     panels = [("push", d) for d in PUSH_DIRECTIONS] + [("obstacle", ""), ("slope", "")]
     xlabel = {"push": "push force (N)", "obstacle": "obstacle height (cm)", "slope": "slope (deg)"}
@@ -383,7 +385,8 @@ def plot_success(rows: list[dict[str, Any]], out: Path) -> list[Path]:
         axes[0][0].legend(fontsize=8)
         fig.tight_layout()
         path = out / f"success_{challenge}.png"
-        fig.savefig(path, dpi=120)
+        with atomic_file(path) as tmp:
+            fig.savefig(tmp, dpi=120)
         plt.close(fig)
         paths.append(path)
     return paths

@@ -8,6 +8,8 @@ from pathlib import Path
 
 import numpy as np
 
+from rewdecomp.training.checkpoint import atomic_file
+
 
 def read_scalars(logdir: str | os.PathLike[str], tags: Sequence[str]) -> dict[str, np.ndarray]:
     """``tag -> array (n, 2)`` of (step, value) from the event files under ``logdir`` (all of a
@@ -80,9 +82,7 @@ def plot_component_curves(
         fig.suptitle(title)
     fig.tight_layout()
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp.png")
-    fig.savefig(tmp, dpi=110)
+    with atomic_file(path) as tmp:
+        fig.savefig(tmp, dpi=110)
     plt.close(fig)
-    os.replace(tmp, path)
     return path

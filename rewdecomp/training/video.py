@@ -6,26 +6,29 @@ from pathlib import Path
 
 import numpy as np
 
+from rewdecomp.training.checkpoint import atomic_file
+
 
 def write_video(frames: list[np.ndarray], path: str | Path, fps: float) -> Path:
     """Write RGB frames (H, W, 3) to ``path``; the suffix (.gif or .mp4) picks the format."""
     path = Path(path)
     if not frames:
         raise ValueError("no frames to write")
-    path.parent.mkdir(parents=True, exist_ok=True)
     if path.suffix.lower() == ".gif":
         from PIL import Image
 
         images = [Image.fromarray(np.asarray(f, dtype=np.uint8)) for f in frames]
-        images[0].save(
-            path, save_all=True, append_images=images[1:], duration=round(1000 / fps), loop=0
-        )
+        with atomic_file(path) as tmp:
+            images[0].save(
+                tmp, save_all=True, append_images=images[1:], duration=round(1000 / fps), loop=0
+            )
         return path
     if path.suffix.lower() == ".mp4":
         try:
             import imageio.v2 as imageio
 
-            imageio.mimwrite(path, frames, fps=fps, macro_block_size=1)
+            with atomic_file(path) as tmp:
+                imageio.mimwrite(tmp, frames, fps=fps, macro_block_size=1)
         except Exception as exc:  # imageio or its ffmpeg plugin missing
             raise RuntimeError(
                 f"writing {path} needs imageio with imageio-ffmpeg ({exc}); write a .gif instead"
