@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Iterable
+from typing import Literal
 
 import torch
 
@@ -111,3 +112,51 @@ def bc_regularised_actor_loss(
     scale = mixed.abs().mean().detach().clamp_min(1e-6)
     bc = (demo_pred - demo_actions).pow(2).sum(dim=-1).mean()
     return -mixed.mean() / scale + bc_weight * bc
+
+
+TwinChoice = Literal["weighted", "per_head"]
+
+
+def clipped_twin(q: torch.Tensor, weights: torch.Tensor, choice: TwinChoice) -> torch.Tensor:
+    """Clipped double Q (Fujimoto et al. 2018) for K-head twins: one (B, K) set of values out of
+    the two critics' (2, B, K).
+
+    - ``"weighted"``: per sample, the twin j whose mixed value sum_k m_k Q^j_k is smaller, and
+      all K of that twin's heads (the heads stay those of one critic):
+      j*(i) = argmin_j sum_k m_k Q^j_k(s_i, a_i), result[i] = Q^{j*(i)}[i].
+    - ``"per_head"``: min_j Q^j_k for every head on its own.
+
+    With K = 1 and m = [1] both are min(Q^1, Q^2). Ties pick Q^1.
+
+    Args:
+        q: (2, B, K).
+        weights: m, (K,).
+        choice: "weighted" or "per_head".
+
+    Returns:
+        (B, K).
+    """
+    if choice == "per_head":
+        return q.min(dim=0).values
+    pick = (q * weights).sum(dim=-1).argmin(dim=0)
+    return q[pick, torch.arange(q.shape[1], device=q.device)]
+
+
+def sac_actor_loss(
+    q_pi: torch.Tensor, log_prob: torch.Tensor, weights: torch.Tensor, alpha: torch.Tensor
+) -> torch.Tensor:
+    """HD-SAC's actor loss: E_B[alpha log pi(a|s) - sum_k m_k Q_k(s, a)], a ~ pi(.|s)
+    reparameterised (docs/sac.md). With K = 1 and m = [1] it is SAC's.
+
+    Shapes: q_pi (B, K) (the clipped twin, :func:`clipped_twin`), log_prob (B,), weights (K,),
+    alpha scalar (no gradient)."""
+    return (alpha * log_prob - (q_pi * weights).sum(dim=-1)).mean()
+
+
+def temperature_loss(
+    log_alpha: torch.Tensor, log_prob: torch.Tensor, target_entropy: float
+) -> torch.Tensor:
+    """SAC's automatic temperature (Haarnoja et al. 2018b): J(alpha) = E[-alpha (log pi(a|s) +
+    H_target)], optimised in log alpha: loss -E[log alpha (log pi + H_target)] with log pi
+    detached. Shapes: log_alpha scalar, log_prob (B,)."""
+    return -(log_alpha * (log_prob.detach() + target_entropy)).mean()

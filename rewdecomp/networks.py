@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import torch
@@ -99,3 +100,66 @@ class MultiHeadValue(nn.Module):
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
         return self.heads(self.trunk(obs))
+
+
+class TwinMultiHeadCritic(nn.Module):
+    """Two independent :class:`MultiHeadCritic` (TD3's and SAC's clipped double Q), each with K
+    heads. Shapes: obs (B, obs_dim), act (B, act_dim) -> (2, B, K): index 0 is Q^1, 1 is Q^2."""
+
+    def __init__(self, obs_dim: int, act_dim: int, num_heads: int, **sizes: Sequence[int]) -> None:
+        super().__init__()
+        self.num_heads = num_heads
+        self.q1 = MultiHeadCritic(obs_dim, act_dim, num_heads, **sizes)
+        self.q2 = MultiHeadCritic(obs_dim, act_dim, num_heads, **sizes)
+
+    def forward(self, obs: torch.Tensor, act: torch.Tensor) -> torch.Tensor:
+        return torch.stack([self.q1(obs, act), self.q2(obs, act)])
+
+
+class SquashedGaussianActor(nn.Module):
+    """SAC's policy: u ~ N(mu(s), sigma(s)^2), a = tanh(u) in (-1, 1)^act_dim.
+
+    One MLP gives mu and log sigma (clamped to [log_std_min, log_std_max]). Shapes: obs
+    (B, obs_dim) -> mu, log_std (B, act_dim)."""
+
+    def __init__(
+        self,
+        obs_dim: int,
+        act_dim: int,
+        hidden: Sequence[int],
+        log_std_min: float = -20.0,
+        log_std_max: float = 2.0,
+    ) -> None:
+        super().__init__()
+        self.net = mlp(obs_dim, hidden, 2 * act_dim, activation=nn.ReLU)
+        self.log_std_min, self.log_std_max = log_std_min, log_std_max
+
+    def forward(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        mu, log_std = self.net(obs).chunk(2, dim=-1)
+        return mu, log_std.clamp(self.log_std_min, self.log_std_max)
+
+    def sample(
+        self, obs: torch.Tensor, generator: torch.Generator | None = None
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """A reparameterised action a = tanh(mu + sigma eps), eps ~ N(0, I) from ``generator``,
+        and its log-density (B,) (:func:`squashed_log_prob`)."""
+        mu, log_std = self(obs)
+        eps = torch.randn(mu.shape, generator=generator, dtype=mu.dtype, device=mu.device)
+        u = mu + log_std.exp() * eps
+        return torch.tanh(u), squashed_log_prob(u, mu, log_std)
+
+    def deterministic(self, obs: torch.Tensor) -> torch.Tensor:
+        """tanh(mu(s)): the policy's mode, used for evaluation."""
+        return torch.tanh(self(obs)[0])
+
+
+def squashed_log_prob(u: torch.Tensor, mu: torch.Tensor, log_std: torch.Tensor) -> torch.Tensor:
+    """log pi(a|s) for a = tanh(u), u ~ N(mu, sigma^2) (Haarnoja et al. 2018, appendix C):
+
+        log pi(a|s) = sum_i [log N(u_i; mu_i, sigma_i^2) - log(1 - tanh(u_i)^2)],
+
+    with log(1 - tanh(u)^2) = 2 (log 2 - u - softplus(-2u)) (exact and stable). Shapes: u, mu,
+    log_std (B, act_dim) -> (B,)."""
+    gauss = -0.5 * ((u - mu) / log_std.exp()).pow(2) - log_std - 0.5 * math.log(2.0 * math.pi)
+    log_det = 2.0 * (math.log(2.0) - u - nn.functional.softplus(-2.0 * u))
+    return (gauss - log_det).sum(dim=-1)

@@ -96,3 +96,18 @@ def gae(
         running = deltas[t] + gamma * lam * not_done[t] * running
         advantages[t] = running
     return advantages, advantages + values
+
+
+def soft_next_values(
+    next_q: torch.Tensor, next_log_prob: torch.Tensor, alpha: torch.Tensor, weights: torch.Tensor
+) -> torch.Tensor:
+    """HD-SAC's per-head soft values of the next state (docs/sac.md):
+
+        V_k(s') = Q'_k(s', a') - alpha / (sum_j m_j) log pi(a'|s'),   a' ~ pi(.|s'),
+
+    the entropy bonus spread evenly over the heads so that sum_k m_k V_k(s') is SAC's soft value
+    sum_k m_k Q'_k - alpha log pi of the mixed reward, whatever the weights. With K = 1 and
+    m = [1] it is SAC's V(s') = Q'(s', a') - alpha log pi(a'|s'). Feed it to :func:`td_targets`.
+
+    Shapes: next_q (B, K), next_log_prob (B,), alpha scalar, weights (K,) -> (B, K)."""
+    return next_q - (alpha / weights.sum()) * next_log_prob.unsqueeze(-1)

@@ -81,7 +81,7 @@ def test_non_finite_loss_stops_and_keeps_the_last_checkpoint(tmp_path):
     assert ckpt.read_bytes() == before
 
 
-def _train_cmd(logdir, steps=2_400, resume=False):
+def _train_cmd(logdir, steps=2_400, resume=False, algo="hdpg"):
     overrides = [
         "actor_hidden=[32,32]",
         "critic_shared_hidden=[32,32]",
@@ -94,19 +94,24 @@ def _train_cmd(logdir, steps=2_400, resume=False):
         "log_every=100",
         "weight_period=3",
     ]
-    return train_cmd("hdpg", logdir, steps, 5, overrides, resume)
+    return train_cmd(algo, logdir, steps, 5, overrides, resume)
 
 
-def test_sigkill_and_resume_equals_uninterrupted(tmp_path):
+@pytest.mark.parametrize("algo", ["hdpg", "hdtd3", "hdsac"])
+def test_sigkill_and_resume_equals_uninterrupted(tmp_path, algo):
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     full, killed = tmp_path / "full", tmp_path / "killed"
-    subprocess.run(_train_cmd(full), check=True, env=env, capture_output=True)
+    subprocess.run(_train_cmd(full, algo=algo), check=True, env=env, capture_output=True)
 
     ckpt = killed / "checkpoint.pt"
-    killed_at = kill_once_checkpointed(_train_cmd(killed), ckpt, 1_000, env)
+    killed_at = kill_once_checkpointed(_train_cmd(killed, algo=algo), ckpt, 1_000, env)
     assert 1_000 <= killed_at < 2_400
     out = subprocess.run(
-        _train_cmd(killed, resume=True), check=True, env=env, capture_output=True, text=True
+        _train_cmd(killed, resume=True, algo=algo),
+        check=True,
+        env=env,
+        capture_output=True,
+        text=True,
     )
     assert f"resuming {killed} at step {killed_at:,}" in out.stderr
 
@@ -116,8 +121,11 @@ def test_sigkill_and_resume_equals_uninterrupted(tmp_path):
     assert a["best_return"] == b["best_return"]
     assert a["num_updates"] == b["num_updates"]
     sa, sb = load_checkpoint(full / "checkpoint.pt"), load_checkpoint(ckpt)
-    for key, tensor in sa["algo_state"]["actor"].items():
-        assert torch.equal(tensor, sb["algo_state"]["actor"][key]), key
+    for name, module in sa["algo_state"]["modules"].items():
+        if name.endswith("_opt"):
+            continue
+        for key, tensor in module.items():
+            assert torch.equal(tensor, sb["algo_state"]["modules"][name][key]), (name, key)
     np.testing.assert_array_equal(
         sa["algo_state"]["weights"]["weights"], sb["algo_state"]["weights"]["weights"]
     )

@@ -7,7 +7,7 @@ import torch
 from helpers import one_per_step_env, pendulum_env, small_config
 
 from rewdecomp.algos import DDPG, HDPG, MHDDPG, ConfigError, OffPolicyConfig
-from rewdecomp.algos.off_policy import update
+from rewdecomp.algos.ddpg import update
 from rewdecomp.losses import multihead_critic_loss
 from rewdecomp.returns import td_targets
 

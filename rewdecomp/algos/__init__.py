@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
-from rewdecomp.algos.off_policy import DDPG, HDPG, MHDDPG, OffPolicyAgent, OffPolicyConfig
+from rewdecomp.algos.ddpg import DDPG, HDPG, MHDDPG
+from rewdecomp.algos.off_policy import OffPolicyAgent, OffPolicyConfig, ReplayConfig
 from rewdecomp.algos.on_policy import HDPPO, MHPPO, PPO, OnPolicyAgent, OnPolicyConfig
+from rewdecomp.algos.sac import HDSAC, MHSAC, SAC, SACConfig
+from rewdecomp.algos.td3 import HDTD3, MHTD3, TD3, TD3Config
 from rewdecomp.training.config import BaseConfig, ConfigError
 from rewdecomp.training.registry import algorithm_class, algorithm_names
 
@@ -15,13 +18,22 @@ __all__ = [
     "DDPG",
     "HDPG",
     "HDPPO",
+    "HDSAC",
+    "HDTD3",
     "MHDDPG",
     "MHPPO",
+    "MHSAC",
+    "MHTD3",
     "PPO",
+    "SAC",
+    "TD3",
     "BaseConfig",
     "ConfigError",
     "OffPolicyAgent",
     "OffPolicyConfig",
     "OnPolicyAgent",
     "OnPolicyConfig",
+    "ReplayConfig",
+    "SACConfig",
+    "TD3Config",
 ]

@@ -5,7 +5,7 @@
 generators, exploration noise, observation normaliser, dynamic weights, logger, evaluations and
 checkpoints. What is shared is the arithmetic: the N actors and critics are stacked
 (:mod:`rewdecomp.algos.ensemble`), the envs step in lockstep, one batched forward gives the N
-actions and one call of :func:`~rewdecomp.algos.off_policy.update` updates all N networks. Each
+actions and one call of :func:`~rewdecomp.algos.ddpg.update` updates all N networks. Each
 seed's results are those of the same seed trained alone, to float rounding
 (tests/test_batched.py), and each run folder holds an ordinary single-agent checkpoint, so
 ``rewdecomp eval``, the experiment reports and resuming alone all work on it.
@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from rewdecomp.algos.ddpg import ActorCritic, DDPGAgent, update
 from rewdecomp.algos.ensemble import (
     EnsembleActor,
     EnsembleCritic,
@@ -32,7 +33,6 @@ from rewdecomp.algos.ensemble import (
     unstack_adam_state,
     unstack_into,
 )
-from rewdecomp.algos.off_policy import ActorCritic, OffPolicyAgent, update
 from rewdecomp.training.agent import CHECKPOINT_NAME, NonFiniteLossError, algorithm_class
 from rewdecomp.training.config import ConfigError
 
@@ -45,7 +45,7 @@ def seed_folders(logdir: str | os.PathLike[str], seeds: Sequence[int]) -> list[P
 class SeedBatch:
     """N agents of one off-policy algorithm, trained in lockstep with stacked networks."""
 
-    def __init__(self, agents: Sequence[OffPolicyAgent]) -> None:
+    def __init__(self, agents: Sequence[DDPGAgent]) -> None:
         self.agents = list(agents)
         _check_compatible(self.agents)
         first = self.agents[0]
@@ -89,8 +89,11 @@ class SeedBatch:
         if len(set(seeds)) != len(seeds) or not seeds:
             raise ConfigError(f"seeds must be distinct and at least one, got {list(seeds)}")
         agent_cls = algorithm_class(algo)
-        if not issubclass(agent_cls, OffPolicyAgent):
-            raise ConfigError(f"SeedBatch trains the DDPG family; {algo!r} is not one of them")
+        if not getattr(agent_cls, "seed_batch", False):
+            raise ConfigError(
+                f"SeedBatch trains the DDPG family (ddpg, mhddpg, hdpg); {algo!r} is not one "
+                "of them"
+            )
         dirs = seed_folders(logdir, seeds) if logdir is not None else [None] * len(seeds)
         agents = [
             agent_cls(env, config, seed=s, logdir=d, device=device) for s, d in zip(seeds, dirs)
@@ -111,7 +114,7 @@ class SeedBatch:
             path = Path(d) / CHECKPOINT_NAME
             if not path.exists():
                 raise FileNotFoundError(f"{path} not found: no run to resume in {d}")
-            agents.append(OffPolicyAgent.load(path, env=env, logdir=d, device=device))
+            agents.append(DDPGAgent.load(path, env=env, logdir=d, device=device))
         target = max(a.num_steps for a in agents)
         for a in agents:
             if a.num_steps < target:
@@ -231,7 +234,7 @@ class SeedBatch:
                 unstack_adam_state(self.critic_opt, a.critic_opt, i)
 
 
-def _check_compatible(agents: Sequence[OffPolicyAgent]) -> None:
+def _check_compatible(agents: Sequence[DDPGAgent]) -> None:
     if not agents:
         raise ConfigError("a SeedBatch needs at least one agent")
     first = agents[0]

@@ -18,8 +18,7 @@ import gymnasium as gym
 import numpy as np
 import torch
 
-from rewdecomp.algos.off_policy import OffPolicyAgent, critic_step
-from rewdecomp.losses import soft_update
+from rewdecomp.algos.ddpg import DDPGAgent, DeterministicActorAgent
 from rewdecomp.wrappers import INFO_KEY
 
 #: controller(env) -> the env's action for this step; reset(env) after every env reset.
@@ -27,7 +26,7 @@ Controller = Callable[[gym.Env], np.ndarray]
 
 
 def collect_demonstrations(
-    agent: OffPolicyAgent,
+    agent: DeterministicActorAgent,
     controller: Controller,
     steps: int,
     reset: Callable[[gym.Env], None] | None = None,
@@ -79,7 +78,9 @@ def collect_demonstrations(
     }
 
 
-def keep_demonstrations(agent: OffPolicyAgent, obs: np.ndarray, actions: np.ndarray) -> None:
+def keep_demonstrations(
+    agent: DeterministicActorAgent, obs: np.ndarray, actions: np.ndarray
+) -> None:
     """Keep (obs (N, obs_dim), actions (N, act_dim)) with the agent, saved in its checkpoints, for
     the behaviour-cloning term of the actor loss (config ``bc_weight`` > 0)."""
     if len(obs) != len(actions) or len(obs) == 0:
@@ -93,7 +94,7 @@ def keep_demonstrations(agent: OffPolicyAgent, obs: np.ndarray, actions: np.ndar
 
 
 def behaviour_clone(
-    agent: OffPolicyAgent,
+    agent: DeterministicActorAgent,
     obs: np.ndarray,
     actions: np.ndarray,
     epochs: int = 20,
@@ -123,10 +124,13 @@ def behaviour_clone(
     return history
 
 
-def pretrain_critic(agent: OffPolicyAgent, updates: int, batch_size: int | None = None) -> float:
-    """``updates`` critic steps (:func:`rewdecomp.algos.off_policy.critic_step`) on batches of
+def pretrain_critic(agent: DDPGAgent, updates: int, batch_size: int | None = None) -> float:
+    """``updates`` critic steps (:meth:`~rewdecomp.algos.ddpg.DDPGAgent.critic_update`) on
+    batches of
     the replay buffer, the actor fixed, the target critic following with the config's tau.
     Returns the last critic loss."""
+    if not isinstance(agent, DDPGAgent):
+        raise TypeError(f"pretrain_critic trains a DDPG-family critic; {agent.algo} is not one")
     cfg = agent.config
     n = batch_size or cfg.batch_size
     loss = torch.tensor(float("nan"))
@@ -135,6 +139,5 @@ def pretrain_critic(agent: OffPolicyAgent, updates: int, batch_size: int | None 
         if cfg.obs_norm:
             batch["obs"] = agent.obs_norm(batch["obs"])
             batch["next_obs"] = agent.obs_norm(batch["next_obs"])
-        loss, _, _ = critic_step(agent.nets, batch, cfg.gamma)
-        soft_update(agent.nets.critic_target_params, agent.nets.critic_params, cfg.tau)
+        loss = agent.critic_update(batch)
     return float(loss.detach())

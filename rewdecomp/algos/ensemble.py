@@ -46,7 +46,7 @@ def stack_sequential(nets: Sequence[nn.Sequential]) -> nn.Sequential:
 
 
 class EnsembleActor(nn.Module):
-    """N DDPG actors (``rewdecomp.algos.off_policy.Actor``): tanh(MLP_i(s_i)).
+    """N DDPG actors (``rewdecomp.algos.ddpg.Actor``): tanh(MLP_i(s_i)).
     Shapes: obs (N, B, obs_dim) -> (N, B, act_dim)."""
 
     def __init__(self, actors: Sequence[nn.Module]) -> None:

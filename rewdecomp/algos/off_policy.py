@@ -1,16 +1,22 @@
-"""DDPG, MHDDPG and HDPG: one off-policy actor-critic with a K-head critic.
+"""The collection loop every replay-buffer learner shares, and the settings they share.
 
-- DDPG: the summed reward, K = 1, m = [1]. Plain DDPG (Lillicrap et al. 2016): one critic, a
-  policy update every step, no target-policy smoothing.
-- MHDDPG: K heads, one per reward component, m_k = 1.
-- HDPG: K heads and the paper's dynamic priority weights m_k, recomputed every T episodes.
+:class:`OffPolicyAgent` steps the env, fills the replay buffer with per-head rewards, keeps the
+observation statistics and the weights m_k, samples batches, evaluates, logs and checkpoints.
+A learner is a subclass that fills four hooks:
 
-All three run the same :func:`update`; the presets differ only in ``heads`` and ``weights``.
+- :meth:`~OffPolicyAgent._build_networks`: its networks and optimisers;
+- :meth:`~OffPolicyAgent._explore`: its exploration action after the random start steps;
+- :meth:`~OffPolicyAgent._update`: one gradient update on a sampled batch (a pure function of
+  the learner's module, e.g. :func:`rewdecomp.algos.ddpg.update`);
+- :meth:`~OffPolicyAgent._saved_modules`: the modules and optimisers its checkpoints hold.
+
+The learners: :mod:`rewdecomp.algos.ddpg` (DDPG, MHDDPG, HDPG), :mod:`rewdecomp.algos.td3`
+(TD3, MHTD3, HDTD3) and :mod:`rewdecomp.algos.sac` (SAC, MHSAC, HDSAC).
 """
 
 from __future__ import annotations
 
-import copy
+import abc
 import dataclasses
 from typing import Any, ClassVar, Literal
 
@@ -19,29 +25,33 @@ import torch
 from torch import nn
 
 from rewdecomp.algos.buffer import ReplayBuffer
-from rewdecomp.algos.noise import GaussianNoise, OUNoise
 from rewdecomp.algos.obs_norm import ObsNormalizer
-from rewdecomp.losses import (
-    bc_regularised_actor_loss,
-    hybrid_actor_loss,
-    multihead_critic_loss,
-    soft_update,
-)
-from rewdecomp.networks import MultiHeadCritic, mlp
-from rewdecomp.returns import td_targets
 from rewdecomp.training.agent import Agent, NonFiniteLossError
 from rewdecomp.training.checkpoint import to_storable
 from rewdecomp.training.config import AgentConfig, ConfigError
 from rewdecomp.training.ranges import COUNT, NON_NEGATIVE, POSITIVE, STEPS, UNIT, Range
 from rewdecomp.wrappers import INFO_KEY
 
+#: The paper's AIDA networks and learning settings, shared by every learner's "aida" presets.
+AIDA_NETWORKS: dict[str, Any] = {
+    "actor_hidden": (128, 256),
+    "critic_state_hidden": (128,),
+    "critic_action_hidden": (128,),
+    "critic_shared_hidden": (256,),
+    "actor_lr": 1e-5,
+    "critic_lr": 1e-4,
+    "batch_size": 64,
+    "weight_period": 20,
+    "frame_stack": 3,
+}
+
 
 @dataclasses.dataclass
-class OffPolicyConfig(AgentConfig):
-    """Settings of the DDPG family. Defaults: tianshou's MuJoCo DDPG (docs/algorithms.md)."""
+class ReplayConfig(AgentConfig):
+    """Settings every replay-buffer learner has (networks, optimisers, buffer, schedule)."""
 
     actor_hidden: tuple[int, ...] = (256, 256)
-    """Hidden layer sizes of the actor (ReLU; tanh output)."""
+    """Hidden layer sizes of the actor (ReLU)."""
     critic_state_hidden: tuple[int, ...] = ()
     """Layers of the critic's state branch before the concatenation (empty: the raw state)."""
     critic_action_hidden: tuple[int, ...] = ()
@@ -64,18 +74,6 @@ class OffPolicyConfig(AgentConfig):
     """Uniformly random actions (and no updates) for this many steps first."""
     updates_per_step: int = 1
     """Gradient steps per env step."""
-    bc_weight: float = 0.0
-    """> 0 (with demonstrations, rewdecomp.algos.demos): the actor loss becomes
-    -E[sum_k m_k Q_k] / E|sum_k m_k Q_k| + bc_weight E|pi(s_d) - a_d|^2 over demonstrated (s_d, a_d)
-    (TD3+BC's normalisation; beyond the paper). 0: the paper's actor loss."""
-    noise: Literal["gaussian", "ou"] = "gaussian"
-    """Exploration noise: Gaussian, or Ornstein-Uhlenbeck ("ou")."""
-    noise_sigma: float = 0.1
-    """Exploration noise scale, as a fraction of the action range's half-width."""
-    ou_theta: float = 0.15
-    """Mean reversion rate of the OU noise."""
-    ou_dt: float = 1e-2
-    """Time step of the OU noise."""
     obs_norm: bool = False
     """Running observation normalisation (saved with the model)."""
     log_every: int = 1_000
@@ -99,11 +97,16 @@ class OffPolicyConfig(AgentConfig):
         "buffer_size": COUNT,
         "start_steps": STEPS,
         "updates_per_step": COUNT,
-        "bc_weight": NON_NEGATIVE,
-        "noise_sigma": NON_NEGATIVE,
-        "ou_theta": NON_NEGATIVE,
-        "ou_dt": POSITIVE,
         "log_every": COUNT,
+    }
+
+    PRESETS: ClassVar[dict[str, dict[str, Any]]] = {
+        "tianshou": {},
+        "aida": {**AIDA_NETWORKS, "reward_scale": "normalized"},
+        # For rewdecomp/AidaWalk-v1 (docs/aida.md, "The walking variant"): the heads learn the
+        # raw weighted components (the dynamic weights still use normalised statistics) and the
+        # observations are normalised.
+        "aida-walk": {**AIDA_NETWORKS, "reward_scale": "raw", "obs_norm": True},
     }
 
     def check_consistency(self) -> None:
@@ -114,195 +117,107 @@ class OffPolicyConfig(AgentConfig):
                 "buffer would never hold a batch, so no update would ever be made"
             )
 
+
+#: The paper's exploration noise on AIDA (an OU process), added to the "aida" presets.
+AIDA_NOISE: dict[str, Any] = {"noise": "ou", "noise_sigma": 0.2}
+
+
+@dataclasses.dataclass
+class OffPolicyConfig(ReplayConfig):
+    """Settings of the deterministic-actor learners (DDPG family, and TD3's through
+    :class:`~rewdecomp.algos.td3.TD3Config`): exploration noise and the behaviour-cloning term.
+    Defaults: tianshou's MuJoCo DDPG (docs/algorithms.md)."""
+
+    bc_weight: float = 0.0
+    """> 0 (with demonstrations, rewdecomp.algos.demos): the actor loss becomes
+    -E[sum_k m_k Q_k] / E|sum_k m_k Q_k| + bc_weight E|pi(s_d) - a_d|^2 over demonstrated (s_d, a_d)
+    (TD3+BC's normalisation; beyond the paper). 0: the paper's actor loss."""
+    noise: Literal["gaussian", "ou"] = "gaussian"
+    """Exploration noise: Gaussian, or Ornstein-Uhlenbeck ("ou")."""
+    noise_sigma: float = 0.1
+    """Exploration noise scale, as a fraction of the action range's half-width."""
+    ou_theta: float = 0.15
+    """Mean reversion rate of the OU noise."""
+    ou_dt: float = 1e-2
+    """Time step of the OU noise."""
+
+    RANGES: ClassVar[dict[str, Range]] = {
+        "bc_weight": NON_NEGATIVE,
+        "noise_sigma": NON_NEGATIVE,
+        "ou_theta": NON_NEGATIVE,
+        "ou_dt": POSITIVE,
+    }
     PRESETS: ClassVar[dict[str, dict[str, Any]]] = {
-        "tianshou": {},
-        "aida": {
-            "actor_hidden": (128, 256),
-            "critic_state_hidden": (128,),
-            "critic_action_hidden": (128,),
-            "critic_shared_hidden": (256,),
-            "actor_lr": 1e-5,
-            "critic_lr": 1e-4,
-            "batch_size": 64,
-            "weight_period": 20,
-            "noise": "ou",
-            "noise_sigma": 0.2,
-            "frame_stack": 3,
-            "reward_scale": "normalized",
-        },
-        # The aida preset for rewdecomp/AidaWalk-v1 (docs/aida.md, "The walking variant"): the
-        # heads learn the raw weighted components (the dynamic weights still use normalised
-        # statistics) and the observations are normalised.
-        "aida-walk": {
-            "actor_hidden": (128, 256),
-            "critic_state_hidden": (128,),
-            "critic_action_hidden": (128,),
-            "critic_shared_hidden": (256,),
-            "actor_lr": 1e-5,
-            "critic_lr": 1e-4,
-            "batch_size": 64,
-            "weight_period": 20,
-            "noise": "ou",
-            "noise_sigma": 0.2,
-            "frame_stack": 3,
-            "reward_scale": "raw",
-            "obs_norm": True,
-        },
+        name: {**values, **(AIDA_NOISE if name.startswith("aida") else {})}
+        for name, values in ReplayConfig.PRESETS.items()
     }
 
 
-class Actor(nn.Module):
-    """pi(s) in [-1, 1]^act_dim: an MLP with a tanh output."""
-
-    def __init__(self, obs_dim: int, act_dim: int, hidden: tuple[int, ...]) -> None:
-        super().__init__()
-        self.net = mlp(obs_dim, hidden, act_dim, activation=nn.ReLU)
-
-    def forward(self, obs: torch.Tensor) -> torch.Tensor:
-        return torch.tanh(self.net(obs))
-
-
-class ActorCritic:
-    """The four networks and two optimisers of one agent, with their parameter lists cached
-    (walking the module tree on every update costs more than the soft update itself)."""
-
-    def __init__(
-        self,
-        actor: nn.Module,
-        critic: nn.Module,
-        actor_target: nn.Module,
-        critic_target: nn.Module,
-        actor_opt: torch.optim.Optimizer,
-        critic_opt: torch.optim.Optimizer,
-    ) -> None:
-        self.actor, self.critic = actor, critic
-        self.actor_target, self.critic_target = actor_target, critic_target
-        self.actor_opt, self.critic_opt = actor_opt, critic_opt
-        self.actor_params = list(actor.parameters())
-        self.critic_params = list(critic.parameters())
-        self.actor_target_params = list(actor_target.parameters())
-        self.critic_target_params = list(critic_target.parameters())
-
-
-def update(
-    nets: ActorCritic,
-    batch: dict[str, torch.Tensor],
-    weights: torch.Tensor,
-    gamma: float,
-    tau: float,
-    demo: tuple[torch.Tensor, torch.Tensor] | None = None,
-    bc_weight: float = 0.0,
-) -> dict[str, torch.Tensor]:
-    """One DDPG-family update on a batch (observations already normalised).
-
-    1. Critic: y_k = r_k + gamma (1 - terminated) Q'_k(s', pi'(s')) (:func:`td_targets`, one
-       target action for every head), loss sum_k E[(y_k - Q_k(s, a))^2]
-       (:func:`multihead_critic_loss`).
-    2. Actor, with the updated critic: loss -E[sum_k m_k Q_k(s, pi(s))]
-       (:func:`hybrid_actor_loss`); gradients reach only the actor's parameters.
-    3. Soft target updates of both networks.
-
-    With ``demo`` = (obs (D, obs_dim), actions (D, act_dim)) and ``bc_weight`` > 0 the actor loss
-    is instead :func:`bc_regularised_actor_loss`.
-
-    Shapes: obs, next_obs (B, obs_dim); actions (B, act_dim); rewards (B, K); terminated (B,);
-    weights (K,); or each with a leading axis of N stacked agents (weights (N, 1, K); see
-    rewdecomp.algos.batched). Returns detached metrics: losses, per-head losses (K,), mean Q per
-    head (K,) (each (N, K) with stacked agents, and the actor loss per agent, (N,)).
-    """
-    critic_loss, per_head, q = critic_step(nets, batch, gamma)
-    q_pi = nets.critic(batch["obs"], nets.actor(batch["obs"]))
-    if demo is not None and bc_weight > 0:
-        actor_loss = bc_regularised_actor_loss(
-            q_pi, weights, nets.actor(demo[0]), demo[1], bc_weight
-        )
-    else:
-        actor_loss = hybrid_actor_loss(q_pi, weights)
-    nets.actor_opt.zero_grad(set_to_none=True)
-    actor_loss.backward(inputs=nets.actor_params)
-    nets.actor_opt.step()
-
-    soft_update(nets.actor_target_params, nets.actor_params, tau)
-    soft_update(nets.critic_target_params, nets.critic_params, tau)
-    if q_pi.ndim == 3:  # stacked agents: each one's own actor loss, for its logs
-        actor_loss = -(q_pi.detach() * weights).sum(dim=-1).mean(dim=-1)
-    return {
-        "critic_loss": critic_loss.detach(),
-        "actor_loss": actor_loss.detach(),
-        "critic_loss_per_head": per_head.detach(),
-        "q_per_head": q.detach().mean(dim=-2),
-    }
-
-
-def critic_step(
-    nets: ActorCritic, batch: dict[str, torch.Tensor], gamma: float
-) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-    """Step 1 of :func:`update`: one optimiser step of the critic on
-    sum_k E[(y_k - Q_k(s, a))^2], y_k = r_k + gamma (1 - terminated) Q'_k(s', pi'(s')).
-    Returns the loss, the per-head losses (K,) and Q(s, a) (B, K), before the step."""
-    with torch.no_grad():
-        next_q = nets.critic_target(batch["next_obs"], nets.actor_target(batch["next_obs"]))
-        y = td_targets(batch["rewards"], next_q, batch["terminated"], gamma)
-    q = nets.critic(batch["obs"], batch["actions"])
-    critic_loss, per_head = multihead_critic_loss(q, y)
-    nets.critic_opt.zero_grad(set_to_none=True)
-    critic_loss.backward()
-    nets.critic_opt.step()
-    return critic_loss, per_head, q
+def module_params(*modules: nn.Module) -> list[torch.Tensor]:
+    """The parameters of ``modules`` as one list (cached by the learners: walking the module tree
+    on every update costs more than the soft update itself)."""
+    return [p for m in modules for p in m.parameters()]
 
 
 class OffPolicyAgent(Agent):
-    """The shared implementation; use the presets :class:`DDPG`, :class:`MHDDPG`, :class:`HDPG`."""
+    """The shared collection loop; a learner fills the hooks (module docstring)."""
 
-    Config = OffPolicyConfig
-    config: OffPolicyConfig
+    Config: ClassVar[type[ReplayConfig]] = ReplayConfig
+    config: ReplayConfig
 
+    # ----------------------------------------------------------------- the learner's hooks
+    @abc.abstractmethod
+    def _build_networks(self, num_heads: int) -> None:
+        """Create the networks (``self.actor`` at least) and their optimisers."""
+
+    @abc.abstractmethod
+    def _explore(self, obs: torch.Tensor) -> np.ndarray:
+        """The exploration action in [-1, 1], shape (act_dim,), for one normalised observation
+        (1, obs_dim), after the random start steps."""
+
+    @abc.abstractmethod
+    def _update(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+        """One gradient update on ``batch`` (observations normalised). Returns detached metrics
+        with at least ``critic_loss``, ``actor_loss`` (scalars), ``critic_loss_per_head`` and
+        ``q_per_head`` (K,)."""
+
+    @abc.abstractmethod
+    def _saved_modules(self) -> dict[str, nn.Module | torch.optim.Optimizer]:
+        """Every module and optimiser a checkpoint holds, by name."""
+
+    def _extra_state(self, include_buffer: bool) -> dict[str, Any]:
+        """State of the learner beyond its modules (saved with them)."""
+        return {}
+
+    def _load_extra_state(self, state: dict[str, Any]) -> None:
+        """Restore what :meth:`_extra_state` saved."""
+
+    def _extra_logs(self, metrics: dict[str, torch.Tensor]) -> dict[str, float]:
+        """Learner-specific scalars to log beside the losses (TensorBoard tag -> value)."""
+        return {}
+
+    def _on_reset(self) -> None:
+        """Called at every episode start (e.g. to reset exploration noise)."""
+
+    # ----------------------------------------------------------------- shared
     def _build(self) -> None:
         cfg, dev = self.config, self.device
         self._setup_heads_and_weights()
         k = len(self.head_names)
-        self.actor = Actor(self.obs_dim, self.act_dim, cfg.actor_hidden).to(dev)
-        self.critic = MultiHeadCritic(
-            self.obs_dim,
-            self.act_dim,
-            k,
-            state_hidden=cfg.critic_state_hidden,
-            action_hidden=cfg.critic_action_hidden,
-            shared_hidden=cfg.critic_shared_hidden,
-        ).to(dev)
-        self.actor_target = copy.deepcopy(self.actor)
-        self.critic_target = copy.deepcopy(self.critic)
-        for p in (*self.actor_target.parameters(), *self.critic_target.parameters()):
-            p.requires_grad_(False)
-        fused = {"fused": True} if cfg.fused_adam else {}
-        self.actor_opt = torch.optim.Adam(self.actor.parameters(), lr=cfg.actor_lr, **fused)
-        self.critic_opt = torch.optim.Adam(self.critic.parameters(), lr=cfg.critic_lr, **fused)
-        self.nets = ActorCritic(
-            self.actor,
-            self.critic,
-            self.actor_target,
-            self.critic_target,
-            self.actor_opt,
-            self.critic_opt,
-        )
-
+        self._build_networks(k)
         self._refresh_weights()
         self.buffer = ReplayBuffer(cfg.buffer_size, self.obs_dim, self.act_dim, k, device=dev)
         self.obs_norm = ObsNormalizer(self.obs_dim, cfg.obs_norm)
-        noise_cls = OUNoise if cfg.noise == "ou" else GaussianNoise
-        extra = {"theta": cfg.ou_theta, "dt": cfg.ou_dt} if cfg.noise == "ou" else {}
-        self.noise = noise_cls(self.act_dim, cfg.noise_sigma, self.rng, **extra)
         self._last_metrics: dict[str, torch.Tensor] = {}
         self._episode = {"return": 0.0, "components": np.zeros(self.num_components), "length": 0}
 
+    @property
+    def fused(self) -> dict[str, bool]:
+        """Keyword arguments for Adam: torch's fused implementation if the config asks for it."""
+        return {"fused": True} if self.config.fused_adam else {}
+
     def _refresh_weights(self) -> None:
         self._weights_t = torch.as_tensor(self.weights, dtype=torch.float32, device=self.device)
-
-    def _policy_actions(self, obs: torch.Tensor, deterministic: bool) -> torch.Tensor:
-        a = self.actor(self.obs_norm(obs))
-        if not deterministic:
-            a = a + torch.as_tensor(self.noise(), dtype=a.dtype, device=a.device)
-        return a.clamp(-1.0, 1.0)
 
     def _act(self, obs: np.ndarray) -> np.ndarray:
         """The exploration action in [-1, 1] for the current training step."""
@@ -310,8 +225,7 @@ class OffPolicyAgent(Agent):
             return self.rng.uniform(-1.0, 1.0, self.act_dim)
         t = torch.as_tensor(np.asarray(obs, dtype=np.float32), device=self.device).unsqueeze(0)
         with torch.no_grad():
-            a = self.actor(self.obs_norm(t))[0].cpu().numpy().astype(np.float64)
-        return np.clip(a + self.noise(), -1.0, 1.0)
+            return self._explore(self.obs_norm(t))
 
     def _train_step(self) -> None:
         cfg = self.config
@@ -320,11 +234,8 @@ class OffPolicyAgent(Agent):
             if cfg.obs_norm:
                 batch["obs"] = self.obs_norm(batch["obs"])
                 batch["next_obs"] = self.obs_norm(batch["next_obs"])
-            demo = self._demo_batch() if cfg.bc_weight > 0 else None
-            metrics = update(
-                self.nets, batch, self._weights_t, cfg.gamma, cfg.tau, demo, cfg.bc_weight
-            )
             self.num_updates += 1
+            metrics = self._update(batch)
             losses = torch.stack([metrics["critic_loss"], metrics["actor_loss"]])
             if not bool(torch.isfinite(losses).all()):
                 raise NonFiniteLossError(
@@ -411,7 +322,7 @@ class OffPolicyAgent(Agent):
 
     def _reset(self, first: bool = False) -> np.ndarray:
         obs, _ = self.env.reset(seed=self.seed if first else None)
-        self.noise.reset()
+        self._on_reset()
         self._episode = {"return": 0.0, "components": np.zeros(self.num_components), "length": 0}
         self.obs_norm.update(obs)
         self._needs_reset = False
@@ -424,7 +335,11 @@ class OffPolicyAgent(Agent):
         m = self._last_metrics
         if m:
             log.scalars(
-                {"losses/critic": m["critic_loss"].item(), "losses/actor": m["actor_loss"].item()},
+                {
+                    "losses/critic": m["critic_loss"].item(),
+                    "losses/actor": m["actor_loss"].item(),
+                    **self._extra_logs(m),
+                },
                 step,
             )
             log.per_component(
@@ -432,70 +347,29 @@ class OffPolicyAgent(Agent):
             )
             log.per_component("q", self.head_names, m["q_per_head"].cpu(), step)
 
-    demos: dict[str, torch.Tensor] | None = None
-    """Demonstrated {"obs", "actions"} for ``bc_weight`` (see demos.keep_demonstrations)."""
-
-    def _demo_batch(self) -> tuple[torch.Tensor, torch.Tensor]:
-        if self.demos is None:
-            raise ConfigError(
-                "bc_weight > 0 needs demonstrations: call rewdecomp.algos.demos."
-                "keep_demonstrations(agent, obs, actions) before learn()"
-            )
-        n = len(self.demos["obs"])
-        idx = torch.randint(0, n, (self.config.batch_size,), generator=self.torch_gen)
-        obs, actions = self.demos["obs"][idx], self.demos["actions"][idx]
-        if self.device.type != "cpu":
-            obs, actions = obs.to(self.device), actions.to(self.device)
-        return self.obs_norm(obs), actions
-
     def _algo_state(self, include_buffer: bool) -> dict[str, Any]:
         return {
-            "demos": self.demos if include_buffer else None,
-            "actor": self.actor.state_dict(),
-            "critic": self.critic.state_dict(),
-            "actor_target": self.actor_target.state_dict(),
-            "critic_target": self.critic_target.state_dict(),
-            "actor_opt": self.actor_opt.state_dict(),
-            "critic_opt": self.critic_opt.state_dict(),
+            "modules": {name: m.state_dict() for name, m in self._saved_modules().items()},
             "weights": to_storable(self.weight_scheduler.state_dict()),
             "obs_norm": to_storable(self.obs_norm.state_dict()),
-            "noise": to_storable(self.noise.state_dict()),
             "buffer": self.buffer.state_dict() if include_buffer else None,
+            **self._extra_state(include_buffer),
         }
 
     def _load_algo_state(self, state: dict[str, Any]) -> None:
-        self.actor.load_state_dict(state["actor"])
-        self.critic.load_state_dict(state["critic"])
-        self.actor_target.load_state_dict(state["actor_target"])
-        self.critic_target.load_state_dict(state["critic_target"])
-        self.actor_opt.load_state_dict(state["actor_opt"])
-        self.critic_opt.load_state_dict(state["critic_opt"])
+        modules = self._saved_modules()
+        # Checkpoints written before the learner hooks kept the modules at the top level.
+        saved = state["modules"] if "modules" in state else {n: state[n] for n in modules}
+        if set(saved) != set(modules):
+            raise ConfigError(
+                f"the checkpoint holds the modules {sorted(saved)}, but {self.algo} has "
+                f"{sorted(modules)}: it was written by another learner or version"
+            )
+        for name, m in modules.items():
+            m.load_state_dict(saved[name])
         self.weight_scheduler.load_state_dict(state["weights"])
         self.obs_norm.load_state_dict(state["obs_norm"])
-        self.noise.load_state_dict(state["noise"])
         if state["buffer"] is not None:
             self.buffer.load_state_dict(state["buffer"])
-        if state.get("demos") is not None:
-            self.demos = dict(state["demos"])
+        self._load_extra_state(state)
         self._refresh_weights()
-
-
-class DDPG(OffPolicyAgent):
-    """DDPG on the summed reward: the K = 1 case of the shared implementation."""
-
-    algo = "ddpg"
-    PRESET: ClassVar[dict[str, Any]] = {"heads": "sum", "weights": "static"}
-
-
-class MHDDPG(OffPolicyAgent):
-    """DDPG with a multi-head critic, one head per reward component, and m_k = 1."""
-
-    algo = "mhddpg"
-    PRESET: ClassVar[dict[str, Any]] = {"heads": "components", "weights": "static"}
-
-
-class HDPG(OffPolicyAgent):
-    """The paper's hybrid and dynamic policy gradient: K heads and dynamic weights m_k."""
-
-    algo = "hdpg"
-    PRESET: ClassVar[dict[str, Any]] = {"heads": "components", "weights": "dynamic"}

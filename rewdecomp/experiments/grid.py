@@ -183,13 +183,12 @@ def run_one(spec: RunSpec, out: str, threads: int = 1) -> dict[str, Any]:
 def batch_groups(specs: Sequence[RunSpec], size: int) -> list[list[RunSpec]]:
     """Runs that can train as one stacked network (rewdecomp.algos.batched): the DDPG family's
     runs of one (algo, env, steps, overrides), ``size`` seeds at a time; every other run alone."""
-    from rewdecomp.algos.off_policy import OffPolicyAgent
     from rewdecomp.training.registry import algorithm_class
 
     groups: dict[tuple, list[RunSpec]] = {}
     alone: list[list[RunSpec]] = []
     for spec in specs:
-        if size > 1 and issubclass(algorithm_class(spec.algo), OffPolicyAgent):
+        if size > 1 and getattr(algorithm_class(spec.algo), "seed_batch", False):
             groups.setdefault((spec.algo, spec.env, spec.steps, spec.overrides), []).append(spec)
         else:
             alone.append([spec])

@@ -29,14 +29,21 @@ class AlgorithmInfo:
 ALGORITHMS: dict[str, AlgorithmInfo] = {
     info.name: info
     for info in (
-        AlgorithmInfo("ddpg", "rewdecomp.algos.off_policy:DDPG", "DDPG", "off_policy"),
-        AlgorithmInfo("mhddpg", "rewdecomp.algos.off_policy:MHDDPG", "MHDDPG", "off_policy"),
-        AlgorithmInfo("hdpg", "rewdecomp.algos.off_policy:HDPG", "HDPG", "off_policy"),
+        AlgorithmInfo("ddpg", "rewdecomp.algos.ddpg:DDPG", "DDPG", "off_policy"),
+        AlgorithmInfo("mhddpg", "rewdecomp.algos.ddpg:MHDDPG", "MHDDPG", "off_policy"),
+        AlgorithmInfo("hdpg", "rewdecomp.algos.ddpg:HDPG", "HDPG", "off_policy"),
         AlgorithmInfo("ppo", "rewdecomp.algos.on_policy:PPO", "PPO", "on_policy"),
         AlgorithmInfo(
             "mhppo", "rewdecomp.algos.on_policy:MHPPO", "MH-PPO", "on_policy", in_table=False
         ),
         AlgorithmInfo("hdppo", "rewdecomp.algos.on_policy:HDPPO", "HD-PPO", "on_policy"),
+        # Beyond the paper (docs/td3_sac.md): in an extended table with --algos.
+        AlgorithmInfo("td3", "rewdecomp.algos.td3:TD3", "TD3", "off_policy", in_table=False),
+        AlgorithmInfo("mhtd3", "rewdecomp.algos.td3:MHTD3", "MHTD3", "off_policy", in_table=False),
+        AlgorithmInfo("hdtd3", "rewdecomp.algos.td3:HDTD3", "HDTD3", "off_policy", in_table=False),
+        AlgorithmInfo("sac", "rewdecomp.algos.sac:SAC", "SAC", "off_policy", in_table=False),
+        AlgorithmInfo("mhsac", "rewdecomp.algos.sac:MHSAC", "MHSAC", "off_policy", in_table=False),
+        AlgorithmInfo("hdsac", "rewdecomp.algos.sac:HDSAC", "HDSAC", "off_policy", in_table=False),
     )
 }
 
