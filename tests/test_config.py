@@ -5,7 +5,15 @@ import dataclasses
 import pytest
 
 from rewdecomp import cli
-from rewdecomp.algos import DDPG, HDPG, HDPPO, OffPolicyConfig, OnPolicyConfig
+from rewdecomp.algos import (
+    DDPG,
+    HDPG,
+    HDPPO,
+    OffPolicyConfig,
+    OnPolicyConfig,
+    SACConfig,
+    TD3Config,
+)
 from rewdecomp.training.config import ConfigError
 from rewdecomp.training.settings_help import describe_settings, field_docs
 
@@ -30,6 +38,15 @@ BAD_OFF_POLICY = [
     ("bc_weight", -1.0, ">= 0"),
     ("log_every", 0, ">= 1"),
     ("actor_hidden", (64, 0), "each entry"),
+]
+BAD_TD3_SAC = [
+    (TD3Config, "policy_noise", -0.2, ">= 0"),
+    (TD3Config, "noise_clip", -1.0, ">= 0"),
+    (TD3Config, "policy_delay", 0, ">= 1"),
+    (TD3Config, "actor_lr", 0.0, "> 0"),
+    (SACConfig, "alpha", 0.0, "> 0"),
+    (SACConfig, "alpha_lr", -1.0, "> 0"),
+    (SACConfig, "tau", 0.0, "(0, 1]"),
 ]
 BAD_ON_POLICY = [
     ("lr", -3e-4, "> 0"),
@@ -56,6 +73,21 @@ def test_off_policy_ranges(key, value, allowed):
             build()
         assert f"OffPolicyConfig.{key} = {value!r}" in str(err.value)
         assert allowed in str(err.value)
+
+
+@pytest.mark.parametrize(("cls", "key", "value", "allowed"), BAD_TD3_SAC)
+def test_td3_and_sac_ranges(cls, key, value, allowed):
+    with pytest.raises(ConfigError) as err:
+        cls(**{key: value})
+    assert f"{cls.__name__}.{key} = {value!r}" in str(err.value)
+    assert allowed in str(err.value)
+
+
+def test_td3_and_sac_refuse_each_others_settings():
+    with pytest.raises(ConfigError, match="unknown SACConfig keys"):
+        SACConfig().replace(noise_sigma=0.2)
+    with pytest.raises(ConfigError, match="twin_target must be one of"):
+        TD3Config(twin_target="mean")
 
 
 @pytest.mark.parametrize(("key", "value", "allowed"), BAD_ON_POLICY)
@@ -100,7 +132,7 @@ def test_a_preset_never_overwrites_a_choice():
     assert (agent.config.heads, agent.config.weights) == ("components", "dynamic")
 
 
-@pytest.mark.parametrize("cls", [OffPolicyConfig, OnPolicyConfig])
+@pytest.mark.parametrize("cls", [OffPolicyConfig, TD3Config, SACConfig, OnPolicyConfig])
 def test_every_field_is_documented(cls):
     docs = field_docs(cls)
     missing = [f.name for f in dataclasses.fields(cls) if not docs.get(f.name)]
@@ -115,7 +147,7 @@ def test_train_help_lists_every_setting_with_its_doc_and_range(capsys):
         cli.main(["train", "--help"])
     assert done.value.code == 0
     out = " ".join(capsys.readouterr().out.split())
-    for cls in (OffPolicyConfig, OnPolicyConfig):
+    for cls in (OffPolicyConfig, TD3Config, SACConfig, OnPolicyConfig):
         assert f"{cls.__name__} (--algo" in out
         for name, doc in field_docs(cls).items():
             assert f"{name} = " in out and " ".join(doc.split()[:6]) in out, name

@@ -36,6 +36,16 @@ def test_grid_and_budgets():
     assert "eval_episodes=10" in specs[0].overrides
 
 
+def test_td3_and_sac_join_the_grid_with_settings_their_configs_accept():
+    from rewdecomp.training.registry import algorithm_class
+
+    algos = ["td3", "hdtd3", "sac", "hdsac"]
+    for budget in BUDGETS.values():
+        for spec in make_grid(budget, algos, ["Hopper-v5"], seeds=[0]):
+            assert spec.steps == budget.off_policy_steps
+            algorithm_class(spec.algo).Config().with_overrides(spec.overrides)
+
+
 @pytest.fixture(scope="module")
 def smoke_out(tmp_path_factory):
     out = tmp_path_factory.mktemp("smoke")

@@ -36,9 +36,13 @@ from rewdecomp.training.ranges import POSITIVE, Range
 
 @dataclasses.dataclass
 class SACConfig(ReplayConfig):
-    """Settings of the SAC family. Defaults: tianshou's MuJoCo SAC, with the automatic
-    temperature on (docs/td3_sac.md)."""
+    """Settings of the SAC family. Defaults: the SAC paper's (Haarnoja et al. 2018b; also
+    Stable-Baselines3's), with tianshou's 10,000 random start steps (docs/td3_sac.md)."""
 
+    actor_lr: float = 3e-4
+    """Adam learning rate of the actor."""
+    critic_lr: float = 3e-4
+    """Adam learning rate of both critics."""
     start_steps: int = 10_000
     """Uniformly random actions (and no updates) for this many steps first."""
     alpha: float = 0.2

@@ -72,6 +72,18 @@ BUDGETS = {
         off_policy_overrides=("start_steps=10000", "checkpoint_every=20000"),
         description="60k steps (DDPG family) / 300k (PPO family), 3 seeds: a few hours on 2 cores",
     ),
+    "medium": Budget(
+        "medium",
+        300_000,
+        300_000,
+        3,
+        5_000,
+        10,
+        off_policy_overrides=("checkpoint_every=20000",),
+        description="300k steps for every algorithm, 3 seeds, 10 test episodes every 5,000 steps "
+        "(the HD-TD3 / HD-SAC comparison of docs/td3_sac.md): about 1 h per off-policy run on "
+        "one core",
+    ),
     "smoke": Budget(
         "smoke",
         1_500,

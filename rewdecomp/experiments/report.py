@@ -95,7 +95,9 @@ def _group(results: list[dict[str, Any]], metric: str) -> dict[tuple[str, str], 
 
 
 def _order(results: list[dict[str, Any]]) -> tuple[list[str], list[str]]:
-    algos = [a for a in algorithm_names() if any(r["algo"] == a for r in results)]
+    seen = dict.fromkeys(r["algo"] for r in results)
+    registered = algorithm_names()
+    algos = [a for a in registered if a in seen] + [a for a in seen if a not in registered]
     families = ["Hopper", "Walker2d", "HalfCheetah"]
     envs = sorted(
         dict.fromkeys(r["env"] for r in results),
