@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from rewdecomp.algos.off_policy import OffPolicyConfig
+from rewdecomp.algos.off_policy import ReplayConfig
 from rewdecomp.control.challenges import Trial, run_trial
 from rewdecomp.training.agent import CHECKPOINT_NAME, algorithm_class, resume_mismatch
 from rewdecomp.training.checkpoint import atomic_file, write_text_atomic
@@ -40,14 +40,14 @@ ENV_IDS = ("rewdecomp/AidaWalk-v1", "rewdecomp/AidaWalk-v0")
 DEFAULT_PRESET = {"rewdecomp/AidaWalk-v1": "aida-walk", "rewdecomp/AidaWalk-v0": "aida"}
 
 
-def build_config(args: argparse.Namespace) -> OffPolicyConfig:
-    """The preset, the AIDA env settings, then ``--set`` overrides."""
+def build_config(args: argparse.Namespace) -> ReplayConfig:
+    """The algorithm's config: the preset, the AIDA env settings, then ``--set`` overrides."""
     env_kwargs = {"com_offset": args.com_offset, "duration": args.duration}
     if args.step_vmax is not None:
         env_kwargs["step_vmax"] = args.step_vmax
     if args.action_scale > 0:
         env_kwargs["action_scale"] = args.action_scale
-    config = OffPolicyConfig.preset(
+    config = algorithm_class(args.algo).Config.preset(
         args.preset or DEFAULT_PRESET[args.env],
         env_kwargs=env_kwargs,
         start_steps=args.start_steps,
@@ -112,7 +112,13 @@ def walk_report(policy: Path, episodes: int) -> dict:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--algo", choices=["ddpg", "mhddpg", "hdpg"], default="hdpg")
+    parser.add_argument(
+        "--algo",
+        choices=["ddpg", "mhddpg", "hdpg", "td3", "mhtd3", "hdtd3", "sac", "mhsac", "hdsac"],
+        default="hdpg",
+        help="the paper's DDPG family, or the TD3 and SAC families (docs/td3_sac.md; "
+        "--seeds batches the DDPG family only)",
+    )
     parser.add_argument("--steps", type=int, default=20_000, help="total environment steps")
     parser.add_argument("--out", default="runs/aida-hdpg", help="run folder (resumed if present)")
     parser.add_argument("--seed", type=int, default=0)
@@ -168,6 +174,15 @@ def main(argv: list[str] | None = None) -> int:
     except ConfigError as exc:
         print(f"train_aida.py: error: {exc}", file=sys.stderr)
         return 2
+    ddpg_family = getattr(algorithm_class(args.algo), "seed_batch", False)
+    if (args.seeds or args.demos > 0) and not ddpg_family:
+        what = "--seeds" if args.seeds else "--demos"
+        print(
+            f"train_aida.py: error: {what} needs the DDPG family (ddpg, mhddpg, hdpg), not "
+            f"{args.algo}",
+            file=sys.stderr,
+        )
+        return 2
     if args.seeds:
         return train_seed_batch(args, config)
     cls = algorithm_class(args.algo)
@@ -218,7 +233,7 @@ def finish(agent, out: Path, args: argparse.Namespace) -> dict:
     }
 
 
-def train_seed_batch(args: argparse.Namespace, config: OffPolicyConfig) -> int:
+def train_seed_batch(args: argparse.Namespace, config: ReplayConfig) -> int:
     """--seeds: the seeds as one stacked network (rewdecomp.algos.batched), each in
     ``--out/seed-<s>``; resumed when every folder holds a checkpoint."""
     from rewdecomp.algos.batched import SeedBatch, seed_folders
