@@ -76,7 +76,8 @@ def ppo_clip_loss(
         L = -E[min(rho A, clip(rho, 1 - eps, 1 + eps) A)],  rho = exp(log pi(a|s) - log pi_old(a|s))
 
     Args:
-        log_prob, old_log_prob, advantage: shape (B,).
+        log_prob, old_log_prob, advantage: shape (B,), or (N, B) for N stacked agents (means
+            over the batch axis only).
         clip: eps.
         diagnostics: also compute the clip fraction and the KL estimate.
 
@@ -89,11 +90,11 @@ def ppo_clip_loss(
     ratio = log_ratio.exp()
     surrogate = torch.min(ratio * advantage, ratio.clamp(1.0 - clip, 1.0 + clip) * advantage)
     if not diagnostics:
-        return -surrogate.mean(), None, None
+        return -surrogate.mean(dim=-1), None, None
     with torch.no_grad():
-        clip_fraction = ((ratio - 1.0).abs() > clip).float().mean()
-        approx_kl = ((ratio - 1.0) - log_ratio).mean()
-    return -surrogate.mean(), clip_fraction, approx_kl
+        clip_fraction = ((ratio - 1.0).abs() > clip).float().mean(dim=-1)
+        approx_kl = ((ratio - 1.0) - log_ratio).mean(dim=-1)
+    return -surrogate.mean(dim=-1), clip_fraction, approx_kl
 
 
 def bc_regularised_actor_loss(

@@ -134,10 +134,14 @@ class GaussianPolicy(nn.Module):
         """The mean action, shape (B, act_dim)."""
         return self.mu(obs)
 
-    def sample(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """(action, log pi(action|obs)), shapes (B, act_dim) and (B,)."""
+    def sample(
+        self, obs: torch.Tensor, generator: torch.Generator | None = None
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """(action, log pi(action|obs)), shapes (B, act_dim) and (B,); the noise is drawn from
+        ``generator`` (the agent's own, so that seeds trained side by side stay independent)."""
         mu = self.mu(obs)
-        action = mu + self.log_std.exp() * torch.randn_like(mu)
+        eps = torch.randn(mu.shape, generator=generator, dtype=mu.dtype, device=mu.device)
+        action = mu + self.log_std.exp() * eps
         return action, self.log_prob_of(mu, action)
 
     def log_prob_of(self, mu: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
@@ -179,20 +183,23 @@ def ppo_loss(
     (:func:`multihead_critic_loss`), minus ent_coef times the entropy.
 
     Shapes: obs (B, obs_dim), actions (B, act_dim), log_prob (B,), advantage (B,) (already
-    sum_k m_k A_k), returns (B, K) (in the value heads' scale).
+    sum_k m_k A_k), returns (B, K) (in the value heads' scale). Every mean is over the batch
+    axis only, so stacked agents (a leading axis N) each get their own loss's gradient.
 
-    Returns (loss, policy_loss, value_loss).
+    Returns (loss, policy_loss, value_loss): the scalar to minimise (summed over stacked
+    agents), and the policy and value losses (per agent with stacked agents).
     """
     log_prob = policy.log_prob_of(policy(batch["obs"]), batch["actions"])
     adv = batch["advantage"]
     if cfg.adv_norm:
-        adv = (adv - adv.mean()) / (adv.std() + 1e-8)
+        adv = (adv - adv.mean(dim=-1, keepdim=True)) / (adv.std(dim=-1, keepdim=True) + 1e-8)
     policy_loss, _, _ = ppo_clip_loss(log_prob, batch["log_prob"], adv, cfg.clip, diagnostics=False)
-    value_loss, _ = multihead_critic_loss(value(batch["obs"]), batch["returns"])
+    _, value_per_head = multihead_critic_loss(value(batch["obs"]), batch["returns"])
+    value_loss = value_per_head.sum(dim=-1)
     loss = policy_loss + cfg.vf_coef * value_loss
     if cfg.ent_coef:
         loss = loss - cfg.ent_coef * policy.entropy()
-    return loss, policy_loss, value_loss
+    return loss.sum(), policy_loss, value_loss
 
 
 def ppo_update(
@@ -253,7 +260,7 @@ class OnPolicyAgent(Agent):
 
     def _policy_actions(self, obs: torch.Tensor, deterministic: bool) -> torch.Tensor:
         obs = self.obs_norm(obs)
-        a = self.policy(obs) if deterministic else self.policy.sample(obs)[0]
+        a = self.policy(obs) if deterministic else self.policy.sample(obs, self.torch_gen)[0]
         return a.clamp(-1.0, 1.0)
 
     def _value_scale(self) -> torch.Tensor:
@@ -281,7 +288,7 @@ class OnPolicyAgent(Agent):
             self.obs_norm.update(obs)
             obs_t = self.obs_norm(torch.as_tensor(np.asarray(obs, np.float32)))
             with torch.no_grad():
-                action, logp = self.policy.sample(obs_t.to(self.device))
+                action, logp = self.policy.sample(obs_t.to(self.device), self.torch_gen)
             a = action.cpu().numpy().astype(np.float64)
             next_obs, _, terminated, truncated, info = self.envs.step(self.to_env_action(a))
             vec = step_reward_vectors(info)
