@@ -47,7 +47,7 @@ def main(argv: list[str] | None = None) -> int:
         type=int,
         default=1,
         metavar="N",
-        help="train up to N seeds of a DDPG-family run as one stacked network per worker",
+        help="train up to N seeds of a DDPG- or PPO-family run as one stacked network per worker",
     )
     parser.add_argument("--report-only", action="store_true", help="only rewrite the report")
     args = parser.parse_args(argv)

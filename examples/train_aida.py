@@ -28,6 +28,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from rewdecomp.algos.ddpg import DDPGAgent
 from rewdecomp.algos.off_policy import ReplayConfig
 from rewdecomp.control.challenges import Trial, run_trial
 from rewdecomp.training.agent import CHECKPOINT_NAME, algorithm_class, resume_mismatch
@@ -174,7 +175,7 @@ def main(argv: list[str] | None = None) -> int:
     except ConfigError as exc:
         print(f"train_aida.py: error: {exc}", file=sys.stderr)
         return 2
-    ddpg_family = getattr(algorithm_class(args.algo), "seed_batch", False)
+    ddpg_family = issubclass(algorithm_class(args.algo), DDPGAgent)
     if (args.seeds or args.demos > 0) and not ddpg_family:
         what = "--seeds" if args.seeds else "--demos"
         print(

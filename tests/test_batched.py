@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 import torch
 
-from rewdecomp.algos import HDPG, MHDDPG
-from rewdecomp.algos.batched import SeedBatch
+from rewdecomp.algos import HDPG, HDPPO, MHDDPG, OnPolicyConfig
+from rewdecomp.algos.batched import SeedBatch, seed_folders
+from rewdecomp.algos.batched_ppo import PPOSeedBatch, clip_grad_norm_per_agent
 from rewdecomp.algos.ensemble import EnsembleCritic, EnsembleLinear, stack_sequential
 from rewdecomp.algos.off_policy import OffPolicyConfig
 from rewdecomp.networks import MultiHeadCritic
@@ -112,3 +113,93 @@ def test_a_batch_refuses_what_it_cannot_train(tmp_path):
         SeedBatch([a, b])
     with pytest.raises(FileNotFoundError, match="no run to resume"):
         SeedBatch.resume([tmp_path / "nothing"])
+
+
+# ------------------------------------------------------------------ the PPO family
+def small_ppo(**overrides) -> OnPolicyConfig:
+    base = {
+        "num_envs": 2,
+        "steps_per_collect": 128,
+        "repeats": 2,
+        "minibatch_size": 32,
+        "eval_every": 256,
+        "eval_episodes": 1,
+        "checkpoint_every": 0,
+        "actor_hidden": (16, 16),
+        "critic_hidden": (16, 16),
+        "weight_period": 2,
+    }
+    return OnPolicyConfig(**{**base, **overrides})
+
+
+def ppo_params(agent) -> list[torch.Tensor]:
+    return [p.detach().clone() for net in (agent.policy, agent.value) for p in net.parameters()]
+
+
+def test_clip_grad_norm_per_agent_equals_torch_per_agent():
+    g = torch.Generator().manual_seed(0)
+    stacked = [torch.nn.Parameter(torch.zeros(3, 4, 5)), torch.nn.Parameter(torch.zeros(3, 4))]
+    for p in stacked:
+        p.grad = torch.randn(p.shape, generator=g) * torch.tensor([0.01, 1.0, 10.0]).view(
+            -1, *([1] * (p.ndim - 1))
+        )
+    alone = [[torch.nn.Parameter(p[i].detach().clone()) for p in stacked] for i in range(3)]
+    for i, params in enumerate(alone):
+        for q, p in zip(params, stacked):
+            q.grad = p.grad[i].clone()
+        torch.nn.utils.clip_grad_norm_(params, 0.5)
+    clip_grad_norm_per_agent(stacked, 0.5)
+    for i, params in enumerate(alone):
+        for q, p in zip(params, stacked):
+            torch.testing.assert_close(p.grad[i], q.grad)
+
+
+@pytest.mark.parametrize("algo", ["ppo", "hdppo"])
+def test_each_ppo_seed_equals_the_same_seed_trained_alone(tmp_path, algo):
+    cfg = small_ppo(adv_norm=True, ent_coef=0.01)
+    batch = PPOSeedBatch.create(algo, "Hopper-v5", cfg, SEEDS, logdir=tmp_path / "batch")
+    batch.learn(512, progress=False)
+    cls = type(batch.agents[0])
+    for agent, seed in zip(batch.agents, SEEDS):
+        alone = cls("Hopper-v5", cfg, seed=seed).learn(512, progress=False)
+        for p, q in zip(ppo_params(agent), ppo_params(alone)):
+            torch.testing.assert_close(p, q, atol=2e-5, rtol=1e-4)
+        assert agent.num_steps == alone.num_steps and agent.num_updates == alone.num_updates
+        assert agent.num_episodes == alone.num_episodes
+        np.testing.assert_allclose(
+            [e["mean"] for e in agent.evaluations],
+            [e["mean"] for e in alone.evaluations],
+            rtol=1e-3,
+        )
+        np.testing.assert_allclose(agent.weights, alone.weights, rtol=1e-6)
+        np.testing.assert_allclose(agent.ret_norm.var, alone.ret_norm.var, rtol=1e-4)
+        assert (tmp_path / "batch" / f"seed-{seed}" / "checkpoint.pt").exists()
+
+
+def test_a_resumed_ppo_batch_continues_each_seed(tmp_path):
+    cfg = small_ppo(checkpoint_every=128)
+    PPOSeedBatch.create("hdppo", "Hopper-v5", cfg, SEEDS[:2], logdir=tmp_path).learn(
+        256, progress=False
+    )
+    batch = PPOSeedBatch.resume(seed_folders(tmp_path, SEEDS[:2]))
+    assert [a.num_steps for a in batch.agents] == [256, 256]
+    batch.learn(512, progress=False)
+    for agent, seed in zip(batch.agents, SEEDS[:2]):
+        alone = HDPPO("Hopper-v5", cfg, seed=seed, logdir=tmp_path / f"alone-{seed}")
+        alone.learn(256, progress=False)
+        alone = HDPPO.load(tmp_path / f"alone-{seed}" / "checkpoint.pt")
+        alone.learn(512, progress=False)
+        for p, q in zip(ppo_params(agent), ppo_params(alone)):
+            torch.testing.assert_close(p, q, atol=2e-5, rtol=1e-4)
+
+
+def test_a_ppo_batch_refuses_what_it_cannot_train():
+    with pytest.raises(ConfigError, match="PPO family"):
+        PPOSeedBatch.create("hdpg", "Hopper-v5", small_config(), [0, 1])
+    with pytest.raises(ConfigError, match=r"\['gamma'\] differ"):
+        PPOSeedBatch(
+            [
+                HDPPO("Hopper-v5", small_ppo(), seed=0),
+                HDPPO("Hopper-v5", small_ppo(gamma=0.9), seed=1),
+            ]
+        )

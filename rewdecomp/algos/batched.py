@@ -33,7 +33,7 @@ from rewdecomp.algos.ensemble import (
     unstack_adam_state,
     unstack_into,
 )
-from rewdecomp.training.agent import CHECKPOINT_NAME, NonFiniteLossError, algorithm_class
+from rewdecomp.training.agent import CHECKPOINT_NAME, Agent, NonFiniteLossError, algorithm_class
 from rewdecomp.training.config import ConfigError
 
 
@@ -47,7 +47,9 @@ class SeedBatch:
 
     def __init__(self, agents: Sequence[DDPGAgent]) -> None:
         self.agents = list(agents)
-        _check_compatible(self.agents)
+        check_compatible(self.agents)
+        if self.agents[0].config.bc_weight > 0:
+            raise ConfigError("SeedBatch does not support bc_weight > 0 (demonstrations)")
         first = self.agents[0]
         self.config = first.config
         self.device = first.device
@@ -89,10 +91,10 @@ class SeedBatch:
         if len(set(seeds)) != len(seeds) or not seeds:
             raise ConfigError(f"seeds must be distinct and at least one, got {list(seeds)}")
         agent_cls = algorithm_class(algo)
-        if not getattr(agent_cls, "seed_batch", False):
+        if not issubclass(agent_cls, DDPGAgent):
             raise ConfigError(
                 f"SeedBatch trains the DDPG family (ddpg, mhddpg, hdpg); {algo!r} is not one "
-                "of them"
+                "of them (the PPO family: rewdecomp.algos.batched_ppo.PPOSeedBatch)"
             )
         dirs = seed_folders(logdir, seeds) if logdir is not None else [None] * len(seeds)
         agents = [
@@ -234,21 +236,23 @@ class SeedBatch:
                 unstack_adam_state(self.critic_opt, a.critic_opt, i)
 
 
-def _check_compatible(agents: Sequence[DDPGAgent]) -> None:
+def check_compatible(agents: Sequence[Agent]) -> None:
+    """Agents that can train as one seed batch: one algorithm, the same settings, env shapes
+    and components, the same step count, distinct seeds; else a ConfigError saying why."""
     if not agents:
-        raise ConfigError("a SeedBatch needs at least one agent")
+        raise ConfigError("a seed batch needs at least one agent")
     first = agents[0]
     for a in agents[1:]:
         if type(a) is not type(first):
-            raise ConfigError(f"a SeedBatch holds one algorithm; got {first.algo} and {a.algo}")
+            raise ConfigError(f"a seed batch holds one algorithm; got {first.algo} and {a.algo}")
         if a.config.to_dict() != first.config.to_dict():
             diff = sorted(
                 k for k, v in a.config.to_dict().items() if first.config.to_dict()[k] != v
             )
-            raise ConfigError(f"the agents of a SeedBatch need the same settings; {diff} differ")
+            raise ConfigError(f"the agents of a seed batch need the same settings; {diff} differ")
         if a.num_steps != first.num_steps:
             raise ConfigError(
-                f"the agents of a SeedBatch step in lockstep; seed {first.seed} is at step "
+                f"the agents of a seed batch step in lockstep; seed {first.seed} is at step "
                 f"{first.num_steps:,}, seed {a.seed} at {a.num_steps:,}"
             )
         if (a.obs_dim, a.act_dim, a.component_names) != (
@@ -256,9 +260,7 @@ def _check_compatible(agents: Sequence[DDPGAgent]) -> None:
             first.act_dim,
             first.component_names,
         ):
-            raise ConfigError("the agents of a SeedBatch need the same env shapes and components")
+            raise ConfigError("the agents of a seed batch need the same env shapes and components")
     seeds = [a.seed for a in agents]
     if len(set(seeds)) != len(seeds):
-        raise ConfigError(f"the agents of a SeedBatch need distinct seeds, got {seeds}")
-    if first.config.bc_weight > 0:
-        raise ConfigError("SeedBatch does not support bc_weight > 0 (demonstrations)")
+        raise ConfigError(f"the agents of a seed batch need distinct seeds, got {seeds}")

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Callable
 from typing import Any, ClassVar, Literal
 
 import gymnasium as gym
@@ -173,8 +174,8 @@ def explained_variance(pred: torch.Tensor, target: torch.Tensor) -> torch.Tensor
 
 
 def ppo_loss(
-    policy: GaussianPolicy,
-    value: MultiHeadValue,
+    policy: nn.Module,
+    value: nn.Module,
     batch: dict[str, torch.Tensor],
     cfg: OnPolicyConfig,
 ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
@@ -202,21 +203,38 @@ def ppo_loss(
     return loss.sum(), policy_loss, value_loss
 
 
+def clip_grad_norm(params: list[torch.Tensor], max_norm: float) -> None:
+    """Scale the gradients of ``params`` so that their joint 2-norm is at most ``max_norm``."""
+    nn.utils.clip_grad_norm_(params, max_norm, foreach=True)
+
+
 def ppo_update(
-    policy: GaussianPolicy,
-    value: MultiHeadValue,
+    policy: nn.Module,
+    value: nn.Module,
     optimizer: torch.optim.Optimizer,
     batch: dict[str, torch.Tensor],
     cfg: OnPolicyConfig,
+    clip_grad: Callable[[list[torch.Tensor], float], None] = clip_grad_norm,
 ) -> tuple[torch.Tensor, torch.Tensor]:
-    """One minibatch step on :func:`ppo_loss`, gradient norm clipped to ``max_grad_norm``.
+    """One minibatch step on :func:`ppo_loss`, gradient norm clipped to ``max_grad_norm`` by
+    ``clip_grad`` (stacked agents clip each agent's own norm: rewdecomp.algos.batched_ppo).
     Returns the detached (policy_loss, value_loss)."""
     loss, policy_loss, value_loss = ppo_loss(policy, value, batch, cfg)
     optimizer.zero_grad(set_to_none=True)
     loss.backward()
-    nn.utils.clip_grad_norm_(optimizer.param_groups[0]["params"], cfg.max_grad_norm, foreach=True)
+    clip_grad(optimizer.param_groups[0]["params"], cfg.max_grad_norm)
     optimizer.step()
     return policy_loss.detach(), value_loss.detach()
+
+
+#: The rollout fields a PPO minibatch holds.
+MINIBATCH_KEYS = ("obs", "actions", "log_prob", "advantage", "returns")
+
+
+def flat_rollout(roll: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+    """A rollout's (T, n, ...) fields as (T * n, ...)."""
+    T, n = roll["log_prob"].shape
+    return {k: v.reshape(T * n, *v.shape[2:]) for k, v in roll.items()}
 
 
 class OnPolicyAgent(Agent):
@@ -225,6 +243,8 @@ class OnPolicyAgent(Agent):
     Config = OnPolicyConfig
     config: OnPolicyConfig
     STEPS_TRAIN_ENV = False  # it steps its vector env; self.env only gives the spaces
+    #: rewdecomp.algos.batched_ppo.PPOSeedBatch can stack several seeds of it.
+    seed_batch: ClassVar[bool] = True
 
     def _build(self) -> None:
         cfg, dev = self.config, self.device
@@ -273,52 +293,70 @@ class OnPolicyAgent(Agent):
 
     # ----------------------------------------------------------------- collection
     def _collect(self) -> dict[str, torch.Tensor]:
+        """One rollout of ``steps_per_collect`` steps over the vector env."""
+        bufs = self._rollout_buffers()
+        for t in range(len(bufs["log_prob"])):
+            obs_t = self._policy_input()
+            with torch.no_grad():
+                action, logp = self.policy.sample(obs_t.to(self.device), self.torch_gen)
+            self._store_step(bufs, t, obs_t, action, logp)
+        return self._finish_rollout(bufs)
+
+    def _rollout_buffers(self) -> dict[str, torch.Tensor]:
         cfg, n = self.config, self.config.num_envs
         T = cfg.steps_per_collect // n
         k = len(self.head_names)
-        obs_buf = torch.zeros(T, n, self.obs_dim)
-        next_obs_buf = torch.zeros(T, n, self.obs_dim)
-        act_buf = torch.zeros(T, n, self.act_dim)
-        logp_buf = torch.zeros(T, n)
-        rew_buf = torch.zeros(T, n, k)
-        term_buf = torch.zeros(T, n, dtype=torch.bool)
-        trunc_buf = torch.zeros(T, n, dtype=torch.bool)
-        obs = self._obs
-        for t in range(T):
-            self.obs_norm.update(obs)
-            obs_t = self.obs_norm(torch.as_tensor(np.asarray(obs, np.float32)))
-            with torch.no_grad():
-                action, logp = self.policy.sample(obs_t.to(self.device), self.torch_gen)
-            a = action.cpu().numpy().astype(np.float64)
-            next_obs, _, terminated, truncated, info = self.envs.step(self.to_env_action(a))
-            vec = step_reward_vectors(info)
-            done = terminated | truncated
-            real_next = np.array(next_obs, dtype=np.float32, copy=True)
-            for i in np.flatnonzero(done):
-                real_next[i] = info["final_obs"][i]
-            obs_buf[t] = obs_t
-            next_obs_buf[t] = torch.as_tensor(real_next)  # normalised after the rollout
-            act_buf[t] = action.cpu()
-            logp_buf[t] = logp.cpu()
-            rew_buf[t] = torch.as_tensor(self._rewards_for_heads(vec), dtype=torch.float32)
-            term_buf[t] = torch.as_tensor(terminated)
-            trunc_buf[t] = torch.as_tensor(truncated)
-            self.weight_scheduler.observe(vec, done)
-            self.num_steps += n
-            self._track_episodes(vec, done)
-            self._advance_progress(n)
-            obs = next_obs
-        self._obs = obs
-        next_obs_norm = self.obs_norm(next_obs_buf.reshape(-1, self.obs_dim)).reshape(T, n, -1)
         return {
-            "obs": obs_buf.to(self.device),
-            "next_obs": next_obs_norm.to(self.device),
-            "actions": act_buf.to(self.device),
-            "log_prob": logp_buf.to(self.device),
-            "rewards": rew_buf.to(self.device),
-            "terminated": term_buf.to(self.device),
-            "truncated": trunc_buf.to(self.device),
+            "obs": torch.zeros(T, n, self.obs_dim),
+            "next_obs": torch.zeros(T, n, self.obs_dim),
+            "actions": torch.zeros(T, n, self.act_dim),
+            "log_prob": torch.zeros(T, n),
+            "rewards": torch.zeros(T, n, k),
+            "terminated": torch.zeros(T, n, dtype=torch.bool),
+            "truncated": torch.zeros(T, n, dtype=torch.bool),
         }
+
+    def _policy_input(self) -> torch.Tensor:
+        """The current observations of the vector env, into the statistics and normalised:
+        shape (num_envs, obs_dim)."""
+        self.obs_norm.update(self._obs)
+        return self.obs_norm(torch.as_tensor(np.asarray(self._obs, np.float32)))
+
+    def _store_step(
+        self,
+        bufs: dict[str, torch.Tensor],
+        t: int,
+        obs_t: torch.Tensor,
+        action: torch.Tensor,
+        logp: torch.Tensor,
+    ) -> None:
+        """Step the vector env with ``action`` (num_envs, act_dim) and record step ``t``."""
+        n = self.config.num_envs
+        a = action.cpu().numpy().astype(np.float64)
+        next_obs, _, terminated, truncated, info = self.envs.step(self.to_env_action(a))
+        vec = step_reward_vectors(info)
+        done = terminated | truncated
+        real_next = np.array(next_obs, dtype=np.float32, copy=True)
+        for i in np.flatnonzero(done):
+            real_next[i] = info["final_obs"][i]
+        bufs["obs"][t] = obs_t
+        bufs["next_obs"][t] = torch.as_tensor(real_next)  # normalised after the rollout
+        bufs["actions"][t] = action.cpu()
+        bufs["log_prob"][t] = logp.cpu()
+        bufs["rewards"][t] = torch.as_tensor(self._rewards_for_heads(vec), dtype=torch.float32)
+        bufs["terminated"][t] = torch.as_tensor(terminated)
+        bufs["truncated"][t] = torch.as_tensor(truncated)
+        self.weight_scheduler.observe(vec, done)
+        self.num_steps += n
+        self._track_episodes(vec, done)
+        self._advance_progress(n)
+        self._obs = next_obs
+
+    def _finish_rollout(self, bufs: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+        T, n = bufs["log_prob"].shape
+        nxt = bufs["next_obs"]
+        bufs["next_obs"] = self.obs_norm(nxt.reshape(-1, self.obs_dim)).reshape(T, n, -1)
+        return {k: v.to(self.device) for k, v in bufs.items()}
 
     def _track_episodes(self, vec: np.ndarray, done: np.ndarray) -> None:
         ep = self._episodes
@@ -333,14 +371,19 @@ class OnPolicyAgent(Agent):
         self, roll: dict[str, torch.Tensor]
     ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """Per-component GAE in reward units; returns (A (T, n), returns (T, n, K), A_k)."""
-        scale = self._value_scale()
         with torch.no_grad():
-            v = self.value(roll["obs"]) * scale
-            nv = self.value(roll["next_obs"]) * scale
+            v, nv = self.value(roll["obs"]), self.value(roll["next_obs"])
+        return self._advantages_from(roll, v, nv)
+
+    def _advantages_from(
+        self, roll: dict[str, torch.Tensor], v: torch.Tensor, nv: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """:meth:`_advantages` given the value heads' outputs V(s), V(s'), (T, n, K)."""
+        scale = self._value_scale()
         adv_k, ret_k = gae(
             roll["rewards"],
-            v,
-            nv,
+            v * scale,
+            nv * scale,
             roll["terminated"],
             roll["truncated"],
             self.config.gamma,
@@ -359,10 +402,7 @@ class OnPolicyAgent(Agent):
             if self._needs_reset:
                 self._start_envs()
             while self.num_steps < total_steps:
-                if cfg.lr_decay:
-                    frac = 1.0 - self.num_steps / max(total_steps, 1)
-                    for g in self.optimizer.param_groups:
-                        g["lr"] = cfg.lr * max(frac, 0.0)
+                self._set_lr(self.optimizer, total_steps)
                 roll = self._collect()
                 self._train_on(roll)
                 self.num_updates += 1
@@ -376,6 +416,13 @@ class OnPolicyAgent(Agent):
         finally:
             self._close_run()
         return self
+
+    def _set_lr(self, optimizer: torch.optim.Optimizer, total_steps: int) -> None:
+        """With ``lr_decay``: lr * (1 - steps taken / total_steps) for the next rollout."""
+        if self.config.lr_decay:
+            frac = 1.0 - self.num_steps / max(total_steps, 1)
+            for g in optimizer.param_groups:
+                g["lr"] = self.config.lr * max(frac, 0.0)
 
     def _start_envs(self) -> None:
         obs, _ = self.envs.reset(seed=[self.seed + i for i in range(self.config.num_envs)])
@@ -396,8 +443,7 @@ class OnPolicyAgent(Agent):
     def _train_on(self, roll: dict[str, torch.Tensor]) -> None:
         cfg = self.config
         T, n = roll["log_prob"].shape
-        flat = {k: v.reshape(T * n, *v.shape[2:]) for k, v in roll.items()}
-        keys = ("obs", "actions", "log_prob", "advantage", "returns")
+        flat = flat_rollout(roll)
         sums = torch.zeros(2)
         count = 0
         for repeat in range(cfg.repeats):
@@ -408,21 +454,32 @@ class OnPolicyAgent(Agent):
                 flat["advantage"] = adv.reshape(-1)
                 flat["returns"] = (ret_k / self._value_scale()).reshape(T * n, -1)
             order = torch.randperm(T * n, generator=self.torch_gen).to(self.device)
-            shuffled = {k: flat[k][order] for k in keys}
+            shuffled = {k: flat[k][order] for k in MINIBATCH_KEYS}
             for start in range(0, T * n, cfg.minibatch_size):
                 end = start + cfg.minibatch_size
                 batch = {k: v[start:end] for k, v in shuffled.items()}
                 losses = ppo_update(self.policy, self.value, self.optimizer, batch, cfg)
                 sums += torch.stack(losses).cpu()
                 count += 1
-            if not bool(torch.isfinite(sums).all()):
-                raise NonFiniteLossError(
-                    f"non-finite loss at step {self.num_steps} (rollout {self.num_updates + 1}, "
-                    f"epoch {repeat + 1}): mean policy loss {sums[0].item() / count}, mean value "
-                    f"loss {sums[1].item() / count}; the last good checkpoint is kept"
-                )
+            self._check_finite(sums / count, repeat)
+        self._after_training(flat, raw_returns, sums / count)
+
+    def _check_finite(self, mean_losses: torch.Tensor, repeat: int) -> None:
+        """Stop on a non-finite (policy, value) loss; the last good checkpoint stays."""
+        if not bool(torch.isfinite(mean_losses).all()):
+            raise NonFiniteLossError(
+                f"non-finite loss at step {self.num_steps} (rollout {self.num_updates + 1}, "
+                f"epoch {repeat + 1}): mean policy loss {mean_losses[0].item()}, mean value "
+                f"loss {mean_losses[1].item()}; the last good checkpoint is kept"
+            )
+
+    def _after_training(
+        self, flat: dict[str, torch.Tensor], raw_returns: torch.Tensor, mean_losses: torch.Tensor
+    ) -> None:
+        """The return statistics, and diagnostics of the updated policy on the whole rollout."""
+        cfg = self.config
         self.ret_norm.update(raw_returns.reshape(-1, raw_returns.shape[-1]).cpu().numpy())
-        with torch.no_grad():  # diagnostics of the updated policy on the whole rollout
+        with torch.no_grad():
             mu = self.policy(flat["obs"])
             log_prob = self.policy.log_prob_of(mu, flat["actions"])
             _, clip_fraction, approx_kl = ppo_clip_loss(
@@ -430,8 +487,8 @@ class OnPolicyAgent(Agent):
             )
             v = self.value(flat["obs"])
             self._last_metrics = {
-                "policy_loss": sums[0] / count,
-                "value_loss": sums[1] / count,
+                "policy_loss": mean_losses[0],
+                "value_loss": mean_losses[1],
                 "value_loss_per_head": (v - flat["returns"]).pow(2).mean(dim=0),
                 "entropy": self.policy.entropy(),
                 "clip_fraction": clip_fraction,

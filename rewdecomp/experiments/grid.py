@@ -193,8 +193,9 @@ def run_one(spec: RunSpec, out: str, threads: int = 1) -> dict[str, Any]:
 
 
 def batch_groups(specs: Sequence[RunSpec], size: int) -> list[list[RunSpec]]:
-    """Runs that can train as one stacked network (rewdecomp.algos.batched): the DDPG family's
-    runs of one (algo, env, steps, overrides), ``size`` seeds at a time; every other run alone."""
+    """Runs that can train as one stacked network (rewdecomp.algos.batched, batched_ppo): the
+    DDPG and PPO families' runs of one (algo, env, steps, overrides), ``size`` seeds at a time;
+    every other run alone."""
     from rewdecomp.training.registry import algorithm_class
 
     groups: dict[tuple, list[RunSpec]] = {}
@@ -215,6 +216,8 @@ def run_group(specs: Sequence[RunSpec], out: str, threads: int = 1) -> list[dict
     import torch
 
     from rewdecomp.algos.batched import SeedBatch
+    from rewdecomp.algos.batched_ppo import PPOSeedBatch
+    from rewdecomp.algos.on_policy import OnPolicyAgent
     from rewdecomp.training.agent import CHECKPOINT_NAME
     from rewdecomp.training.config import ConfigError
     from rewdecomp.training.registry import algorithm_class
@@ -226,19 +229,20 @@ def run_group(specs: Sequence[RunSpec], out: str, threads: int = 1) -> list[dict
     have = [(f / CHECKPOINT_NAME).exists() for f in folders]
     started = time.time()
     records = [_record(s) for s in specs]
+    cls = algorithm_class(specs[0].algo)
+    batch_cls = PPOSeedBatch if issubclass(cls, OnPolicyAgent) else SeedBatch
     try:
         if all(have):
-            batch = SeedBatch.resume(folders)
+            batch = batch_cls.resume(folders)
             for r, a in zip(records, batch.agents):
                 r["resumed_from_step"] = a.num_steps
         elif not any(have):
-            cls = algorithm_class(specs[0].algo)
             config = cls.Config().with_overrides(specs[0].overrides)
             agents = []
             for s, f in zip(specs, folders):
                 f.mkdir(parents=True, exist_ok=True)
                 agents.append(cls(s.env, config, seed=s.seed, logdir=f))
-            batch = SeedBatch(agents)
+            batch = batch_cls(agents)
         else:
             raise ConfigError("only some runs of the group have checkpoints")
     except ConfigError:
