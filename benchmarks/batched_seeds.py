@@ -4,9 +4,13 @@ one run.
 
     python benchmarks/batched_seeds.py --env rewdecomp/AidaWalk-v1 --preset aida-walk --seeds 3
     python benchmarks/batched_seeds.py --env Hopper-v5 --preset tianshou --seeds 3 --device cuda
+    python benchmarks/batched_seeds.py --algo hdppo --env Hopper-v5 --preset tianshou --seeds 3 \
+        --steps 8192 --warmup 2048
 
-Each variant trains HDPG for ``--steps`` timed steps per seed after ``--warmup`` untimed ones
-(the random start steps and a first update); rounds alternate the order. The ratio
+Each variant trains ``--algo`` (HDPG by default; any of the DDPG or PPO family) for ``--steps``
+timed steps per seed after ``--warmup`` untimed ones (the random start steps and a first update;
+for PPO whole rollouts); rounds alternate the order. PPO batches use
+rewdecomp.algos.batched_ppo.PPOSeedBatch. The ratio
 ``batched / alone`` is the speed-up: above 1, N seeds batched finish sooner than N runs on one
 core one after another (and each seed's steps/s is the figure divided by N).
 """
@@ -24,48 +28,55 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from rounds import run_rounds
 
-from rewdecomp.algos import HDPG
 from rewdecomp.algos.batched import SeedBatch
-from rewdecomp.algos.off_policy import OffPolicyConfig
+from rewdecomp.algos.batched_ppo import PPOSeedBatch
+from rewdecomp.algos.on_policy import OnPolicyAgent
+from rewdecomp.training.config import AgentConfig
+from rewdecomp.training.registry import algorithm_class
 
 AIDA = {"com_offset": 0.015, "duration": 10.0, "action_scale": 0.7}
 
 
-def config(args: argparse.Namespace) -> OffPolicyConfig:
+def config(args: argparse.Namespace) -> AgentConfig:
+    cls = algorithm_class(args.algo)
     env_kwargs = AIDA if args.env.startswith("rewdecomp/Aida") else {}
-    return OffPolicyConfig.preset(
-        args.preset,
-        env_kwargs=env_kwargs,
-        start_steps=args.warmup,
-        eval_every=10**12,
-        checkpoint_every=0,
+    extra = {} if issubclass(cls, OnPolicyAgent) else {"start_steps": args.warmup}
+    return cls.Config.preset(
+        args.preset, env_kwargs=env_kwargs, eval_every=10**12, checkpoint_every=0, **extra
     )
 
 
 def alone(args: argparse.Namespace, r: int) -> float:
     """Env steps/s of the N seeds trained one after another (all seeds' steps over the time)."""
-    elapsed = 0.0
+    elapsed, taken = 0.0, 0
     for s in range(args.seeds):
-        agent = HDPG(args.env, config(args), seed=100 * r + s, device=args.device)
+        cls = algorithm_class(args.algo)
+        agent = cls(args.env, config(args), seed=100 * r + s, device=args.device)
         agent.learn(args.warmup + 1, progress=False)
+        before = agent.num_steps
         t0 = time.perf_counter()
-        agent.learn(args.warmup + 1 + args.steps, progress=False)
+        agent.learn(before + args.steps, progress=False)
         elapsed += time.perf_counter() - t0
-    return args.seeds * args.steps / elapsed
+        taken += agent.num_steps - before
+    return taken / elapsed
 
 
 def batched(args: argparse.Namespace, r: int) -> float:
     """Env steps/s of the N seeds as one SeedBatch (all seeds' steps over the time)."""
     seeds = [100 * r + s for s in range(args.seeds)]
-    batch = SeedBatch.create("hdpg", args.env, config(args), seeds, device=args.device)
+    ppo = issubclass(algorithm_class(args.algo), OnPolicyAgent)
+    batch_cls = PPOSeedBatch if ppo else SeedBatch
+    batch = batch_cls.create(args.algo, args.env, config(args), seeds, device=args.device)
     batch.learn(args.warmup + 1, progress=False)
+    before = batch.agents[0].num_steps
     t0 = time.perf_counter()
-    batch.learn(args.warmup + 1 + args.steps, progress=False)
-    return args.seeds * args.steps / (time.perf_counter() - t0)
+    batch.learn(before + args.steps, progress=False)
+    return args.seeds * (batch.agents[0].num_steps - before) / (time.perf_counter() - t0)
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--algo", default="hdpg")
     parser.add_argument("--env", default="rewdecomp/AidaWalk-v1")
     parser.add_argument("--preset", default="aida-walk")
     parser.add_argument("--seeds", type=int, default=3)
@@ -83,7 +94,7 @@ def main() -> None:
         [("batched", "alone")],
         args.threads,
         args.json,
-        label=f"{args.env}, HDPG {args.preset}, {args.seeds} seeds, {args.device}",
+        label=f"{args.env}, {args.algo} {args.preset}, {args.seeds} seeds, {args.device}",
     )
 
 
