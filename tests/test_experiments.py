@@ -152,6 +152,18 @@ def test_smoke_grid_on_a_local_ray_instance(tmp_path):
         assert (spec.folder(tmp_path) / "metrics.json").exists()
 
 
+def test_batched_seeds_on_a_local_ray_instance(tmp_path):
+    pytest.importorskip("ray")
+    specs = make_grid(SMOKE, algos=["hdpg", "hdppo"], envs=["Hopper-v5"], seeds=[0, 1])
+    records = run_grid(
+        specs, tmp_path, workers=2, ray_address="local", echo=lambda _: None, batch_seeds=2
+    )
+    assert sorted(r["status"] for r in records) == ["done"] * 4
+    assert all(r["batch_seeds"] == [0, 1] for r in records)
+    for spec in specs:
+        assert read_result(spec.folder(tmp_path))["status"] == "done"
+
+
 def test_batched_seeds_in_the_grid_equal_runs_alone(tmp_path):
     """--batch-seeds: two DDPG seeds as one stacked network give each seed's own result; PPO
     runs alone beside them."""

@@ -321,8 +321,9 @@ def run_grid(
 ) -> list[dict[str, Any]]:
     """Run every unfinished run of ``specs``: in local worker processes (one per core by
     default), or as Ray tasks on the cluster at ``ray_address`` (``"local"`` starts one here).
-    ``batch_seeds`` > 1 trains up to that many seeds of a DDPG-family run as one stacked
-    network per worker (:func:`batch_groups`). Returns the records of the runs it ran."""
+    ``batch_seeds`` > 1 trains up to that many seeds of a DDPG- or PPO-family run as one
+    stacked network per worker or Ray task (:func:`batch_groups`). Returns the records of the
+    runs it ran."""
     out = str(out)
     specs = list(specs)
     todo = [s for s in specs if not is_done(s, out)]
@@ -331,13 +332,10 @@ def run_grid(
     echo(progress.line())
     if not todo:
         return []
-    if batch_seeds > 1:
-        if ray_address is not None:
-            raise ValueError("batch_seeds > 1 runs locally; it does not combine with Ray yet")
-        return _run_local_groups(batch_groups(todo, batch_seeds), out, workers, progress)
+    groups = batch_groups(todo, batch_seeds) if batch_seeds > 1 else [[spec] for spec in todo]
     if ray_address is not None:
-        return _run_ray(todo, out, ray_address, workers, progress)
-    return _run_local_groups([[spec] for spec in todo], out, workers, progress)
+        return _run_ray(groups, out, ray_address, workers, progress)
+    return _run_local_groups(groups, out, workers, progress)
 
 
 def _run_local_groups(
@@ -387,7 +385,7 @@ def exit_with_parent() -> None:
 
 
 def _run_ray(
-    todo: list[RunSpec], out: str, address: str, workers: int, progress: Progress
+    groups: list[list[RunSpec]], out: str, address: str, workers: int, progress: Progress
 ) -> list[dict]:
     try:
         import ray
@@ -399,23 +397,24 @@ def _run_ray(
             ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False)
         else:
             ray.init(address=address, log_to_driver=False)
-    remote = ray.remote(num_cpus=1, max_retries=0)(run_one)
-    pending = {remote.remote(spec, out): spec for spec in todo}
+    remote = ray.remote(num_cpus=1, max_retries=0)(run_group)
+    pending = {remote.remote(group, out): group for group in groups}
     records = []
     try:
         while pending:
             ready, _ = ray.wait(list(pending), num_returns=1)
             ref = ready[0]
-            spec = pending.pop(ref)
+            group = pending.pop(ref)
             try:
-                record = ray.get(ref)
+                done = ray.get(ref)
             except Exception as exc:  # the task's worker died
-                record = _failed(spec, f"ray task failed: {type(exc).__name__}: {exc}")
-            # The driver writes the record too, so results land here even if the run's own
-            # folder lives on another machine of the cluster.
-            write_result(spec.folder(out), record)
-            records.append(record)
-            progress.finish(record)
+                done = [_failed(s, f"ray task failed: {type(exc).__name__}: {exc}") for s in group]
+            for spec, record in zip(group, done):
+                # The driver writes the record too, so results land here even if the run's own
+                # folder lives on another machine of the cluster.
+                write_result(spec.folder(out), record)
+                records.append(record)
+                progress.finish(record)
     finally:
         if started_here:
             ray.shutdown()
