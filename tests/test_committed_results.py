@@ -1,0 +1,25 @@
+"""The MuJoCo tables committed under docs/results are what their committed run records give."""
+
+import json
+from pathlib import Path
+
+import pytest
+
+from rewdecomp.experiments.report import METRICS, iqm_table, markdown_table
+
+RESULTS = Path(__file__).resolve().parents[1] / "docs" / "results"
+FOLDERS = sorted(p.parent for p in RESULTS.glob("*/runs.json"))
+
+
+@pytest.mark.parametrize("folder", FOLDERS, ids=[f.name for f in FOLDERS])
+def test_committed_table_matches_its_runs(folder):
+    records = json.loads((folder / "runs.json").read_text())
+    table = (folder / "table.md").read_text()
+    for metric in METRICS:
+        assert markdown_table(records, metric) in table, metric
+        # The IQM's bootstrap is seeded, so it is reproducible from the same records.
+        assert iqm_table(records, metric) in table, metric
+
+
+def test_there_are_committed_tables():
+    assert FOLDERS, "no docs/results/*/runs.json found"
