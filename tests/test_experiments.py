@@ -152,7 +152,6 @@ def test_smoke_grid_on_a_local_ray_instance(tmp_path):
         assert (spec.folder(tmp_path) / "metrics.json").exists()
 
 
-@pytest.mark.slow
 def test_batched_seeds_on_a_local_ray_instance(tmp_path):
     pytest.importorskip("ray")
     specs = make_grid(SMOKE, algos=["hdpg", "hdppo"], envs=["Hopper-v5"], seeds=[0, 1])
