@@ -88,18 +88,13 @@ class SeedBatch:
     ) -> SeedBatch:
         """Fresh agents of ``algo`` on ``env`` (an id or a factory), one per seed, each in
         ``logdir/seed-<s>`` (no files if ``logdir`` is None)."""
-        if len(set(seeds)) != len(seeds) or not seeds:
-            raise ConfigError(f"seeds must be distinct and at least one, got {list(seeds)}")
         agent_cls = algorithm_class(algo)
         if not issubclass(agent_cls, DDPGAgent):
             raise ConfigError(
                 f"SeedBatch trains the DDPG family (ddpg, mhddpg, hdpg); {algo!r} is not one "
                 "of them (the PPO family: rewdecomp.algos.batched_ppo.PPOSeedBatch)"
             )
-        dirs = seed_folders(logdir, seeds) if logdir is not None else [None] * len(seeds)
-        agents = [
-            agent_cls(env, config, seed=s, logdir=d, device=device) for s, d in zip(seeds, dirs)
-        ]
+        agents = create_agents(agent_cls, env, config, seeds, logdir, device)
         return cls(agents)
 
     @classmethod
@@ -234,6 +229,22 @@ class SeedBatch:
             if optimizers:
                 unstack_adam_state(self.actor_opt, a.actor_opt, i)
                 unstack_adam_state(self.critic_opt, a.critic_opt, i)
+
+
+def create_agents(
+    agent_cls: type[Agent],
+    env: Any,
+    config: Any,
+    seeds: Sequence[int],
+    logdir: str | os.PathLike[str] | None,
+    device: str,
+) -> list[Any]:
+    """Fresh agents of ``agent_cls``, one per seed, each in ``logdir/seed-<s>`` (no files if
+    ``logdir`` is None)."""
+    if len(set(seeds)) != len(seeds) or not seeds:
+        raise ConfigError(f"seeds must be distinct and at least one, got {list(seeds)}")
+    dirs = seed_folders(logdir, seeds) if logdir is not None else [None] * len(seeds)
+    return [agent_cls(env, config, seed=s, logdir=d, device=device) for s, d in zip(seeds, dirs)]
 
 
 def check_compatible(agents: Sequence[Agent]) -> None:

@@ -24,7 +24,7 @@ from typing import Any
 import torch
 from torch import nn
 
-from rewdecomp.algos.batched import check_compatible, seed_folders
+from rewdecomp.algos.batched import check_compatible, create_agents
 from rewdecomp.algos.ensemble import (
     EnsembleLinear,
     stack_adam_state,
@@ -133,15 +133,10 @@ class PPOSeedBatch:
         device: str = "cpu",
     ) -> PPOSeedBatch:
         """Fresh agents of ``algo`` on ``env``, one per seed, each in ``logdir/seed-<s>``."""
-        if len(set(seeds)) != len(seeds) or not seeds:
-            raise ConfigError(f"seeds must be distinct and at least one, got {list(seeds)}")
         agent_cls = algorithm_class(algo)
         if not issubclass(agent_cls, OnPolicyAgent):
             raise ConfigError(f"PPOSeedBatch trains the PPO family; {algo!r} is not one of them")
-        dirs = seed_folders(logdir, seeds) if logdir is not None else [None] * len(seeds)
-        return cls(
-            [agent_cls(env, config, seed=s, logdir=d, device=device) for s, d in zip(seeds, dirs)]
-        )
+        return cls(create_agents(agent_cls, env, config, seeds, logdir, device))
 
     @classmethod
     def resume(

@@ -145,15 +145,8 @@ class DeterministicActorAgent(OffPolicyAgent):
         self.noise = noise_cls(self.act_dim, cfg.noise_sigma, self.rng, **extra)
 
     def _critic_module(self, num_heads: int) -> MultiHeadCritic:
-        cfg = self.config
-        return MultiHeadCritic(
-            self.obs_dim,
-            self.act_dim,
-            num_heads,
-            state_hidden=cfg.critic_state_hidden,
-            action_hidden=cfg.critic_action_hidden,
-            shared_hidden=cfg.critic_shared_hidden,
-        ).to(self.device)
+        sizes = self.config.critic_sizes()
+        return MultiHeadCritic(self.obs_dim, self.act_dim, num_heads, **sizes).to(self.device)
 
     def _policy_actions(self, obs: torch.Tensor, deterministic: bool) -> torch.Tensor:
         a = self.actor(self.obs_norm(obs))
@@ -167,6 +160,17 @@ class DeterministicActorAgent(OffPolicyAgent):
 
     def _on_reset(self) -> None:
         self.noise.reset()
+
+    def _saved_modules(self) -> dict[str, nn.Module | torch.optim.Optimizer]:
+        """An actor, a critic, their targets and optimisers (the critic may be twins)."""
+        return {
+            "actor": self.actor,
+            "critic": self.critic,
+            "actor_target": self.actor_target,
+            "critic_target": self.critic_target,
+            "actor_opt": self.actor_opt,
+            "critic_opt": self.critic_opt,
+        }
 
     def _actor_loss(self) -> ActorLoss:
         """The paper's hybrid actor loss, or with ``bc_weight`` > 0 the behaviour-regularised
@@ -240,16 +244,6 @@ class DDPGAgent(DeterministicActorAgent):
         loss, _, _ = critic_step(self.nets, batch, self.config.gamma)
         soft_update(self.nets.critic_target_params, self.nets.critic_params, self.config.tau)
         return loss
-
-    def _saved_modules(self) -> dict[str, nn.Module | torch.optim.Optimizer]:
-        return {
-            "actor": self.actor,
-            "critic": self.critic,
-            "actor_target": self.actor_target,
-            "critic_target": self.critic_target,
-            "actor_opt": self.actor_opt,
-            "critic_opt": self.critic_opt,
-        }
 
 
 class DDPG(DDPGAgent):

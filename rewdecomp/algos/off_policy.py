@@ -109,6 +109,14 @@ class ReplayConfig(AgentConfig):
         "aida-walk": {**AIDA_NETWORKS, "reward_scale": "raw", "obs_norm": True},
     }
 
+    def critic_sizes(self) -> dict[str, tuple[int, ...]]:
+        """The critic's layer sizes as keyword arguments of MultiHeadCritic."""
+        return {
+            "state_hidden": self.critic_state_hidden,
+            "action_hidden": self.critic_action_hidden,
+            "shared_hidden": self.critic_shared_hidden,
+        }
+
     def check_consistency(self) -> None:
         super().check_consistency()
         if self.batch_size > self.buffer_size:

@@ -150,12 +150,7 @@ class SACAgent(OffPolicyAgent):
         cfg, dev = self.config, self.device
         self.actor = SquashedGaussianActor(self.obs_dim, self.act_dim, cfg.actor_hidden).to(dev)
         self.critic = TwinMultiHeadCritic(
-            self.obs_dim,
-            self.act_dim,
-            num_heads,
-            state_hidden=cfg.critic_state_hidden,
-            action_hidden=cfg.critic_action_hidden,
-            shared_hidden=cfg.critic_shared_hidden,
+            self.obs_dim, self.act_dim, num_heads, **cfg.critic_sizes()
         ).to(dev)
         self.log_alpha = torch.tensor(math.log(cfg.alpha), device=dev, requires_grad=True)
         self.actor_opt = torch.optim.Adam(self.actor.parameters(), lr=cfg.actor_lr, **self.fused)

@@ -155,12 +155,7 @@ class TD3Agent(DeterministicActorAgent):
         cfg = self.config
         self._build_actor()
         self.critic = TwinMultiHeadCritic(
-            self.obs_dim,
-            self.act_dim,
-            num_heads,
-            state_hidden=cfg.critic_state_hidden,
-            action_hidden=cfg.critic_action_hidden,
-            shared_hidden=cfg.critic_shared_hidden,
+            self.obs_dim, self.act_dim, num_heads, **cfg.critic_sizes()
         ).to(self.device)
         self.critic_opt = torch.optim.Adam(self.critic.parameters(), lr=cfg.critic_lr, **self.fused)
         self.nets = TwinNets(self.actor, self.critic, self.actor_opt, self.critic_opt)
@@ -181,16 +176,6 @@ class TD3Agent(DeterministicActorAgent):
         # Between actor updates, the logs show the last actor loss.
         self._last_actor_loss = metrics.setdefault("actor_loss", self._last_actor_loss)
         return metrics
-
-    def _saved_modules(self) -> dict[str, nn.Module | torch.optim.Optimizer]:
-        return {
-            "actor": self.actor,
-            "critic": self.critic,
-            "actor_target": self.actor_target,
-            "critic_target": self.critic_target,
-            "actor_opt": self.actor_opt,
-            "critic_opt": self.critic_opt,
-        }
 
     def _extra_state(self, include_buffer: bool) -> dict[str, Any]:
         return {**super()._extra_state(include_buffer), "last_actor_loss": self._last_actor_loss}
