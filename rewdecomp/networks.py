@@ -141,10 +141,11 @@ class SquashedGaussianActor(nn.Module):
     def sample(
         self, obs: torch.Tensor, generator: torch.Generator | None = None
     ) -> tuple[torch.Tensor, torch.Tensor]:
-        """A reparameterised action a = tanh(mu + sigma eps), eps ~ N(0, I) from ``generator``,
-        and its log-density (B,) (:func:`squashed_log_prob`)."""
+        """A reparameterised action a = tanh(mu + sigma eps), eps ~ N(0, I) from ``generator``
+        (drawn on the generator's device, the CPU, then moved, so that a CPU generator serves a
+        CUDA network), and its log-density (B,) (:func:`squashed_log_prob`)."""
         mu, log_std = self(obs)
-        eps = torch.randn(mu.shape, generator=generator, dtype=mu.dtype, device=mu.device)
+        eps = torch.randn(mu.shape, generator=generator, dtype=mu.dtype).to(mu.device)
         u = mu + log_std.exp() * eps
         return torch.tanh(u), squashed_log_prob(u, mu, log_std)
 

@@ -65,7 +65,7 @@ class EnsembleGaussianPolicy(nn.Module):
         mu = self.mu(obs)
         eps = torch.stack(
             [
-                torch.randn(mu.shape[1:], generator=g, dtype=mu.dtype, device=mu.device)
+                torch.randn(mu.shape[1:], generator=g, dtype=mu.dtype).to(mu.device)
                 for g in generators
             ]
         )

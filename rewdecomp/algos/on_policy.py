@@ -141,7 +141,7 @@ class GaussianPolicy(nn.Module):
         """(action, log pi(action|obs)), shapes (B, act_dim) and (B,); the noise is drawn from
         ``generator`` (the agent's own, so that seeds trained side by side stay independent)."""
         mu = self.mu(obs)
-        eps = torch.randn(mu.shape, generator=generator, dtype=mu.dtype, device=mu.device)
+        eps = torch.randn(mu.shape, generator=generator, dtype=mu.dtype).to(mu.device)
         action = mu + self.log_std.exp() * eps
         return action, self.log_prob_of(mu, action)
 

@@ -89,7 +89,7 @@ def smoothed_target_actions(
     """TD3's target-policy smoothing: a' = clip(pi'(s') + clip(eps, -c, c), -1, 1),
     eps ~ N(0, sigma^2) from ``generator``. Shapes: next_obs (B, obs_dim) -> (B, act_dim)."""
     a = actor_target(next_obs)
-    eps = torch.randn(a.shape, generator=generator, dtype=a.dtype, device=a.device) * sigma
+    eps = torch.randn(a.shape, generator=generator, dtype=a.dtype).to(a.device) * sigma
     return (a + eps.clamp(-clip, clip)).clamp(-1.0, 1.0)
 
 
