@@ -27,20 +27,23 @@ PENDULUM = load_example("custom_env").PENDULUM
 pendulum_env = functools.partial(rewdecomp.make, "Pendulum-v1", decomposition=PENDULUM)
 
 
+#: Small off-policy settings shared by the tests of every replay-buffer learner.
+SMALL_OFF_POLICY = {
+    "actor_hidden": (32, 32),
+    "critic_shared_hidden": (32, 32),
+    "batch_size": 32,
+    "buffer_size": 5_000,
+    "start_steps": 200,
+    "eval_every": 500,
+    "eval_episodes": 2,
+    "checkpoint_every": 300,
+    "log_every": 100,
+    "weight_period": 3,
+}
+
+
 def small_config(**overrides) -> OffPolicyConfig:
-    base = {
-        "actor_hidden": (32, 32),
-        "critic_shared_hidden": (32, 32),
-        "batch_size": 32,
-        "buffer_size": 5_000,
-        "start_steps": 200,
-        "eval_every": 500,
-        "eval_episodes": 2,
-        "checkpoint_every": 300,
-        "log_every": 100,
-        "weight_period": 3,
-    }
-    return OffPolicyConfig(**{**base, **overrides})
+    return OffPolicyConfig(**{**SMALL_OFF_POLICY, **overrides})
 
 
 def descendants(pid: int) -> list[int]:

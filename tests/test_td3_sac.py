@@ -6,7 +6,7 @@ import math
 
 import pytest
 import torch
-from helpers import pendulum_env
+from helpers import SMALL_OFF_POLICY, pendulum_env
 from torch.distributions import Normal, TanhTransform, TransformedDistribution
 
 from rewdecomp.algos import HDSAC, HDTD3, MHSAC, MHTD3, SAC, TD3, SACConfig, TD3Config
@@ -16,19 +16,7 @@ from rewdecomp.losses import clipped_twin
 from rewdecomp.networks import squashed_log_prob
 from rewdecomp.returns import soft_next_values, td_targets
 
-SMALL = {
-    "actor_hidden": (32, 32),
-    "critic_shared_hidden": (32, 32),
-    "batch_size": 32,
-    "buffer_size": 5_000,
-    "start_steps": 200,
-    "eval_every": 500,
-    "eval_episodes": 2,
-    "checkpoint_every": 300,
-    "log_every": 100,
-    "weight_period": 3,
-    "fused_adam": False,
-}
+SMALL = {**SMALL_OFF_POLICY, "fused_adam": False}
 
 
 def fixed_batch(obs_dim, act_dim, k, b=64, seed=0):
