@@ -1,4 +1,4 @@
-"""Train DDPG, MHDDPG or HDPG to walk the AIDA biped, with the paper's AIDA settings.
+"""Train HDPG (or any of rewdecomp's learners) to walk the AIDA biped, with the paper's settings.
 
     python examples/train_aida.py --algo hdpg --steps 1000000 --out runs/aida-hdpg
     python examples/train_aida.py --algo hdpg --steps 2000000 --out runs/aida-hdpg   # continues
@@ -30,32 +30,46 @@ import torch
 
 from rewdecomp.algos.ddpg import DDPGAgent
 from rewdecomp.algos.off_policy import ReplayConfig
+from rewdecomp.algos.on_policy import OnPolicyAgent, OnPolicyConfig
 from rewdecomp.control.challenges import Trial, run_trial
 from rewdecomp.training.agent import CHECKPOINT_NAME, algorithm_class, resume_mismatch
 from rewdecomp.training.checkpoint import atomic_file, write_text_atomic
 from rewdecomp.training.config import ConfigError
 from rewdecomp.training.curves import plot_component_curves
 
+ALGOS = (
+    *("ddpg", "mhddpg", "hdpg"),
+    *("td3", "mhtd3", "hdtd3"),
+    *("sac", "mhsac", "hdsac"),
+    *("ppo", "mhppo", "hdppo"),
+)
 ENV_IDS = ("rewdecomp/AidaWalk-v1", "rewdecomp/AidaWalk-v0")
 #: The preset each id is trained with unless --preset says otherwise.
 DEFAULT_PRESET = {"rewdecomp/AidaWalk-v1": "aida-walk", "rewdecomp/AidaWalk-v0": "aida"}
 
 
-def build_config(args: argparse.Namespace) -> ReplayConfig:
+def build_config(args: argparse.Namespace) -> ReplayConfig | OnPolicyConfig:
     """The algorithm's config: the preset, the AIDA env settings, then ``--set`` overrides."""
     env_kwargs = {"com_offset": args.com_offset, "duration": args.duration}
     if args.step_vmax is not None:
         env_kwargs["step_vmax"] = args.step_vmax
     if args.action_scale > 0:
         env_kwargs["action_scale"] = args.action_scale
-    config = algorithm_class(args.algo).Config.preset(
-        args.preset or DEFAULT_PRESET[args.env],
-        env_kwargs=env_kwargs,
-        start_steps=args.start_steps,
-        eval_every=args.eval_every,
-        eval_episodes=args.eval_episodes,
-        checkpoint_every=args.checkpoint_every,
-    )
+    cls = algorithm_class(args.algo)
+    schedule = {
+        "eval_every": args.eval_every,
+        "eval_episodes": args.eval_episodes,
+        "checkpoint_every": args.checkpoint_every,
+    }
+    if not issubclass(cls, OnPolicyAgent):
+        schedule["start_steps"] = args.start_steps
+    preset = args.preset or DEFAULT_PRESET[args.env]
+    if issubclass(cls, OnPolicyAgent) and preset == "aida":
+        raise ConfigError(
+            f"{args.algo} has no 'aida' preset (the paper trains DDPG-family learners only on "
+            "AIDA); use --env rewdecomp/AidaWalk-v1 (preset aida-walk) or --preset tianshou"
+        )
+    config = cls.Config.preset(preset, env_kwargs=env_kwargs, **schedule)
     return config.with_overrides(args.set or [])
 
 
@@ -115,10 +129,11 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument(
         "--algo",
-        choices=["ddpg", "mhddpg", "hdpg", "td3", "mhtd3", "hdtd3", "sac", "mhsac", "hdsac"],
+        choices=ALGOS,
         default="hdpg",
-        help="the paper's DDPG family, or the TD3 and SAC families (docs/td3_sac.md; "
-        "--seeds batches the DDPG family only)",
+        help="the paper's DDPG family, the TD3 and SAC families (docs/td3_sac.md) or the PPO "
+        "family (vector envs, no replay: --start-steps does not apply); --seeds batches the "
+        "DDPG family only",
     )
     parser.add_argument("--steps", type=int, default=20_000, help="total environment steps")
     parser.add_argument("--out", default="runs/aida-hdpg", help="run folder (resumed if present)")

@@ -58,6 +58,24 @@ def test_train_aida_trains_resumes_and_reports(tmp_path, capsys):
     assert load_checkpoint(out / "checkpoint.pt")["counters"]["num_steps"] == 600
 
 
+def test_train_aida_trains_the_ppo_family_with_its_aida_preset(tmp_path, capsys):
+    out = tmp_path / "ppo"
+    tiny = ["--set", "num_envs=2", "steps_per_collect=64", "minibatch_size=32", "repeats=1"]
+    args = [*TINY, "--algo", "hdppo", "--out", str(out), *tiny]
+    assert train_aida.main(args) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["algo"] == "hdppo" and summary["steps"] >= 400
+    policy = load_checkpoint(out / "policy.pt")
+    assert policy["config"]["frame_stack"] == 3
+    assert policy["config"]["reward_scale"] == "raw"
+    assert policy["config"]["weights"] == "dynamic"
+    assert len(json.loads((out / "walk.json").read_text())["trials"]) == 2
+
+    v0 = [*TINY, "--algo", "hdppo", "--env", "rewdecomp/AidaWalk-v0", "--out", str(tmp_path)]
+    assert train_aida.main(v0) == 2
+    assert "no 'aida' preset" in capsys.readouterr().err
+
+
 def test_normalized_rewards_reach_the_heads_in_unit_range():
     hd = HDPG(pendulum_env, small_config(reward_scale="normalized", start_steps=300), seed=0)
     hd.learn(300, progress=False)

@@ -115,7 +115,13 @@ class OnPolicyConfig(AgentConfig):
                 f"({self.steps_per_collect}), the transitions of one rollout"
             )
 
-    PRESETS: ClassVar[dict[str, dict[str, Any]]] = {"tianshou": {}}
+    PRESETS: ClassVar[dict[str, dict[str, Any]]] = {
+        "tianshou": {},
+        # For rewdecomp/AidaWalk-v1 (docs/aida.md): the paper's 3 stacked frames and weight
+        # period, the heads learning the raw weighted components (observations are normalised
+        # by default).
+        "aida-walk": {"frame_stack": 3, "weight_period": 20, "reward_scale": "raw"},
+    }
 
 
 _LOG_SQRT_2PI = 0.5 * math.log(2.0 * math.pi)
