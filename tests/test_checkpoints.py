@@ -184,3 +184,21 @@ def test_atomic_file_keeps_the_suffix_and_the_old_file_on_error(tmp_path):
         failing_writer()
     assert target.read_bytes() == b"first"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["plot.png"]
+
+
+@pytest.mark.parametrize("algo", ["hdpg", "hdsac", "hdppo"])
+def test_stochastic_predict_leaves_the_training_streams_alone(algo):
+    from rewdecomp.training.agent import algorithm_class
+
+    cls = algorithm_class(algo)
+    tiny = {"hdppo": {"num_envs": 2, "steps_per_collect": 64, "minibatch_size": 32}}
+    cfg = cls.Config(**tiny.get(algo, {"batch_size": 8, "start_steps": 16}))
+    agent, twin = cls(pendulum_env, cfg, seed=3), cls(pendulum_env, cfg, seed=3)
+    obs = np.random.default_rng(0).normal(size=(64, agent.obs_dim))
+    sampled = agent.predict(obs, deterministic=False)
+    assert np.abs(sampled - agent.predict(obs)).max() > 1e-3
+    assert np.all((sampled >= agent.act_low) & (sampled <= agent.act_high))
+    assert torch.equal(agent.torch_gen.get_state(), twin.torch_gen.get_state())
+    agent.learn(128, progress=False)
+    twin.learn(128, progress=False)
+    np.testing.assert_array_equal(agent.predict(obs), twin.predict(obs))

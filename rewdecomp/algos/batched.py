@@ -59,11 +59,8 @@ class SeedBatch:
         self.critic_target = EnsembleCritic([a.critic_target for a in self.agents]).to(self.device)
         for p in (*self.actor_target.parameters(), *self.critic_target.parameters()):
             p.requires_grad_(False)
-        fused = {"fused": True} if self.config.fused_adam else {}
-        self.actor_opt = torch.optim.Adam(self.actor.parameters(), lr=self.config.actor_lr, **fused)
-        self.critic_opt = torch.optim.Adam(
-            self.critic.parameters(), lr=self.config.critic_lr, **fused
-        )
+        self.actor_opt = self.config.adam(self.actor.parameters(), self.config.actor_lr)
+        self.critic_opt = self.config.adam(self.critic.parameters(), self.config.critic_lr)
         stack_adam_state([a.actor_opt for a in self.agents], self.actor_opt)
         stack_adam_state([a.critic_opt for a in self.agents], self.critic_opt)
         self.nets = ActorCritic(

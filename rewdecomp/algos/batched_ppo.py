@@ -117,9 +117,7 @@ class PPOSeedBatch:
         self.policy = EnsembleGaussianPolicy([a.policy for a in self.agents]).to(self.device)
         self.value = EnsembleValue([a.value for a in self.agents]).to(self.device)
         params = [*self.policy.parameters(), *self.value.parameters()]
-        fused = {"fused": True} if self.config.fused_adam else {}
-        lr = first.optimizer.param_groups[0]["lr"]
-        self.optimizer = torch.optim.Adam(params, lr=lr, **fused)
+        self.optimizer = self.config.adam(params, first.optimizer.param_groups[0]["lr"])
         stack_adam_state([a.optimizer for a in self.agents], self.optimizer)
 
     @classmethod

@@ -139,7 +139,7 @@ class DeterministicActorAgent(OffPolicyAgent):
         cfg = self.config
         self.actor = Actor(self.obs_dim, self.act_dim, cfg.actor_hidden).to(self.device)
         self.actor_target = copy.deepcopy(self.actor).requires_grad_(False)
-        self.actor_opt = torch.optim.Adam(self.actor.parameters(), lr=cfg.actor_lr, **self.fused)
+        self.actor_opt = cfg.adam(self.actor.parameters(), cfg.actor_lr)
         noise_cls = OUNoise if cfg.noise == "ou" else GaussianNoise
         extra = {"theta": cfg.ou_theta, "dt": cfg.ou_dt} if cfg.noise == "ou" else {}
         self.noise = noise_cls(self.act_dim, cfg.noise_sigma, self.rng, **extra)
@@ -148,10 +148,13 @@ class DeterministicActorAgent(OffPolicyAgent):
         sizes = self.config.critic_sizes()
         return MultiHeadCritic(self.obs_dim, self.act_dim, num_heads, **sizes).to(self.device)
 
-    def _policy_actions(self, obs: torch.Tensor, deterministic: bool) -> torch.Tensor:
+    def _policy_actions(self, obs: torch.Tensor, generator: torch.Generator | None) -> torch.Tensor:
+        """Sampled actions: the actor's plus Gaussian noise of scale ``noise_sigma`` (the OU
+        process, whose state is training's, is left alone)."""
         a = self.actor(self.obs_norm(obs))
-        if not deterministic:
-            a = a + torch.as_tensor(self.noise(), dtype=a.dtype, device=a.device)
+        if generator is not None:
+            eps = torch.randn(a.shape, generator=generator).to(a.device)
+            a = a + self.config.noise_sigma * eps
         return a.clamp(-1.0, 1.0)
 
     def _explore(self, obs: torch.Tensor) -> np.ndarray:
@@ -222,9 +225,7 @@ class DDPGAgent(DeterministicActorAgent):
         self._build_actor()
         self.critic = self._critic_module(num_heads)
         self.critic_target = copy.deepcopy(self.critic).requires_grad_(False)
-        self.critic_opt = torch.optim.Adam(
-            self.critic.parameters(), lr=self.config.critic_lr, **self.fused
-        )
+        self.critic_opt = self.config.adam(self.critic.parameters(), self.config.critic_lr)
         self.nets = ActorCritic(
             self.actor,
             self.critic,

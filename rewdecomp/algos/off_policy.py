@@ -219,11 +219,6 @@ class OffPolicyAgent(Agent):
         self._last_metrics: dict[str, torch.Tensor] = {}
         self._episode = {"return": 0.0, "components": np.zeros(self.num_components), "length": 0}
 
-    @property
-    def fused(self) -> dict[str, bool]:
-        """Keyword arguments for Adam: torch's fused implementation if the config asks for it."""
-        return {"fused": True} if self.config.fused_adam else {}
-
     def _refresh_weights(self) -> None:
         self._weights_t = torch.as_tensor(self.weights, dtype=torch.float32, device=self.device)
 

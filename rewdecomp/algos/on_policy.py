@@ -269,8 +269,7 @@ class OnPolicyAgent(Agent):
         self.policy.to(dev)
         self.value.to(dev)
         params = [*self.policy.parameters(), *self.value.parameters()]
-        fused = {"fused": True} if cfg.fused_adam else {}
-        self.optimizer = torch.optim.Adam(params, lr=cfg.lr, **fused)
+        self.optimizer = cfg.adam(params, cfg.lr)
         self.obs_norm = ObsNormalizer(self.obs_dim, cfg.obs_norm)
         self.ret_norm = ObsNormalizer(k, cfg.return_norm)
         vector = (
@@ -284,9 +283,9 @@ class OnPolicyAgent(Agent):
         self._pending_snapshots: dict[str, Any] | None = None
         self._warned_inexact = False
 
-    def _policy_actions(self, obs: torch.Tensor, deterministic: bool) -> torch.Tensor:
+    def _policy_actions(self, obs: torch.Tensor, generator: torch.Generator | None) -> torch.Tensor:
         obs = self.obs_norm(obs)
-        a = self.policy(obs) if deterministic else self.policy.sample(obs, self.torch_gen)[0]
+        a = self.policy(obs) if generator is None else self.policy.sample(obs, generator)[0]
         return a.clamp(-1.0, 1.0)
 
     def _value_scale(self) -> torch.Tensor:

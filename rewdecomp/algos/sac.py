@@ -153,8 +153,8 @@ class SACAgent(OffPolicyAgent):
             self.obs_dim, self.act_dim, num_heads, **cfg.critic_sizes()
         ).to(dev)
         self.log_alpha = torch.tensor(math.log(cfg.alpha), device=dev, requires_grad=True)
-        self.actor_opt = torch.optim.Adam(self.actor.parameters(), lr=cfg.actor_lr, **self.fused)
-        self.critic_opt = torch.optim.Adam(self.critic.parameters(), lr=cfg.critic_lr, **self.fused)
+        self.actor_opt = cfg.adam(self.actor.parameters(), cfg.actor_lr)
+        self.critic_opt = cfg.adam(self.critic.parameters(), cfg.critic_lr)
         self.alpha_opt = (
             torch.optim.Adam([self.log_alpha], lr=cfg.alpha_lr) if cfg.auto_alpha else None
         )
@@ -166,11 +166,11 @@ class SACAgent(OffPolicyAgent):
             float(cfg.target_entropy) if cfg.target_entropy is not None else -float(self.act_dim)
         )
 
-    def _policy_actions(self, obs: torch.Tensor, deterministic: bool) -> torch.Tensor:
+    def _policy_actions(self, obs: torch.Tensor, generator: torch.Generator | None) -> torch.Tensor:
         x = self.obs_norm(obs)
-        if deterministic:
+        if generator is None:
             return self.actor.deterministic(x)
-        return self.actor.sample(x, self.torch_gen)[0]
+        return self.actor.sample(x, generator)[0]
 
     def _explore(self, obs: torch.Tensor) -> np.ndarray:
         return self.actor.sample(obs, self.torch_gen)[0][0].cpu().numpy().astype(np.float64)

@@ -157,7 +157,7 @@ class TD3Agent(DeterministicActorAgent):
         self.critic = TwinMultiHeadCritic(
             self.obs_dim, self.act_dim, num_heads, **cfg.critic_sizes()
         ).to(self.device)
-        self.critic_opt = torch.optim.Adam(self.critic.parameters(), lr=cfg.critic_lr, **self.fused)
+        self.critic_opt = cfg.adam(self.critic.parameters(), cfg.critic_lr)
         self.nets = TwinNets(self.actor, self.critic, self.actor_opt, self.critic_opt)
         self.actor_target, self.critic_target = self.nets.actor_target, self.nets.critic_target
         self._last_actor_loss = torch.tensor(0.0)

@@ -139,6 +139,8 @@ class Agent(abc.ABC):
 
         self.rng = seed_everything(self.seed)
         self.torch_gen = torch.Generator().manual_seed(self.seed)
+        # predict(deterministic=False) draws from its own stream, never from training's.
+        self.predict_gen = torch.Generator().manual_seed(self.seed + 2**32)
         self.logdir = Path(logdir) if logdir is not None else None
         self.logger = Logger(None)
         self.num_steps = 0
@@ -161,8 +163,10 @@ class Agent(abc.ABC):
         """Train until ``total_steps`` env steps have been taken in all."""
 
     @abc.abstractmethod
-    def _policy_actions(self, obs: torch.Tensor, deterministic: bool) -> torch.Tensor:
-        """Actions in [-1, 1], shape (n, act_dim), for normalised-or-raw obs (n, obs_dim)."""
+    def _policy_actions(self, obs: torch.Tensor, generator: torch.Generator | None) -> torch.Tensor:
+        """Actions in [-1, 1], shape (n, act_dim), for raw obs (n, obs_dim): the deterministic
+        policy if ``generator`` is None, else actions sampled with ``generator`` (and no other
+        random state)."""
 
     @abc.abstractmethod
     def _algo_state(self, include_buffer: bool) -> dict[str, Any]: ...
@@ -218,12 +222,15 @@ class Agent(abc.ABC):
         return self.act_low + (a + 1.0) * 0.5 * (self.act_high - self.act_low)
 
     def predict(self, obs: np.ndarray, deterministic: bool = True) -> np.ndarray:
-        """Env-scale actions for ``obs`` of shape (obs_dim,) or (n, obs_dim)."""
+        """Env-scale actions for ``obs`` of shape (obs_dim,) or (n, obs_dim). With
+        ``deterministic=False`` the actions are sampled from a generator of their own, so calling
+        it leaves training's random streams (and so a resumed run) unchanged."""
         x = np.asarray(obs, dtype=np.float32)
         single = x.ndim == 1
         t = torch.as_tensor(x.reshape(-1, self.obs_dim), device=self.device)
         with torch.no_grad():
-            a = self._policy_actions(t, deterministic).cpu().numpy().astype(np.float64)
+            gen = None if deterministic else self.predict_gen
+            a = self._policy_actions(t, gen).cpu().numpy().astype(np.float64)
         out = self.to_env_action(a)
         return out[0] if single else out
 

@@ -10,6 +10,8 @@ from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any, ClassVar, Literal, TypeVar
 
+import torch
+
 from rewdecomp.errors import ConfigError
 from rewdecomp.training.ranges import COUNT, STEPS, Range, check_range
 
@@ -138,6 +140,11 @@ class AgentConfig(BaseConfig):
     """Keyword arguments for gym.make."""
 
     FIXED: ClassVar[tuple[str, ...]] = ("heads", "weights")
+
+    def adam(self, params: Iterable[torch.Tensor], lr: float) -> torch.optim.Adam:
+        """Adam over ``params`` at ``lr``: torch's fused implementation if :attr:`fused_adam`."""
+        return torch.optim.Adam(params, lr=lr, **({"fused": True} if self.fused_adam else {}))
+
     RANGES: ClassVar[dict[str, Range]] = {
         "weight_period": COUNT,
         "frame_stack": COUNT,
