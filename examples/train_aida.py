@@ -8,8 +8,10 @@ branches and a 256-unit shared layer, lr 1e-5/1e-4, batch 64, OU noise, weights 
 T = 20 episodes, 3 stacked frames) on ``rewdecomp/AidaWalk-v0`` with pelvis centre-of-mass
 randomisation. Rerunning with the same ``--out`` resumes from its checkpoint (also after a kill).
 At the end it writes, under ``--out``: ``components.png`` (the six per-component training
-curves), ``walk.json`` (distance walked in 10 s over seeded episodes) and ``policy.pt`` (a small
-checkpoint without the replay buffer, for ``aida_benchmark.py`` and ``rewdecomp eval``).
+curves), ``rise.json`` (the episode at which each component's return rose:
+``rewdecomp.training.curves.component_rise``), ``walk.json`` (distance walked in 10 s over
+seeded episodes) and ``policy.pt`` (a small checkpoint without the replay buffer, for
+``aida_benchmark.py`` and ``rewdecomp eval``).
 
 ``--demos N`` (beyond the paper) starts a fresh run from the ZMP walker instead of random actions:
 N steps of its (noisy) walking go into the replay buffer, the actor is behaviour-cloned on them
@@ -35,7 +37,7 @@ from rewdecomp.control.challenges import Trial, run_trial
 from rewdecomp.training.agent import CHECKPOINT_NAME, algorithm_class, resume_mismatch
 from rewdecomp.training.checkpoint import atomic_file, write_text_atomic
 from rewdecomp.training.config import ConfigError
-from rewdecomp.training.curves import plot_component_curves
+from rewdecomp.training.curves import component_rise, plot_component_curves
 
 ALGOS = (
     *("ddpg", "mhddpg", "hdpg"),
@@ -236,6 +238,8 @@ def finish(agent, out: Path, args: argparse.Namespace) -> dict:
         out / "components.png",
         title=f"{agent.algo.upper()} on AIDA, seed {agent.seed}: per-component episode returns",
     )
+    rise = component_rise(out, agent.component_names)
+    write_text_atomic(out / "rise.json", json.dumps(rise, indent=2))
     summary = {"algo": agent.algo, "seed": agent.seed, "steps": agent.num_steps}
     if args.walk_episodes > 0:
         walk = walk_report(policy, args.walk_episodes)
@@ -246,6 +250,7 @@ def finish(agent, out: Path, args: argparse.Namespace) -> dict:
         "metrics": str(out / "metrics.json"),
         "policy": str(policy),
         "curves": str(curves),
+        "rise": str(out / "rise.json"),
     }
 
 

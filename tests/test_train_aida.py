@@ -10,7 +10,7 @@ import rewdecomp
 from rewdecomp.algos import DDPG, HDPG
 from rewdecomp.training.checkpoint import load_checkpoint
 from rewdecomp.training.config import ConfigError
-from rewdecomp.training.curves import moving_average, read_scalars
+from rewdecomp.training.curves import component_rise, moving_average, read_scalars, rise_markdown
 
 train_aida = load_example("train_aida")
 
@@ -43,6 +43,8 @@ def test_train_aida_trains_resumes_and_reports(tmp_path, capsys):
         np.mean([t["distance"] for t in walk["trials"]])
     )
     assert (out / "components.png").stat().st_size > 10_000
+    rise = json.loads((out / "rise.json").read_text())
+    assert set(rise) == {"gait", "step", "torque", "height", "orientation", "fall"}
     names = ["gait", "step", "torque", "height", "orientation", "fall"]
     curves = read_scalars(out, [f"train/component_return/{n}" for n in names])
     assert all(len(c) >= 1 for c in curves.values())
@@ -96,6 +98,24 @@ def test_normalized_rewards_need_declared_bounds():
 
     with pytest.raises(ConfigError, match="declared bounds"):
         HDPG(env, small_config(reward_scale="normalized"))
+
+
+def test_component_rise_finds_the_episode_each_component_rises(tmp_path):
+    from torch.utils.tensorboard import SummaryWriter
+
+    writer = SummaryWriter(str(tmp_path))
+    for ep in range(400):  # "a" steps up from 0 to 10 at episode 200; "b" only falls
+        writer.add_scalar("train/component_return/a", 0.0 if ep < 200 else 10.0, 25 * ep)
+        writer.add_scalar("train/component_return/b", -float(ep), 25 * ep)
+    writer.close()
+    rise = component_rise(tmp_path, ["a", "b"], window=10, fraction=0.5)
+    assert rise["a"]["start"] == 0.0 and rise["a"]["best"] == 10.0
+    assert rise["a"]["episode"] == 205 and rise["a"]["step"] == 25 * 204  # the average crosses 5
+    assert rise["b"]["episode"] is None and rise["b"]["episodes"] == 400
+    table = rise_markdown({"run": rise})
+    assert "ep 205 (5,100 steps): 0.00 → 10.00" in table and "never" in table
+    with pytest.raises(ValueError, match="no train/component_return/c"):
+        component_rise(tmp_path, ["c"])
 
 
 def test_moving_average():

@@ -86,3 +86,57 @@ def plot_component_curves(
         fig.savefig(tmp, dpi=110)
     plt.close(fig)
     return path
+
+
+def component_rise(
+    logdir: str | os.PathLike[str],
+    names: Sequence[str],
+    window: int = 100,
+    fraction: float = 0.5,
+) -> dict[str, dict[str, float | int | None]]:
+    """When each component's training return rises (the paper's component-reward figure read
+    as numbers): per component, the moving average over ``window`` episodes at its start (the
+    first full window) and at its best, and the first episode (1-based, and its env step) at
+    which the average has covered ``fraction`` of the way from start to best. ``episode`` is None
+    when the average never rises above its start.
+
+    Episodes are those logged as ``train/component_return/<name>``; with vector envs, episodes
+    that end at the same env step share one point, so counts are a lower bound."""
+    if not 0.0 < fraction <= 1.0:
+        raise ValueError(f"fraction must be in (0, 1], got {fraction}")
+    data = read_scalars(logdir, [f"train/component_return/{n}" for n in names])
+    out: dict[str, dict[str, float | int | None]] = {}
+    for name in names:
+        curve = data[f"train/component_return/{name}"]
+        if len(curve) == 0:
+            raise ValueError(f"{logdir} has no train/component_return/{name} (unknown component?)")
+        avg = moving_average(curve[:, 1], window)
+        first = min(window, len(avg)) - 1
+        start, best = float(avg[first]), float(avg[first:].max())
+        episode = step = None
+        if best > start:
+            i = first + int(np.argmax(avg[first:] >= start + fraction * (best - start)))
+            episode, step = i + 1, int(curve[i, 0])
+        out[name] = {
+            "start": start,
+            "best": best,
+            "episode": episode,
+            "step": step,
+            "episodes": len(curve),
+        }
+    return out
+
+
+def rise_markdown(rises: dict[str, dict[str, dict[str, float | int | None]]]) -> str:
+    """``run -> component_rise(...)`` as one table: per run and component, the episode (env step)
+    of the rise, and start -> best of the moving average."""
+    names = list(next(iter(rises.values())))
+    lines = ["| run | " + " | ".join(names) + " |", "|---|" + "---|" * len(names)]
+    for run, per in rises.items():
+        cells = []
+        for n in names:
+            r = per[n]
+            when = "never" if r["episode"] is None else f"ep {r['episode']:,} ({r['step']:,} steps)"
+            cells.append(f"{when}: {r['start']:.2f} → {r['best']:.2f}")
+        lines.append(f"| {run} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
