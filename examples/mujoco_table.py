@@ -6,18 +6,27 @@ HalfCheetah, locally (a pool of worker processes) or on a Ray cluster.
     python examples/mujoco_table.py --budget paper --versions v4 --out results/paper-v4
     python examples/mujoco_table.py --budget paper --ray auto --out /shared/results/paper
 
-Rerunning the same command skips finished runs and resumes interrupted ones; a failed run is
-recorded with its error and does not stop the others. The report (table.md, table_*.tex,
+A variant of a budget: ``--steps N`` gives every run N env steps, ``--set KEY=VALUE ...`` adds
+config overrides to every run (after the budget's), for instance the HD-TD3 twin-target choice:
+
+    python examples/mujoco_table.py --budget medium --steps 100000 --envs Hopper-v5 \
+        --algos hdtd3 --set twin_target=per_head --out results/hdtd3-per-head
+
+Rerunning the same command skips finished runs and resumes interrupted ones; a folder holding
+runs with other settings is refused before anything trains; a failed run is recorded with its
+error and does not stop the others. The report (table.md, table_*.tex,
 runs.csv, runs.json, learning_curves.png, components_*.png) is rewritten at the end.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 
 from rewdecomp.experiments import BUDGETS, make_grid, run_grid, write_report
-from rewdecomp.experiments.grid import ALGOS, ENVS
+from rewdecomp.experiments.grid import ALGOS, ENVS, Budget
+from rewdecomp.training.config import ConfigError
 from rewdecomp.training.registry import algorithm_names
 
 
@@ -49,20 +58,53 @@ def main(argv: list[str] | None = None) -> int:
         metavar="N",
         help="train up to N seeds of a DDPG- or PPO-family run as one stacked network per worker",
     )
+    parser.add_argument("--steps", type=int, help="env steps per run instead of the budget's")
+    parser.add_argument(
+        "--set",
+        nargs="+",
+        default=[],
+        metavar="KEY=VALUE",
+        help="config overrides for every run, after the budget's (e.g. twin_target=per_head)",
+    )
     parser.add_argument("--report-only", action="store_true", help="only rewrite the report")
     args = parser.parse_args(argv)
-    budget = BUDGETS[args.budget]
+    if args.steps is not None and args.steps < 1:
+        parser.error(f"--steps must be at least 1, got {args.steps}")
+    budget = variant(BUDGETS[args.budget], args.steps, args.set)
     out = args.out or f"results/{args.budget}"
     envs = args.envs or list(ENVS[args.versions])
     specs = make_grid(budget, args.algos, envs, args.seeds)
     print(f"budget {budget.name}: {budget.description}; {len(specs)} runs into {out}")
     if not args.report_only:
-        run_grid(
-            specs, out, workers=args.workers, ray_address=args.ray, batch_seeds=args.batch_seeds
-        )
+        try:
+            run_grid(
+                specs, out, workers=args.workers, ray_address=args.ray, batch_seeds=args.batch_seeds
+            )
+        except ConfigError as exc:
+            print(f"mujoco_table.py: error: {exc}", file=sys.stderr)
+            return 2
     paths = write_report(out, title=f"MuJoCo comparison, budget {budget.name}")
     print(f"report: {paths['markdown']}")
     return 0
+
+
+def variant(budget: Budget, steps: int | None, overrides: list[str]) -> Budget:
+    """``budget`` with ``steps`` env steps for every run and ``overrides`` added to every run."""
+    if steps is None and not overrides:
+        return budget
+    changes: dict = {"name": f"{budget.name} (variant)"}
+    notes = []
+    if steps is not None:
+        changes.update(off_policy_steps=steps, on_policy_steps=steps)
+        notes.append(f"{steps:,} steps per run")
+    if overrides:
+        changes.update(
+            off_policy_overrides=budget.off_policy_overrides + tuple(overrides),
+            on_policy_overrides=budget.on_policy_overrides + tuple(overrides),
+        )
+        notes.append("with " + " ".join(overrides))
+    changes["description"] = f"{budget.description}; {', '.join(notes)}"
+    return dataclasses.replace(budget, **changes)
 
 
 if __name__ == "__main__":

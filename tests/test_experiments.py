@@ -1,4 +1,5 @@
 import csv
+import dataclasses
 import io
 import json
 import os
@@ -8,7 +9,7 @@ import time
 
 import numpy as np
 import pytest
-from helpers import ROOT, alive, kill_once_checkpointed
+from helpers import ROOT, alive, kill_once_checkpointed, load_example
 
 from rewdecomp.experiments import BUDGETS, RunSpec, iqm, iqm_ci, make_grid, run_grid, write_report
 from rewdecomp.experiments.grid import batch_groups, read_result
@@ -94,6 +95,32 @@ def test_report_files(smoke_out):
     assert len(json.loads(paths["json"].read_text())) == 6
     for key in ("learning_curves", "components_Hopper-v5"):
         assert paths[key].stat().st_size > 10_000
+
+
+def test_a_folder_holding_runs_with_other_settings_is_refused_before_training(smoke_out):
+    from rewdecomp.training.config import ConfigError
+
+    out, specs, _, _ = smoke_out
+    before = read_result(specs[0].folder(out))
+    other = [dataclasses.replace(s, overrides=(*s.overrides, "eval_episodes=3")) for s in specs]
+    with pytest.raises(ConfigError, match=r"other settings.*'eval_episodes': \(2, 3\)"):
+        run_grid(other[:-1], out, workers=1, echo=lambda _: None)
+    assert read_result(specs[0].folder(out)) == before  # nothing saved is touched
+
+
+def test_mujoco_table_variants_and_overrides_that_do_not_fit(tmp_path, capsys):
+    table = load_example("mujoco_table")
+    budget = table.variant(BUDGETS["medium"], 100_000, ["twin_target=per_head"])
+    specs = make_grid(budget, ["hdtd3"], ["Hopper-v5"])
+    assert {s.steps for s in specs} == {100_000}
+    assert all(s.overrides[-1] == "twin_target=per_head" for s in specs)
+    assert "100,000 steps per run, with twin_target=per_head" in budget.description
+    assert table.variant(BUDGETS["medium"], None, []) is BUDGETS["medium"]
+    args = ["--budget", "smoke", "--envs", "Hopper-v5", "--out", str(tmp_path)]
+    assert table.main([*args, "--algos", "ddpg", "hdtd3", "--set", "twin_target=per_head"]) == 2
+    err = capsys.readouterr().err
+    assert "ddpg: unknown" in err and "twin_target" in err
+    assert not (tmp_path / "runs").exists()
 
 
 def test_interrupted_run_resumes_from_its_checkpoint(tmp_path):

@@ -152,6 +152,57 @@ def read_result(folder: Path) -> dict[str, Any] | None:
         return None
 
 
+def spec_config(spec: RunSpec) -> Any:
+    """The config ``spec`` trains with (its algorithm's defaults, then its overrides); a
+    ConfigError names the algorithm when an override does not fit it."""
+    from rewdecomp.training.config import ConfigError
+    from rewdecomp.training.registry import algorithm_class
+
+    cls = algorithm_class(spec.algo)
+    try:
+        return cls.Config().with_overrides(spec.overrides).with_algorithm(spec.algo, cls.PRESET)
+    except ConfigError as exc:
+        raise ConfigError(f"{spec.algo}: {exc}") from None
+
+
+def settings_conflict(spec: RunSpec, out: str | os.PathLike[str]) -> str:
+    """Why ``spec``'s folder holds another run ("" when it holds none, or this one): the
+    algorithm, seed or settings recorded in its ``config.json`` differ from the spec's."""
+    path = spec.folder(out) / "config.json"
+    if not path.is_file():
+        return ""
+    try:
+        saved = json.loads(path.read_text())
+    except json.JSONDecodeError:
+        return f"{path} is not valid JSON"
+    wanted = spec_config(spec).to_dict()
+    parts = []
+    if saved.get("algo") != spec.algo or saved.get("seed") != spec.seed:
+        parts.append(f"run {saved.get('algo')} seed {saved.get('seed')}")
+    have = saved.get("config", {})
+    differs = {k: (have.get(k), v) for k, v in wanted.items() if have.get(k) != v}
+    if differs:
+        parts.append(f"settings (saved, asked) {differs}")
+    return ", ".join(parts)
+
+
+def check_specs(specs: Sequence[RunSpec], out: str | os.PathLike[str]) -> None:
+    """Refuse, before anything trains, overrides that do not fit an algorithm and run folders
+    that hold runs with other settings (whose checkpoints and results would be lost)."""
+    from rewdecomp.training.config import ConfigError
+
+    for key in {(s.algo, s.overrides): s for s in specs}.values():
+        spec_config(key)
+    conflicts = [(s, why) for s in specs if (why := settings_conflict(s, out))]
+    if conflicts:
+        shown = "; ".join(f"{s.key}: {why}" for s, why in conflicts[:3])
+        more = f" (and {len(conflicts) - 3} more)" if len(conflicts) > 3 else ""
+        raise ConfigError(
+            f"{out} holds {len(conflicts)} run(s) with other settings than asked: {shown}{more}; "
+            "use another output folder, or the settings those runs were started with"
+        )
+
+
 def is_done(spec: RunSpec, out: str | os.PathLike[str]) -> bool:
     result = read_result(spec.folder(out))
     return bool(
@@ -323,9 +374,11 @@ def run_grid(
     default), or as Ray tasks on the cluster at ``ray_address`` (``"local"`` starts one here).
     ``batch_seeds`` > 1 trains up to that many seeds of a DDPG- or PPO-family run as one
     stacked network per worker or Ray task (:func:`batch_groups`). Returns the records of the
-    runs it ran."""
+    runs it ran. Raises ConfigError, before anything trains, for overrides that do not fit an
+    algorithm or folders that hold runs with other settings (:func:`check_specs`)."""
     out = str(out)
     specs = list(specs)
+    check_specs(specs, out)
     todo = [s for s in specs if not is_done(s, out)]
     workers = workers or os.cpu_count() or 1
     progress = Progress(len(specs), len(specs) - len(todo), workers, echo)
