@@ -21,7 +21,7 @@ from rewdecomp.control.challenges import (
     wilson_interval,
     write_report,
 )
-from rewdecomp.control.training_report import training_markdown, v1_runs
+from rewdecomp.control.training_report import rise_table, training_markdown, v1_runs
 
 
 def test_wilson_interval():
@@ -164,6 +164,7 @@ def test_committed_aida_report_matches_its_trials():
     assert (folder / "summary.md").read_text() == summary_markdown(rows)
     assert (folder / "paper.md").read_text() == paper_markdown()
     assert (folder / "training_v1.md").read_text() == training_markdown(v1_runs(folder))
+    assert (folder / "rise_v1.md").read_text() == rise_table(v1_runs(folder))
     readme = (folder / "README.md").read_text()
     assert "<!-- table: comparison.md -->" in readme
     assert "<!-- table: training_v1.md -->" in readme

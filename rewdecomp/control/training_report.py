@@ -11,8 +11,8 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-#: settings shown beside each run when they differ from the aida-walk preset
-SHOWN = ("actor_lr", "noise", "noise_sigma", "reward_scale", "obs_norm")
+#: settings shown beside each run
+SHOWN = ("actor_lr", "noise", "noise_sigma", "lr", "gamma", "gae_lambda", "num_envs")
 
 
 def run_row(folder: str | os.PathLike[str]) -> dict[str, Any]:
@@ -39,24 +39,50 @@ def run_row(folder: str | os.PathLike[str]) -> dict[str, Any]:
     }
 
 
+def settings_text(settings: dict[str, Any]) -> str:
+    """The learning settings that tell runs apart: actor lr and exploration noise for the
+    replay learners, lr, gamma, lambda and envs for the PPO family."""
+    if "actor_lr" in settings:
+        return (
+            f"actor lr {settings['actor_lr']:g}, {settings.get('noise', '?')} σ "
+            f"{settings.get('noise_sigma', '?')}"
+        )
+    return (
+        f"lr {settings['lr']:g}, γ {settings['gamma']}, λ {settings['gae_lambda']}, "
+        f"{settings['num_envs']} envs"
+    )
+
+
 def training_markdown(folders: Sequence[str | os.PathLike[str]]) -> str:
     """One line per run folder."""
     lines = [
-        "| run | algo | env | seed | actor lr, noise | steps | episodes | best / final test return "
+        "| run | algo | env | seed | settings | steps | episodes | best / final test return "
         "| 10 s walks: falls, mean (max) distance |",
         "|---|---|---|---|---|---|---|---|---|",
     ]
     for f in folders:
         r = run_row(f)
-        s = r["settings"]
-        noise = f"{s.get('actor_lr', '?'):g}, {s.get('noise', '?')} σ {s.get('noise_sigma', '?')}"
         lines.append(
-            f"| {r['run']} | {r['algo']} | {r['env'].split('/')[-1]} | {r['seed']} | {noise} | "
+            f"| {r['run']} | {r['algo']} | {r['env'].split('/')[-1]} | {r['seed']} | "
+            f"{settings_text(r['settings'])} | "
             f"{r['steps']:,} | {r['episodes']:,} | {r['best_return']:.1f} / "
             f"{r['final_return']:.1f} | {r['falls']} of {r['walks']}, {r['distance_mean']:.2f} "
             f"({r['distance_max']:.2f}) m |"
         )
     return "\n".join(lines) + "\n"
+
+
+def rise_table(folders: Sequence[str | os.PathLike[str]]) -> str:
+    """When each component rose, for the runs among ``folders`` that have a ``rise.json``
+    (written by examples/train_aida.py; rewdecomp.training.curves.component_rise)."""
+    from rewdecomp.training.curves import rise_markdown
+
+    rises = {
+        Path(f).name: json.loads((Path(f) / "rise.json").read_text())
+        for f in folders
+        if (Path(f) / "rise.json").is_file()
+    }
+    return rise_markdown(rises) if rises else "(no run has a rise.json yet)\n"
 
 
 def v1_runs(results: str | os.PathLike[str]) -> list[Path]:
@@ -66,7 +92,8 @@ def v1_runs(results: str | os.PathLike[str]) -> list[Path]:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """``python -m rewdecomp.control.training_report [RESULTS]``: write RESULTS/training_v1.md
-    (default docs/results/aida) and refresh the tables of RESULTS/README.md."""
+    and RESULTS/rise_v1.md (default docs/results/aida) and refresh the tables of
+    RESULTS/README.md."""
     import sys
 
     from rewdecomp.control.challenges import readme_with_tables
@@ -75,6 +102,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = list(sys.argv[1:] if argv is None else argv)
     results = Path(args[0] if args else "docs/results/aida")
     write_text_atomic(results / "training_v1.md", training_markdown(v1_runs(results)))
+    write_text_atomic(results / "rise_v1.md", rise_table(v1_runs(results)))
     readme = results / "README.md"
     if readme.exists():
         write_text_atomic(readme, readme_with_tables(readme.read_text(), results))
