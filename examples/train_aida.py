@@ -37,7 +37,12 @@ from rewdecomp.control.challenges import Trial, run_trial
 from rewdecomp.training.agent import CHECKPOINT_NAME, algorithm_class, resume_mismatch
 from rewdecomp.training.checkpoint import atomic_file, write_text_atomic
 from rewdecomp.training.config import ConfigError
-from rewdecomp.training.curves import component_rise, plot_component_curves
+from rewdecomp.training.curves import (
+    component_curve_tags,
+    component_rise,
+    plot_component_curves,
+    read_scalars,
+)
 
 ALGOS = (
     *("ddpg", "mhddpg", "hdpg"),
@@ -63,10 +68,11 @@ def build_config(args: argparse.Namespace) -> ReplayConfig | OnPolicyConfig:
         "eval_episodes": args.eval_episodes,
         "checkpoint_every": args.checkpoint_every,
     }
-    if not issubclass(cls, OnPolicyAgent):
+    on_policy = issubclass(cls, OnPolicyAgent)
+    if not on_policy:
         schedule["start_steps"] = args.start_steps
     preset = args.preset or DEFAULT_PRESET[args.env]
-    if issubclass(cls, OnPolicyAgent) and preset == "aida":
+    if on_policy and preset == "aida":
         raise ConfigError(
             f"{args.algo} has no 'aida' preset (the paper trains DDPG-family learners only on "
             "AIDA); use --env rewdecomp/AidaWalk-v1 (preset aida-walk) or --preset tianshou"
@@ -230,15 +236,19 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def finish(agent, out: Path, args: argparse.Namespace) -> dict:
-    """policy.pt (no buffer), components.png and walk.json of a trained agent; its summary."""
+    """policy.pt (no buffer), components.png, rise.json and walk.json of a trained agent; its
+    summary."""
     policy = agent.save(out / "policy.pt", include_buffer=False)
+    names = agent.component_names
+    data = read_scalars(out, component_curve_tags(names))  # the event files, read once
     curves = plot_component_curves(
         out,
-        agent.component_names,
+        names,
         out / "components.png",
         title=f"{agent.algo.upper()} on AIDA, seed {agent.seed}: per-component episode returns",
+        data=data,
     )
-    rise = component_rise(out, agent.component_names)
+    rise = component_rise(out, names, data=data)
     write_text_atomic(out / "rise.json", json.dumps(rise, indent=2))
     summary = {"algo": agent.algo, "seed": agent.seed, "steps": agent.num_steps}
     if args.walk_episodes > 0:

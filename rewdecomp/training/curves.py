@@ -39,25 +39,33 @@ def moving_average(x: np.ndarray, window: int) -> np.ndarray:
     return (c[idx] - c[lo]) / (idx - lo)
 
 
+def component_curve_tags(names: Sequence[str]) -> list[str]:
+    """The tags :func:`plot_component_curves` and :func:`component_rise` read: every
+    component's training and test returns, and the episode lengths."""
+    tags = [f"train/component_return/{n}" for n in names]
+    tags += [f"eval/component_return/{n}" for n in names]
+    return [*tags, "train/episode_length", "eval/episode_length"]
+
+
 def plot_component_curves(
     logdir: str | os.PathLike[str],
     names: Sequence[str],
     path: str | os.PathLike[str],
     title: str = "",
     window: int = 100,
+    data: dict[str, np.ndarray] | None = None,
 ) -> Path:
     """One panel per reward component: each training episode's return of that component (faint),
     its moving average over ``window`` episodes, and the deterministic test episodes' mean (dots);
-    a last panel with the episode length. Written as a PNG at ``path``."""
+    a last panel with the episode length. Written as a PNG at ``path``. ``data``: the
+    :func:`read_scalars` of ``logdir`` for :func:`component_curve_tags`, if already read."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    tags = [f"train/component_return/{n}" for n in names]
-    tags += [f"eval/component_return/{n}" for n in names]
-    tags += ["train/episode_length", "eval/episode_length"]
-    data = read_scalars(logdir, tags)
+    if data is None:
+        data = read_scalars(logdir, component_curve_tags(names))
     panels = [*names, "episode length"]
     cols = 4 if len(panels) > 6 else 3
     rows = -(-len(panels) // cols)
@@ -93,6 +101,7 @@ def component_rise(
     names: Sequence[str],
     window: int = 100,
     fraction: float = 0.5,
+    data: dict[str, np.ndarray] | None = None,
 ) -> dict[str, dict[str, float | int | None]]:
     """When each component's training return rises (the paper's component-reward figure read
     as numbers): per component, the moving average over ``window`` episodes at its start (the
@@ -101,10 +110,12 @@ def component_rise(
     when the average never rises above its start.
 
     Episodes are those logged as ``train/component_return/<name>``; with vector envs, episodes
-    that end at the same env step share one point, so counts are a lower bound."""
+    that end at the same env step share one point, so counts are a lower bound. ``data``: the
+    :func:`read_scalars` of ``logdir`` holding those tags, if already read."""
     if not 0.0 < fraction <= 1.0:
         raise ValueError(f"fraction must be in (0, 1], got {fraction}")
-    data = read_scalars(logdir, [f"train/component_return/{n}" for n in names])
+    if data is None:
+        data = read_scalars(logdir, [f"train/component_return/{n}" for n in names])
     out: dict[str, dict[str, float | int | None]] = {}
     for name in names:
         curve = data[f"train/component_return/{name}"]
