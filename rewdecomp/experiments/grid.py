@@ -168,6 +168,8 @@ def spec_config(spec: RunSpec) -> Any:
 def settings_conflict(spec: RunSpec, out: str | os.PathLike[str]) -> str:
     """Why ``spec``'s folder holds another run ("" when it holds none, or this one): the
     algorithm, seed or settings recorded in its ``config.json`` differ from the spec's."""
+    from rewdecomp.training.loading import settings_differences
+
     path = spec.folder(out) / "config.json"
     if not path.is_file():
         return ""
@@ -179,8 +181,7 @@ def settings_conflict(spec: RunSpec, out: str | os.PathLike[str]) -> str:
     parts = []
     if saved.get("algo") != spec.algo or saved.get("seed") != spec.seed:
         parts.append(f"run {saved.get('algo')} seed {saved.get('seed')}")
-    have = saved.get("config", {})
-    differs = {k: (have.get(k), v) for k, v in wanted.items() if have.get(k) != v}
+    differs = settings_differences(saved.get("config", {}), wanted)
     if differs:
         parts.append(f"settings (saved, asked) {differs}")
     return ", ".join(parts)

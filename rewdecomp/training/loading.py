@@ -6,6 +6,7 @@ it reads."""
 from __future__ import annotations
 
 import os
+from collections.abc import Mapping
 from typing import Any, Protocol
 
 import torch
@@ -27,13 +28,19 @@ class SavedRun(Protocol):
     seed: int
 
 
+def settings_differences(saved: Mapping[str, Any], wanted: Mapping[str, Any]) -> dict[str, Any]:
+    """``key -> (saved, wanted)`` for every setting of ``wanted`` (a config's ``to_dict``) that
+    ``saved`` does not hold with the same value."""
+    return {k: (saved.get(k), v) for k, v in wanted.items() if saved.get(k) != v}
+
+
 def resume_mismatch(agent: SavedRun, config: BaseConfig, env: str | EnvRecipe, seed: int) -> str:
     """Why a saved run ``agent`` cannot continue with ``config``, ``env`` (an id or a recipe)
     and ``seed`` (the algorithm's preset fields applied to ``config`` first); "" when it can."""
     saved = agent.config.to_dict()
     wanted = config.with_algorithm(agent.algo, agent.PRESET).to_dict()
     parts = []
-    differs = {k: (saved[k], v) for k, v in wanted.items() if saved[k] != v}
+    differs = settings_differences(saved, wanted)
     if differs:
         parts.append(f"settings (saved, asked) {differs}")
     recipe = EnvRecipe(id=env) if isinstance(env, str) else env
