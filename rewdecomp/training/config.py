@@ -141,10 +141,6 @@ class AgentConfig(BaseConfig):
 
     FIXED: ClassVar[tuple[str, ...]] = ("heads", "weights")
 
-    def adam(self, params: Iterable[torch.Tensor], lr: float) -> torch.optim.Adam:
-        """Adam over ``params`` at ``lr``: torch's fused implementation if :attr:`fused_adam`."""
-        return torch.optim.Adam(params, lr=lr, **({"fused": True} if self.fused_adam else {}))
-
     RANGES: ClassVar[dict[str, Range]] = {
         "weight_period": COUNT,
         "frame_stack": COUNT,
@@ -152,6 +148,10 @@ class AgentConfig(BaseConfig):
         "eval_episodes": STEPS,
         "checkpoint_every": STEPS,
     }
+
+    def adam(self, params: Iterable[torch.Tensor], lr: float) -> torch.optim.Adam:
+        """Adam over ``params`` at ``lr``: torch's fused implementation if :attr:`fused_adam`."""
+        return torch.optim.Adam(params, lr=lr, **({"fused": True} if self.fused_adam else {}))
 
     def check_consistency(self) -> None:
         super().check_consistency()
