@@ -21,7 +21,12 @@ from rewdecomp.control.challenges import (
     wilson_interval,
     write_report,
 )
-from rewdecomp.control.training_report import rise_table, training_markdown, v1_runs
+from rewdecomp.control.training_report import (
+    rise_table,
+    settings_text,
+    training_markdown,
+    v1_runs,
+)
 
 
 def test_wilson_interval():
@@ -153,6 +158,13 @@ def test_docs_include_generated_tables(tmp_path):
         "intro\n<!-- table: t.md -->\n| a |\n<!-- end table -->\nrest\n"
     )
     assert "0.38, 0.38, 0.24" in paper_markdown()
+
+
+def test_settings_text_tells_the_families_apart():
+    replay = {"actor_lr": 1e-4, "noise": "gaussian", "noise_sigma": 0.1}
+    assert settings_text(replay) == "actor lr 0.0001, gaussian σ 0.1"
+    ppo = {"lr": 3e-4, "gamma": 0.99, "gae_lambda": 0.95, "num_envs": 8, "log_std_init": -1.6}
+    assert settings_text(ppo) == "lr 0.0003, γ 0.99, λ 0.95, 8 envs, initial σ 0.20"
 
 
 def test_committed_aida_report_matches_its_trials():

@@ -6,13 +6,23 @@ print(training_markdown(["docs/results/aida/training/v1_hdpg_paper", ...]))
 from __future__ import annotations
 
 import json
+import math
 import os
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 #: settings shown beside each run
-SHOWN = ("actor_lr", "noise", "noise_sigma", "lr", "gamma", "gae_lambda", "num_envs")
+SHOWN = (
+    "actor_lr",
+    "noise",
+    "noise_sigma",
+    "lr",
+    "gamma",
+    "gae_lambda",
+    "num_envs",
+    "log_std_init",
+)
 
 
 def run_row(folder: str | os.PathLike[str]) -> dict[str, Any]:
@@ -41,7 +51,8 @@ def run_row(folder: str | os.PathLike[str]) -> dict[str, Any]:
 
 def settings_text(settings: dict[str, Any]) -> str:
     """The learning settings that tell runs apart: actor lr and exploration noise for the
-    replay learners, lr, gamma, lambda and envs for the PPO family."""
+    replay learners, lr, gamma, lambda, envs and the policy's initial sigma (exp of
+    ``log_std_init``, in action units) for the PPO family."""
     if "actor_lr" in settings:
         return (
             f"actor lr {settings['actor_lr']:g}, {settings.get('noise', '?')} σ "
@@ -49,7 +60,7 @@ def settings_text(settings: dict[str, Any]) -> str:
         )
     return (
         f"lr {settings['lr']:g}, γ {settings['gamma']}, λ {settings['gae_lambda']}, "
-        f"{settings['num_envs']} envs"
+        f"{settings['num_envs']} envs, initial σ {math.exp(settings['log_std_init']):.2f}"
     )
 
 
