@@ -71,6 +71,7 @@ def test_train_aida_trains_the_ppo_family_with_its_aida_preset(tmp_path, capsys)
     assert policy["config"]["frame_stack"] == 3
     assert policy["config"]["reward_scale"] == "raw"
     assert policy["config"]["weights"] == "dynamic"
+    assert policy["config"]["log_std_init"] == -1.6
     assert len(json.loads((out / "walk.json").read_text())["trials"]) == 2
 
     v0 = [*TINY, "--algo", "hdppo", "--env", "rewdecomp/AidaWalk-v0", "--out", str(tmp_path)]

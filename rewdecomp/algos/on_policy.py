@@ -119,8 +119,14 @@ class OnPolicyConfig(AgentConfig):
         "tianshou": {},
         # For rewdecomp/AidaWalk-v1 (docs/aida.md): the paper's 3 stacked frames and weight
         # period, the heads learning the raw weighted components (observations are normalised
-        # by default).
-        "aida-walk": {"frame_stack": 3, "weight_period": 20, "reward_scale": "raw"},
+        # by default), and an initial sigma of 0.2 (0.14 rad at action scale 0.7): with
+        # tianshou's 0.61 every episode falls and the policy learns to lunge, never to stand.
+        "aida-walk": {
+            "frame_stack": 3,
+            "weight_period": 20,
+            "reward_scale": "raw",
+            "log_std_init": -1.6,
+        },
     }
 
 
