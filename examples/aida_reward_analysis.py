@@ -2,12 +2,17 @@
 
     python examples/aida_reward_analysis.py                # docs/results/aida/reward_analysis.*
     python examples/aida_reward_analysis.py --out /tmp/ra  # elsewhere
+    python examples/aida_reward_analysis.py --noise        # docs/results/aida/noise_tolerance.*
 
 Rolls out the stand pose, the ZMP walker with 4, 6 and 9 cm steps and an early fall for 10 s on
 ``rewdecomp/AidaWalk-v0`` (the paper's reward as written), on the single changes that lead to v1,
 and on ``rewdecomp/AidaWalk-v1`` (the walking variant), and tabulates each component's return, raw
 and min-max normalised (rewdecomp.control.reward_analysis). The Markdown is generated from the
 JSON; tests/test_reward_analysis.py checks both against fresh rollouts.
+
+``--noise`` instead counts how often the stand pose and the ZMP walkers fall in 10 s under the
+learners' exploration noises, i.i.d. Gaussian and the paper's Ornstein-Uhlenbeck, at several
+scales (rewdecomp.control.noise_tolerance; 20 seeds per setting, about 5 min on one core).
 """
 
 from __future__ import annotations
@@ -16,6 +21,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from rewdecomp.control.noise_tolerance import noise_tolerance, write_tolerance
 from rewdecomp.control.reward_analysis import write_analysis
 
 #: label -> (env id, env kwargs): v0, each change on its own, v1.
@@ -30,9 +36,17 @@ VARIANTS = {
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", default="docs/results/aida", help="folder for the two files")
+    parser.add_argument(
+        "--noise", action="store_true", help="the exploration-noise tolerance table instead"
+    )
+    parser.add_argument("--seeds", type=int, default=20, help="episodes per --noise setting")
     args = parser.parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
+    if args.noise:
+        write_tolerance(noise_tolerance(seeds=range(args.seeds)), out)
+        print((out / "noise_tolerance.md").read_text())
+        return 0
     write_analysis(VARIANTS, out / "reward_analysis.json", out / "reward_analysis.md")
     print((out / "reward_analysis.md").read_text())
     return 0
