@@ -202,3 +202,15 @@ def test_stochastic_predict_leaves_the_training_streams_alone(algo):
     agent.learn(128, progress=False)
     twin.learn(128, progress=False)
     np.testing.assert_array_equal(agent.predict(obs), twin.predict(obs))
+
+
+def test_best_policy_is_kept_at_its_best_evaluation(tmp_path):
+    """best.pt: the policy of the best test evaluation so far, without the replay buffer."""
+    agent = DDPG(pendulum_env, small_config(eval_every=200), seed=0, logdir=tmp_path)
+    agent.learn(1200, progress=False)
+    best = max(agent.evaluations, key=lambda e: e["mean"])
+    state = load_checkpoint(tmp_path / "best.pt")
+    assert state["algo_state"]["buffer"] is None
+    assert state["counters"]["num_steps"] == best["step"]
+    assert state["best_return"] == pytest.approx(best["mean"]) == pytest.approx(agent.best_return)
+    assert Agent.load(tmp_path / "best.pt", env=pendulum_env).predict(np.zeros(3)).shape == (1,)

@@ -54,6 +54,8 @@ from rewdecomp.weights import DynamicWeights, StaticWeights
 EnvSpec = EnvSource
 CHECKPOINT_NAME = "checkpoint.pt"
 METRICS_NAME = "metrics.json"
+#: The policy at its best test evaluation so far (no replay buffer): for evaluation, not resuming.
+BEST_NAME = "best.pt"
 
 
 class NonFiniteLossError(FloatingPointError):
@@ -277,6 +279,7 @@ class Agent(abc.ABC):
         if not self._evaluation_due(force):
             return None
         result = self.evaluate()
+        improved = result.mean > self.best_return
         self.best_return = max(self.best_return, result.mean)
         record = {
             "step": self.num_steps,
@@ -299,6 +302,8 @@ class Agent(abc.ABC):
         self.logger.per_component(
             "eval/component_return", self.component_names, record["components"], step
         )
+        if improved and self.logdir is not None:
+            self.save(self.logdir / BEST_NAME, include_buffer=False)
         if self._progress is not None:
             self._progress.set_postfix_str(self._postfix(), refresh=False)
         return result
