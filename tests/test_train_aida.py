@@ -139,3 +139,23 @@ def test_committed_aida_policies_load_and_keep_their_balance(name):
     assert policy["algo"] == "hdpg" and policy["algo_state"]["buffer"] is None
     record = run_trial(Trial(str(path), "push", 6.0, "left", 0))  # 8 s with a push
     assert record["time"] > 3.0  # still up when the push comes
+
+
+def test_committed_hdsac_policy_walks_from_scratch():
+    """examples/checkpoints/aida_hdsac_v1.pt, HD-SAC trained from scratch on AidaWalk-v1
+    (docs/results/aida/README.md): it walks a flat-ground trial of the benchmark."""
+    from helpers import ROOT
+
+    from rewdecomp.algos.sac import SACConfig
+    from rewdecomp.control.challenges import Trial, run_trial
+
+    path = ROOT / "examples" / "checkpoints" / "aida_hdsac_v1.pt"
+    policy = load_checkpoint(path)
+    assert policy["algo"] == "hdsac" and policy["algo_state"]["buffer"] is None
+    assert policy["env_id"] == "rewdecomp/AidaWalk-v1"
+    preset = SACConfig.preset("aida-walk").to_dict()
+    assert {k: policy["config"][k] for k in ("actor_lr", "critic_lr", "reward_scale")} == {
+        k: preset[k] for k in ("actor_lr", "critic_lr", "reward_scale")
+    }
+    record = run_trial(Trial(str(path), "flat", 0.0, "", 3))
+    assert record["success"] and not record["fell"] and record["distance"] > 1.0

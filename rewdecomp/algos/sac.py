@@ -57,6 +57,12 @@ class SACConfig(ReplayConfig):
     """Clipped double Q for K heads (as in TD3): "weighted" or "per_head"."""
 
     RANGES: ClassVar[dict[str, Range]] = {"alpha": POSITIVE, "alpha_lr": POSITIVE}
+    # aida-walk keeps SAC's own learning rates: with them HD-SAC learns to walk AIDA from
+    # scratch in 276k steps (docs/results/aida/README.md); the paper's 1e-5 / 1e-4 are DDPG's.
+    PRESETS: ClassVar[dict[str, dict[str, Any]]] = {
+        **ReplayConfig.PRESETS,
+        "aida-walk": {**ReplayConfig.PRESETS["aida-walk"], "actor_lr": 3e-4, "critic_lr": 3e-4},
+    }
 
 
 class SACNets:

@@ -15,6 +15,8 @@ from typing import Any
 #: settings shown beside each run
 SHOWN = (
     "actor_lr",
+    "critic_lr",
+    "auto_alpha",
     "noise",
     "noise_sigma",
     "lr",
@@ -50,9 +52,13 @@ def run_row(folder: str | os.PathLike[str]) -> dict[str, Any]:
 
 
 def settings_text(settings: dict[str, Any]) -> str:
-    """The learning settings that tell runs apart: actor lr and exploration noise for the
-    replay learners, lr, gamma, lambda, envs and the policy's initial sigma (exp of
-    ``log_std_init``, in action units) for the PPO family."""
+    """The learning settings that tell runs apart: actor and critic lr and the temperature for
+    the SAC family, actor lr and exploration noise for the other replay learners, and lr,
+    gamma, lambda, envs and the policy's initial sigma (exp of ``log_std_init``, in action
+    units) for the PPO family."""
+    if "auto_alpha" in settings:
+        alpha = "automatic α" if settings["auto_alpha"] else "fixed α"
+        return f"actor lr {settings['actor_lr']:g}, critic lr {settings['critic_lr']:g}, {alpha}"
     if "actor_lr" in settings:
         return (
             f"actor lr {settings['actor_lr']:g}, {settings.get('noise', '?')} σ "
