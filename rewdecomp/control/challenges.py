@@ -114,7 +114,10 @@ def _load_policy(path: str):
 CLASSICAL = ("zmp", "zmp-open", "stand")
 
 
-class _Controller:
+class Controller:
+    """A controller of the harness by name: one of :data:`CLASSICAL`, or a policy checkpoint's
+    path. ``reset(env)`` at each episode start, then ``act(obs, env)`` for each action."""
+
     def __init__(self, spec: str) -> None:
         self.spec = spec
         self.agent = None
@@ -196,7 +199,7 @@ def _rollout(
     code = {"push": 1, "obstacle": 2, "slope": 3, "flat": 4}[trial.challenge]
     rng = np.random.default_rng([trial.seed, code, int(trial.value * 100)])
     kwargs, t_push = _env_kwargs(trial, rng)
-    ctrl = _Controller(trial.controller)
+    ctrl = Controller(trial.controller)
     env = ctrl.make_env({**kwargs, **(extra_env or {})})
     obs, _ = env.reset(seed=trial.seed)
     ctrl.reset(env)

@@ -21,8 +21,8 @@ import numpy as np
 
 from rewdecomp.algos.noise import GaussianNoise, OUNoise
 
-#: The behaviours: the stand pose (action 0), the closed-loop ZMP walker (the baseline) and the
-#: open-loop one.
+#: The behaviours, the harness's classical controllers (rewdecomp.control.challenges.Controller):
+#: the stand pose (action 0), the closed-loop ZMP walker (the baseline) and the open-loop one.
 BEHAVIOURS = ("stand", "zmp", "zmp-open")
 #: The learners' exploration noises: i.i.d. Gaussian (TD3, tianshou's DDPG; PPO's and SAC's
 #: sampling is of this kind) and the paper's Ornstein-Uhlenbeck process (theta 0.15, dt 0.01).
@@ -50,24 +50,21 @@ def noisy_rollout(
     """One episode of ``behaviour`` with ``noise`` of scale ``sigma`` added to its actions
     (clipped to [-1, 1]); the env and the noise seeded by ``seed``. Returns fell, steps, the
     pelvis x at the end and the return."""
-    from rewdecomp.control.zmp import ZMPWalker
+    from rewdecomp.control.challenges import Controller
 
     if behaviour not in BEHAVIOURS:
         raise ValueError(f"behaviour must be one of {BEHAVIOURS}, got {behaviour!r}")
     env = gym.make(env_id, **{**TRAIN_ENV, **dict(env_kwargs or {})})
     u = env.unwrapped
-    env.reset(seed=seed)
+    obs, _ = env.reset(seed=seed)
     perturb = _noise(noise, sigma, np.random.default_rng(seed))
-    walker = None
-    if behaviour != "stand":
-        walker = ZMPWalker.closed_loop() if behaviour == "zmp" else ZMPWalker()
-        walker.reset(u.dt)
+    controller = Controller(behaviour)
+    controller.reset(env)
     ret, steps, terminated, info = 0.0, 0, False, {}
     while steps < u.max_steps:
         steps += 1
-        action = np.zeros(10) if walker is None else walker.action(env)
-        action = np.clip(action + perturb(), -1.0, 1.0).astype(np.float32)
-        _, r, terminated, truncated, info = env.step(action)
+        action = np.clip(controller.act(obs, env) + perturb(), -1.0, 1.0).astype(np.float32)
+        obs, r, terminated, truncated, info = env.step(action)
         ret += float(r)
         if terminated or truncated:
             break
