@@ -9,8 +9,9 @@ T = 20 episodes, 3 stacked frames) on ``rewdecomp/AidaWalk-v0`` with pelvis cent
 randomisation. Rerunning with the same ``--out`` resumes from its checkpoint (also after a kill).
 At the end it writes, under ``--out``: ``components.png`` (the six per-component training
 curves), ``rise.json`` (the episode at which each component's return rose:
-``rewdecomp.training.curves.component_rise``), ``walk.json`` (distance walked in 10 s over
-seeded episodes) and ``policy.pt`` (a small checkpoint without the replay buffer, for
+``rewdecomp.training.curves.component_rise``), ``curves.json`` (their moving averages, for
+``python -m rewdecomp.control.training_report --compare``), ``walk.json`` (distance walked in
+10 s over seeded episodes) and ``policy.pt`` (a small checkpoint without the replay buffer, for
 ``aida_benchmark.py`` and ``rewdecomp eval``).
 
 ``--demos N`` (beyond the paper) starts a fresh run from the ZMP walker instead of random actions:
@@ -40,6 +41,7 @@ from rewdecomp.training.config import ConfigError
 from rewdecomp.training.curves import (
     component_curve_tags,
     component_rise,
+    curve_summary,
     plot_component_curves,
     read_scalars,
 )
@@ -236,8 +238,8 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def finish(agent, out: Path, args: argparse.Namespace) -> dict:
-    """policy.pt (no buffer), components.png, rise.json and walk.json of a trained agent; its
-    summary."""
+    """policy.pt (no buffer), components.png, rise.json, curves.json and walk.json of a trained
+    agent; its summary."""
     policy = agent.save(out / "policy.pt", include_buffer=False)
     names = agent.component_names
     data = read_scalars(out, component_curve_tags(names))  # the event files, read once
@@ -250,6 +252,7 @@ def finish(agent, out: Path, args: argparse.Namespace) -> dict:
     )
     rise = component_rise(out, names, data=data)
     write_text_atomic(out / "rise.json", json.dumps(rise, indent=2))
+    write_text_atomic(out / "curves.json", json.dumps(curve_summary(data, names)))
     summary = {"algo": agent.algo, "seed": agent.seed, "steps": agent.num_steps}
     if args.walk_episodes > 0:
         walk = walk_report(policy, args.walk_episodes)

@@ -10,7 +10,14 @@ import rewdecomp
 from rewdecomp.algos import DDPG, HDPG
 from rewdecomp.training.checkpoint import load_checkpoint
 from rewdecomp.training.config import ConfigError
-from rewdecomp.training.curves import component_rise, moving_average, read_scalars, rise_markdown
+from rewdecomp.training.curves import (
+    component_rise,
+    curve_summary,
+    moving_average,
+    plot_component_comparison,
+    read_scalars,
+    rise_markdown,
+)
 
 train_aida = load_example("train_aida")
 
@@ -48,6 +55,9 @@ def test_train_aida_trains_resumes_and_reports(tmp_path, capsys):
     names = ["gait", "step", "torque", "height", "orientation", "fall"]
     curves = read_scalars(out, [f"train/component_return/{n}" for n in names])
     assert all(len(c) >= 1 for c in curves.values())
+    summary_curves = json.loads((out / "curves.json").read_text())
+    assert list(summary_curves) == names
+    assert summary_curves["fall"]["episode"][-1] == len(curves["train/component_return/fall"])
 
     assert train_aida.main([*TINY, "--out", str(out), "--steps", "600"]) == 0
     captured = capsys.readouterr()
@@ -159,3 +169,57 @@ def test_committed_hdsac_policy_walks_from_scratch():
     }
     record = run_trial(Trial(str(path), "flat", 0.0, "", 3))
     assert record["success"] and not record["fell"] and record["distance"] > 1.0
+
+
+def test_curve_summary_samples_the_moving_average():
+    ret = np.arange(1000, dtype=np.float64)
+    data = {"train/component_return/a": np.stack([ret * 10, ret], axis=1)}
+    out = curve_summary(data, ["a"], window=10, points=50)["a"]
+    assert len(out["episode"]) == 50
+    assert out["episode"][0] == 1 and out["episode"][-1] == 1000
+    i = out["episode"].index(1000)
+    assert out["average"][i] == pytest.approx(np.mean(ret[-10:]))
+    assert out["step"][i] == 9990
+    assert curve_summary(data, ["a"], points=5000)["a"]["episode"] == list(range(1, 1001))
+    with pytest.raises(ValueError, match="train/component_return/b"):
+        curve_summary(data, ["b"])
+
+
+def test_comparison_figure_overlays_runs_and_checks_components(tmp_path):
+    a = {"x": {"episode": [1, 2], "step": [10, 20], "average": [0.0, 1.0]}}
+    b = {"x": {"episode": [1, 3], "step": [10, 30], "average": [0.5, 0.7]}}
+    path = plot_component_comparison({"A": a, "B": b}, tmp_path / "cmp.png", x="step")
+    assert path.stat().st_size > 5_000
+    with pytest.raises(ValueError, match="components"):
+        plot_component_comparison({"A": a, "B": {"y": a["x"]}}, tmp_path / "bad.png")
+    with pytest.raises(ValueError, match="episode"):
+        plot_component_comparison({"A": a}, tmp_path / "bad.png", x="time")
+
+
+def test_training_report_compare_cli(tmp_path, capsys):
+    from rewdecomp.control import training_report
+
+    committed = "docs/results/aida/training"
+    runs = [f"{committed}/v1_hdsac", f"{committed}/v1_hdsac_seed1"]
+    fig = tmp_path / "cmp.png"
+    assert training_report.main(["--compare", *runs, "--figure", str(fig)]) == 0
+    assert fig.stat().st_size > 20_000
+    with pytest.raises(SystemExit):
+        training_report.main(["--compare", str(tmp_path), "--figure", str(fig)])
+    assert "curves.json is missing" in capsys.readouterr().err
+
+
+def test_committed_curves_agree_with_the_runs_records():
+    from rewdecomp.control.training_report import run_row, v1_runs
+
+    for folder in v1_runs("docs/results/aida"):
+        curves = json.loads((folder / "curves.json").read_text())
+        assert list(curves) == ["gait", "step", "torque", "height", "orientation", "fall"]
+        if (folder / "rise.json").is_file():
+            rise = json.loads((folder / "rise.json").read_text())
+            for name, c in curves.items():
+                assert c["episode"][-1] == rise[name]["episodes"], (folder, name)
+                full = [v for e, v in zip(c["episode"], c["average"]) if e >= 100]
+                assert max(full) <= rise[name]["best"] + 1e-4, (folder, name)
+        else:  # older runs: at most the episodes their metrics counted
+            assert curves["fall"]["episode"][-1] <= run_row(folder)["episodes"], folder

@@ -107,17 +107,59 @@ def v1_runs(results: str | os.PathLike[str]) -> list[Path]:
     return sorted(p for p in (Path(results) / "training").glob("v1_*") if p.is_dir())
 
 
+def comparison_figure(
+    folders: Sequence[str | os.PathLike[str]],
+    path: str | os.PathLike[str],
+    labels: Sequence[str] | None = None,
+    x: str = "episode",
+) -> Path:
+    """The paper's component-reward figure for several committed runs, from each folder's
+    ``curves.json`` (written by examples/train_aida.py); lines labelled by ``labels`` or by the
+    runs' algorithm and seed."""
+    from rewdecomp.training.curves import plot_component_comparison
+
+    if labels is not None and len(labels) != len(folders):
+        raise ValueError(f"{len(labels)} labels for {len(folders)} runs")
+    curves = {}
+    for i, folder in enumerate(folders):
+        file = Path(folder) / "curves.json"
+        if not file.is_file():
+            raise FileNotFoundError(
+                f"{file} is missing: rerun examples/train_aida.py on the run with --steps equal "
+                "to its steps to write it"
+            )
+        r = run_row(folder)
+        label = labels[i] if labels is not None else f"{r['algo'].upper()} seed {r['seed']}"
+        curves[label] = json.loads(file.read_text())
+    return plot_component_comparison(curves, path, x=x)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """``python -m rewdecomp.control.training_report [RESULTS]``: write RESULTS/training_v1.md
     and RESULTS/rise_v1.md (default docs/results/aida) and refresh the tables of
-    RESULTS/README.md."""
-    import sys
+    RESULTS/README.md. ``--compare RUN ... --figure PNG``: instead, overlay those runs'
+    per-component curves in one figure."""
+    import argparse
 
     from rewdecomp.control.challenges import readme_with_tables
     from rewdecomp.training.checkpoint import write_text_atomic
 
-    args = list(sys.argv[1:] if argv is None else argv)
-    results = Path(args[0] if args else "docs/results/aida")
+    parser = argparse.ArgumentParser(prog="python -m rewdecomp.control.training_report")
+    parser.add_argument("results", nargs="?", default="docs/results/aida")
+    parser.add_argument("--compare", nargs="+", metavar="RUN", help="run folders to overlay")
+    parser.add_argument("--labels", nargs="+", help="one per --compare run")
+    parser.add_argument("--figure", help="the PNG --compare writes")
+    parser.add_argument("--x", choices=("episode", "step"), default="episode")
+    args = parser.parse_args(argv)
+    if args.compare:
+        if not args.figure:
+            parser.error("--compare needs --figure PATH")
+        try:
+            comparison_figure(args.compare, args.figure, args.labels, args.x)
+        except (FileNotFoundError, ValueError) as e:
+            parser.error(str(e))
+        return 0
+    results = Path(args.results)
     write_text_atomic(results / "training_v1.md", training_markdown(v1_runs(results)))
     write_text_atomic(results / "rise_v1.md", rise_table(v1_runs(results)))
     readme = results / "README.md"

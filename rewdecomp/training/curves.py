@@ -138,6 +138,73 @@ def component_rise(
     return out
 
 
+def curve_summary(
+    data: dict[str, np.ndarray], names: Sequence[str], window: int = 100, points: int = 500
+) -> dict[str, dict[str, list[float]]]:
+    """Each component's training curve as it can be stored beside a run (``curves.json``) and
+    overlaid with other runs' (:func:`plot_component_comparison`): the moving average over
+    ``window`` episodes at up to ``points`` episodes spread evenly over the run, with their
+    1-based episode numbers and env steps. ``data``: :func:`read_scalars` for the tags
+    ``train/component_return/<name>``."""
+    out: dict[str, dict[str, list[float]]] = {}
+    for name in names:
+        curve = data.get(f"train/component_return/{name}", np.zeros((0, 2)))
+        if len(curve) == 0:
+            raise ValueError(f"no train/component_return/{name} to summarise (unknown component?)")
+        avg = moving_average(curve[:, 1], window)
+        idx = np.unique(np.linspace(0, len(avg) - 1, min(points, len(avg))).round().astype(int))
+        out[name] = {
+            "episode": (idx + 1).tolist(),
+            "step": curve[idx, 0].astype(int).tolist(),
+            "average": [round(float(v), 5) for v in avg[idx]],
+        }
+    return out
+
+
+def plot_component_comparison(
+    curves: dict[str, dict[str, dict[str, list[float]]]],
+    path: str | os.PathLike[str],
+    title: str = "",
+    x: str = "episode",
+) -> Path:
+    """The paper's component-reward figure for several runs: one panel per component, one line
+    per run (``label -> curve_summary(...)``, e.g. read from each run's ``curves.json``), its
+    moving-average return against ``x`` ("episode" or "step"). Written as a PNG at ``path``."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    if x not in ("episode", "step"):
+        raise ValueError(f"x must be 'episode' or 'step', got {x!r}")
+    if not curves:
+        raise ValueError("no runs to compare")
+    names = list(next(iter(curves.values())))
+    for label, per in curves.items():
+        if list(per) != names:
+            raise ValueError(f"run {label} has components {list(per)}, the first run {names}")
+    cols = 3
+    rows = -(-len(names) // cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 2.9 * rows), squeeze=False)
+    for ax, name in zip(axes.flat, names):
+        for label, per in curves.items():
+            ax.plot(per[name][x], per[name]["average"], label=label, lw=1.2)
+        ax.set_title(name)
+        ax.set_xlabel("training episode" if x == "episode" else "environment steps")
+        ax.grid(alpha=0.3)
+    for ax in list(axes.flat)[len(names) :]:
+        ax.axis("off")
+    axes[0][0].legend(fontsize=8)
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    path = Path(path)
+    with atomic_file(path) as tmp:
+        fig.savefig(tmp, dpi=110)
+    plt.close(fig)
+    return path
+
+
 def rise_markdown(rises: dict[str, dict[str, dict[str, float | int | None]]]) -> str:
     """``run -> component_rise(...)`` as one table: per run and component, the episode (env step)
     of the rise, and start -> best of the moving average."""
