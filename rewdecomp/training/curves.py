@@ -47,6 +47,23 @@ def component_curve_tags(names: Sequence[str]) -> list[str]:
     return [*tags, "train/episode_length", "eval/episode_length"]
 
 
+def _save_panels(fig, axes, used: int, title: str, path: str | os.PathLike[str]) -> Path:
+    """Blank the unused panels, legend the first, title, and write the figure atomically."""
+    import matplotlib.pyplot as plt
+
+    for ax in list(axes.flat)[used:]:
+        ax.axis("off")
+    axes[0][0].legend(fontsize=8)
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    path = Path(path)
+    with atomic_file(path) as tmp:
+        fig.savefig(tmp, dpi=110)
+    plt.close(fig)
+    return path
+
+
 def plot_component_curves(
     logdir: str | os.PathLike[str],
     names: Sequence[str],
@@ -83,17 +100,7 @@ def plot_component_curves(
         ax.set_title(name)
         ax.set_xlabel("environment steps")
         ax.grid(alpha=0.3)
-    for ax in list(axes.flat)[len(panels) :]:
-        ax.axis("off")
-    axes[0][0].legend(fontsize=8)
-    if title:
-        fig.suptitle(title)
-    fig.tight_layout()
-    path = Path(path)
-    with atomic_file(path) as tmp:
-        fig.savefig(tmp, dpi=110)
-    plt.close(fig)
-    return path
+    return _save_panels(fig, axes, len(panels), title, path)
 
 
 def component_rise(
@@ -192,17 +199,7 @@ def plot_component_comparison(
         ax.set_title(name)
         ax.set_xlabel("training episode" if x == "episode" else "environment steps")
         ax.grid(alpha=0.3)
-    for ax in list(axes.flat)[len(names) :]:
-        ax.axis("off")
-    axes[0][0].legend(fontsize=8)
-    if title:
-        fig.suptitle(title)
-    fig.tight_layout()
-    path = Path(path)
-    with atomic_file(path) as tmp:
-        fig.savefig(tmp, dpi=110)
-    plt.close(fig)
-    return path
+    return _save_panels(fig, axes, len(names), title, path)
 
 
 def rise_markdown(rises: dict[str, dict[str, dict[str, float | int | None]]]) -> str:
