@@ -103,12 +103,7 @@ class SeedBatch:
         Each agent checkpoints at its own episode ends, so a killed batch leaves checkpoints at
         different steps: the agents behind are first trained alone up to the furthest one (the
         same computation as in the batch, each seed being independent), then stacked."""
-        agents = []
-        for d in run_dirs:
-            path = Path(d) / CHECKPOINT_NAME
-            if not path.exists():
-                raise FileNotFoundError(f"{path} not found: no run to resume in {d}")
-            agents.append(DDPGAgent.load(path, env=env, logdir=d, device=device))
+        agents = load_agents(DDPGAgent, run_dirs, env, device)
         target = max(a.num_steps for a in agents)
         for a in agents:
             if a.num_steps < target:
@@ -242,6 +237,20 @@ def create_agents(
         raise ConfigError(f"seeds must be distinct and at least one, got {list(seeds)}")
     dirs = seed_folders(logdir, seeds) if logdir is not None else [None] * len(seeds)
     return [agent_cls(env, config, seed=s, logdir=d, device=device) for s, d in zip(seeds, dirs)]
+
+
+def load_agents(
+    agent_cls: type[Agent], run_dirs: Sequence[str | os.PathLike[str]], env: Any, device: str
+) -> list[Any]:
+    """The agents checkpointed in ``run_dirs`` (each with its own logdir), by ``agent_cls.load``;
+    a FileNotFoundError names the folder without a checkpoint."""
+    agents = []
+    for d in run_dirs:
+        path = Path(d) / CHECKPOINT_NAME
+        if not path.exists():
+            raise FileNotFoundError(f"{path} not found: no run to resume in {d}")
+        agents.append(agent_cls.load(path, env=env, logdir=d, device=device))
+    return agents
 
 
 def check_compatible(agents: Sequence[Agent]) -> None:

@@ -18,13 +18,12 @@ from __future__ import annotations
 import math
 import os
 from collections.abc import Sequence
-from pathlib import Path
 from typing import Any
 
 import torch
 from torch import nn
 
-from rewdecomp.algos.batched import check_compatible, create_agents
+from rewdecomp.algos.batched import check_compatible, create_agents, load_agents
 from rewdecomp.algos.ensemble import (
     EnsembleLinear,
     stack_adam_state,
@@ -40,7 +39,7 @@ from rewdecomp.algos.on_policy import (
     ppo_update,
 )
 from rewdecomp.networks import MultiHeadValue
-from rewdecomp.training.agent import CHECKPOINT_NAME, algorithm_class
+from rewdecomp.training.agent import algorithm_class
 from rewdecomp.training.config import ConfigError
 
 _LOG_SQRT_2PI = 0.5 * math.log(2.0 * math.pi)
@@ -143,12 +142,7 @@ class PPOSeedBatch:
         """The agents saved in ``run_dirs``, stacked again. PPO checkpoints after rollouts, which
         the agents of a batch take together, so their checkpoints must be at one step (a batch
         killed between two agents' checkpoints is refused: resume those runs alone)."""
-        agents = []
-        for d in run_dirs:
-            path = Path(d) / CHECKPOINT_NAME
-            if not path.exists():
-                raise FileNotFoundError(f"{path} not found: no run to resume in {d}")
-            agents.append(OnPolicyAgent.load(path, env=env, logdir=d, device=device))
+        agents = load_agents(OnPolicyAgent, run_dirs, env, device)
         return cls(agents)
 
     # ----------------------------------------------------------------- training
