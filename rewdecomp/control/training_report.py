@@ -53,15 +53,16 @@ def run_row(folder: str | os.PathLike[str]) -> dict[str, Any]:
 
 def settings_text(settings: dict[str, Any]) -> str:
     """The learning settings that tell runs apart: actor and critic lr and the temperature for
-    the SAC family, actor lr and exploration noise for the other replay learners, and lr,
+    the SAC family, actor and critic lr and exploration noise for the other replay learners, and lr,
     gamma, lambda, envs and the policy's initial sigma (exp of ``log_std_init``, in action
     units) for the PPO family."""
     if "auto_alpha" in settings:
         alpha = "automatic α" if settings["auto_alpha"] else "fixed α"
         return f"actor lr {settings['actor_lr']:g}, critic lr {settings['critic_lr']:g}, {alpha}"
     if "actor_lr" in settings:
+        critic = f", critic lr {settings['critic_lr']:g}" if "critic_lr" in settings else ""
         return (
-            f"actor lr {settings['actor_lr']:g}, {settings.get('noise', '?')} σ "
+            f"actor lr {settings['actor_lr']:g}{critic}, {settings.get('noise', '?')} σ "
             f"{settings.get('noise_sigma', '?')}"
         )
     return (
