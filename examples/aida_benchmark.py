@@ -29,7 +29,8 @@ def main(argv: list[str] | None = None) -> int:
         "--controllers",
         nargs="+",
         default=["zmp"],
-        help="zmp, stand, or checkpoint paths of trained policies",
+        help="zmp (the closed-loop ZMP walker), zmp-step (its first version), zmp-open, stand, "
+        "or checkpoint paths of trained policies",
     )
     parser.add_argument(
         "--challenges",

@@ -111,6 +111,9 @@ def test_merged_report_compares_controllers_side_by_side(tmp_path):
     assert "| 0.00 [" in table[2]  # standing on the slope is no success
     assert table[3].startswith("| flat | - |") and table[3].count(" m |") == 2
     assert len((tmp_path / "both" / "trials.csv").read_text().splitlines()) == 7
+    zmp_only = (tmp_path / "both" / "comparison_zmp.md").read_text().splitlines()
+    assert zmp_only[0] == "| challenge | setting | zmp |"
+    assert not (tmp_path / "stand" / "comparison_zmp.md").exists()
     with pytest.raises(FileNotFoundError, match=r"trials\.json not found"):
         merge_trials([tmp_path / "missing"])
     (tmp_path / "csv").mkdir()
@@ -177,6 +180,11 @@ def test_committed_aida_report_matches_its_trials():
     folder = Path(__file__).resolve().parents[1] / "docs" / "results" / "aida"
     rows = summarise(read_trials_csv(folder / "trials.csv"))
     assert (folder / "comparison.md").read_text() == comparison_markdown(rows)
+    zmp_rows = [r for r in rows if r["controller"] in ("zmp", "zmp-step", "zmp-open")]
+    assert (folder / "comparison_zmp.md").read_text() == comparison_markdown(zmp_rows)
+    zmp_md = folder.parents[1] / "zmp.md"
+    assert "<!-- table: results/aida/comparison_zmp.md -->" in zmp_md.read_text()
+    assert zmp_md.read_text() == readme_with_tables(zmp_md.read_text(), zmp_md.parent)
     assert (folder / "summary.md").read_text() == summary_markdown(rows)
     assert (folder / "paper.md").read_text() == paper_markdown()
     assert (folder / "training_v1.md").read_text() == training_markdown(v1_runs(folder))
@@ -185,3 +193,20 @@ def test_committed_aida_report_matches_its_trials():
     assert "<!-- table: comparison.md -->" in readme
     assert "<!-- table: training_v1.md -->" in readme
     assert readme == readme_with_tables(readme, folder)
+
+
+def test_zmp_walker_names_and_the_first_closed_loop_reproduces_its_committed_trials():
+    from rewdecomp.control.challenges import CLASSICAL, ZMP_WALKERS
+    from rewdecomp.control.zmp import WALKERS
+
+    assert set(WALKERS) == set(ZMP_WALKERS) and set(CLASSICAL) == {*ZMP_WALKERS, "stand"}
+    committed = read_trials_csv(Path("docs/results/aida/trials.csv"))
+    old = {
+        (r["challenge"], r["value"], r["direction"]): r
+        for r in committed
+        if r["controller"] == "zmp-step" and r["seed"] == 0
+    }
+    for key in (("push", 6.0, "backward"), ("flat", 0.0, ""), ("slope", 6.0, "")):
+        record = run_trial(Trial("zmp-step", key[0], key[1], key[2], 0))
+        assert record["fell"] == old[key]["fell"]
+        assert record["distance"] == pytest.approx(old[key]["distance"], abs=1e-9)

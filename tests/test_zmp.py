@@ -90,6 +90,85 @@ def test_step_adjustment_deadband_and_bounds():
     assert fb.step_adjustment(np.array([0.5, 0.0]), w, 0.3, g, (-1, 1))[0] == 0.07
 
 
+def test_landing_time_and_clock_rate():
+    """tau* = min_i ln(reach_i / |e_i|) / omega; rate = clip(tau_plan / tau*, 1, max_rate)."""
+    w = fb.omega(0.21)
+    e, reach = np.array([0.01, -0.02]), np.array([0.08, 0.04])
+    assert fb.landing_time(e, w, reach) == pytest.approx(min(np.log(8), np.log(2)) / w)
+    assert fb.landing_time(np.array([0.01, 0.0]), w, reach) == pytest.approx(np.log(8) / w)
+    assert fb.landing_time(np.zeros(2), w, reach) == np.inf
+    assert fb.landing_time(np.array([0.1, 0.0]), w, reach) == 0.0  # out of reach already
+    assert fb.clock_rate(0.3, 0.2, 2.5) == pytest.approx(1.5)
+    assert fb.clock_rate(0.3, 0.05, 2.5) == 2.5
+    assert fb.clock_rate(0.3, 1.0, 2.5) == 1.0
+    assert fb.clock_rate(0.3, 0.0, 2.5) == 2.5
+
+
+def test_deadband_and_error_bias():
+    np.testing.assert_allclose(fb.deadband(np.array([0.03, -0.01]), 0.025), [0.005, 0.0])
+    b, e = np.zeros(2), np.array([0.02, -0.04])
+    np.testing.assert_allclose(fb.error_bias(b, e, 0.04, 1.0), 0.04 * e)
+    for _ in range(500):  # 20 s: a constant error is all bias
+        b = fb.error_bias(b, e, 0.04, 1.0)
+    np.testing.assert_allclose(b, e, atol=1e-6)
+
+
+def test_first_closed_loop_gains():
+    g = fb.FeedbackGains.first()
+    assert (g.touchdown, g.bias_time, g.max_rate) == (0.0, 0.0, 1.0)
+    walker = ZMPWalker.first_closed_loop()
+    assert walker.p.step_width == 0.08 and walker.feedback == g
+    assert ZMPWalker.closed_loop().p.step_width == 0.11
+
+
+def test_lowest_sole_points_of_the_stand_pose():
+    env = AidaWalkEnv()
+    env.reset(seed=0)
+    est = fb.KinematicCoM()
+    frame = env._frame()
+    est.com_minus_soles(frame[:10], frame[10:14])
+    low = est.lowest_sole_points()
+    assert abs(low[0] - low[1]) < 1e-3  # both soles flat on the ground
+
+
+def test_unpushed_walking_takes_no_early_landing():
+    """On flat ground the early landing stays off: the walk is the one without it, action for
+    action, and the plan clock keeps real time."""
+    env = gym.make("rewdecomp/AidaWalk-v1", com_offset=0.01)
+    obs, _ = env.reset(seed=1)
+    walker = ZMPWalker.closed_loop()
+    without = ZMPWalker.closed_loop(fb.FeedbackGains(touchdown=0.0))
+    walker.reset(env.unwrapped.dt)
+    without.reset(env.unwrapped.dt)
+    for _ in range(250):
+        a = walker.action(env, obs)
+        np.testing.assert_array_equal(a, without.action(env, obs))
+        obs, _, terminated, *_ = env.step(a)
+        assert not terminated
+    assert len(walker.touchdowns) >= 15
+    assert all(abs(plan - real) < 1e-9 for _, plan, real in walker.touchdowns)
+
+
+#: The harness's left 6 N push trial, seed 0: (start s, force N, duration s).
+PUSH, PUSH_SEED = (3.652, [0.0, 6.0, 0.0], 0.2), 0
+
+
+def test_pushed_swing_foot_lands_early():
+    """A 6 N sideward push in a single support: the swing foot comes down before the plan's
+    touchdown, the plan jumps to it, and the walker recovers."""
+    env = gym.make("rewdecomp/AidaWalk-v1", com_offset=0.01, duration=8.0, pushes=[PUSH])
+    obs, _ = env.reset(seed=PUSH_SEED)
+    walker = ZMPWalker.closed_loop()
+    walker.reset(env.unwrapped.dt)
+    for _ in range(200):
+        obs, _, terminated, *_ = env.step(walker.action(env, obs))
+        assert not terminated
+    before = [(p, r) for _, p, r in walker.touchdowns if r < PUSH[0]]
+    assert all(abs(p - r) < 1e-9 for p, r in before)
+    early = [p - r for _, p, r in walker.touchdowns if r >= PUSH[0]]
+    assert max(early) > 0.04  # at least one control period early
+
+
 def test_kinematic_com_matches_the_simulated_com():
     env = AidaWalkEnv()
     env.reset(seed=0)
@@ -108,7 +187,7 @@ def test_kinematic_com_matches_the_simulated_com():
 def test_feedback_with_zero_gains_is_the_open_loop_walker():
     env = gym.make("rewdecomp/AidaWalk-v1", com_offset=0.01)
     obs, _ = env.reset(seed=3)
-    zero = fb.FeedbackGains(step_gain=0.0, com_gain=0.0, tilt_gain=(0.0, 0.0))
+    zero = fb.FeedbackGains(step_gain=0.0, com_gain=0.0, tilt_gain=(0.0, 0.0), touchdown=0.0)
     open_loop, closed = ZMPWalker(), ZMPWalker(feedback=zero)
     open_loop.reset(env.unwrapped.dt)
     closed.reset(env.unwrapped.dt)

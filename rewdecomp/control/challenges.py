@@ -2,11 +2,12 @@
 and ``flat``: 10 s of walking on flat ground.
 
 A controller is ``"zmp"`` (the ZMP walker closed on the measured state: capture-point step
-adjustment, docs/zmp.md), ``"zmp-open"`` (the open-loop ZMP walker), ``"stand"`` (holds the
-stand pose) or the path of a trained policy's checkpoint. Each (challenge, setting) is run over
-seeded trials in worker processes; success rates come with Wilson 95% confidence intervals.
-Success is the paper's, made measurable (:func:`trial_success`): standing still succeeds in
-none of them.
+adjustment, early landing and a high-passed DCM error, docs/zmp.md), ``"zmp-step"`` (the first
+closed loop: step adjustment only), ``"zmp-open"`` (the open-loop ZMP walker), ``"stand"``
+(holds the stand pose) or the path of a trained policy's checkpoint. Each (challenge, setting)
+is run over seeded trials in worker processes; success rates come with Wilson 95% confidence
+intervals. Success is the paper's, made measurable (:func:`trial_success`): standing still
+succeeds in none of them.
 """
 
 from __future__ import annotations
@@ -109,9 +110,11 @@ def _load_policy(path: str):
     return Agent.load(path)
 
 
-#: The classical controllers: the closed-loop ZMP walker (the baseline), the open-loop one, and
-#: the stand pose.
-CLASSICAL = ("zmp", "zmp-open", "stand")
+#: The ZMP walkers' names (rewdecomp.control.zmp.WALKERS, docs/zmp.md): the baseline, the
+#: first closed loop, the open loop.
+ZMP_WALKERS = ("zmp", "zmp-step", "zmp-open")
+#: The classical controllers: the ZMP walkers and the stand pose.
+CLASSICAL = (*ZMP_WALKERS, "stand")
 
 
 class Controller:
@@ -134,14 +137,14 @@ class Controller:
         return build_env(env_id, {**cfg.env_kwargs, **TRIAL_ENV, **kwargs}, cfg.frame_stack)
 
     def reset(self, env) -> None:
-        if self.spec in ("zmp", "zmp-open"):
-            from rewdecomp.control.zmp import ZMPWalker
+        if self.spec in ZMP_WALKERS:
+            from rewdecomp.control.zmp import WALKERS
 
-            self.walker = ZMPWalker.closed_loop() if self.spec == "zmp" else ZMPWalker()
+            self.walker = WALKERS[self.spec]()
             self.walker.reset(env.unwrapped.dt)
 
     def act(self, obs: np.ndarray, env) -> np.ndarray:
-        if self.spec in ("zmp", "zmp-open"):
+        if self.spec in ZMP_WALKERS:
             return self.walker.action(env, obs)
         if self.spec == "stand":
             return env.unwrapped.targets_to_action(env.unwrapped.stand)
@@ -301,8 +304,9 @@ def run_challenges(
 
 
 def write_report(records: list[dict[str, Any]], out: str | os.PathLike[str]) -> list[dict]:
-    """trials.json, trials.csv, summary.json, summary.md, comparison.md and the plots of
-    ``records`` under ``out``; returns the summary rows."""
+    """trials.json, trials.csv, summary.json, summary.md, comparison.md (and comparison_zmp.md,
+    the ZMP walkers alone) and the plots of ``records`` under ``out``; returns the summary
+    rows."""
     from rewdecomp.training.checkpoint import write_text_atomic
 
     out = Path(out)
@@ -312,6 +316,9 @@ def write_report(records: list[dict[str, Any]], out: str | os.PathLike[str]) -> 
     write_text_atomic(out / "summary.json", json.dumps(rows, indent=2))
     write_text_atomic(out / "summary.md", summary_markdown(rows))
     write_text_atomic(out / "comparison.md", comparison_markdown(rows))
+    zmp_rows = [r for r in rows if r["controller"] in ZMP_WALKERS]
+    if zmp_rows:
+        write_text_atomic(out / "comparison_zmp.md", comparison_markdown(zmp_rows))
     write_text_atomic(out / "paper.md", paper_markdown())
     readme = out / "README.md"
     if readme.exists():

@@ -5,8 +5,10 @@ from the discrete Riccati equation) -> swing-foot trajectories -> analytic leg I
 targets for ``rewdecomp/AidaWalk-v0``.
 
 ``ZMPWalker(feedback=FeedbackGains())`` closes the loop on the measured state (pelvis IMU and
-joint encoders): capture-point (DCM) step adjustment, rewdecomp.control.zmp_feedback and
-docs/zmp.md. ``ZMPWalker()`` is the open-loop walker.
+joint encoders): capture-point (DCM) step adjustment, early landing of a pushed swing foot and
+a high-passed DCM error, rewdecomp.control.zmp_feedback and docs/zmp.md.
+``ZMPWalker.closed_loop()`` is the baseline, ``ZMPWalker.first_closed_loop()`` the first closed
+loop (step adjustment only), ``ZMPWalker()`` the open-loop walker.
 """
 
 from __future__ import annotations
@@ -103,6 +105,8 @@ class GaitParams:
 #: The closed-loop walker's gait: the open-loop one, crouched (pelvis 1.8 cm lower, the CoM
 #: height with it) so that the legs reach an adjusted landing point.
 CROUCHED_GAIT = GaitParams(pelvis_height=0.27, zc=0.21)
+#: The closed-loop walker's gait (docs/zmp.md): crouched, on 11 cm wide steps instead of 8 cm.
+CLOSED_LOOP_GAIT = GaitParams(pelvis_height=0.27, zc=0.21, step_width=0.11)
 
 
 def leg_ik(foot: np.ndarray, hip: np.ndarray) -> np.ndarray:
@@ -149,9 +153,17 @@ class ZMPWalker:
         self._plan()
 
     @classmethod
-    def closed_loop(cls, feedback: fb.FeedbackGains | None = None) -> ZMPWalker:
-        """The baseline: :data:`CROUCHED_GAIT` with feedback (default gains)."""
-        return cls(CROUCHED_GAIT, feedback or fb.FeedbackGains())
+    def closed_loop(
+        cls, feedback: fb.FeedbackGains | None = None, params: GaitParams | None = None
+    ) -> ZMPWalker:
+        """The baseline: :data:`CLOSED_LOOP_GAIT` with feedback (default gains)."""
+        return cls(params or CLOSED_LOOP_GAIT, feedback or fb.FeedbackGains())
+
+    @classmethod
+    def first_closed_loop(cls) -> ZMPWalker:
+        """The first closed-loop walker (results/aida-zmp-feedback): step adjustment only, on
+        :data:`CROUCHED_GAIT`."""
+        return cls(CROUCHED_GAIT, fb.FeedbackGains.first())
 
     def _plan(self) -> None:
         """Footsteps, and the ZMP reference (x, y) at every dt: at the stance foot during single
@@ -200,6 +212,13 @@ class ZMPWalker:
         self.velocity = np.zeros(2)
         self.dcm_error = np.zeros(2)
         self.com_error = np.zeros(2)
+        self.sole_heights = np.zeros(2)
+        self.bias = np.zeros(2)  # the slowly varying part of the DCM error (slopes, CoM offset)
+        # Step timing: the plan clock's speed against real time (1 unless a landing is early),
+        # real time, and each landing's (step, plan time, real time).
+        self.rate = 1.0
+        self.real_t = 0.0
+        self.touchdowns: list[tuple[int, float, float]] = []
 
     def _advance(self) -> None:
         g = self.gains
@@ -266,7 +285,8 @@ class ZMPWalker:
             if frame is None:
                 raise ValueError("the feedback walker needs the observation frame")
             self._feedback(frame)
-        target_k = self.k + round(self.control_dt / self.p.dt)
+        target_k = self.k + round(self.rate * self.control_dt / self.p.dt)
+        self.real_t += self.control_dt
         while self.k < target_k:
             self._advance()
         if self.feedback is not None:
@@ -329,11 +349,13 @@ class ZMPWalker:
             self.offset[side] = self.shift + self.delta
             self.shift = self.offset[side].copy()
             self.delta = np.zeros(2)
+            self.touchdowns.append((self.live_step, t, self.real_t))
             self.live_step = 0
 
     def _measure(self, frame: np.ndarray) -> np.ndarray:
         """The DCM relative to the support point (2,), from the encoders and IMU in ``frame``."""
         rel = self.estimator.com_minus_soles(frame[:10], frame[10:14])[:, :2]
+        self.sole_heights = self.estimator.lowest_sole_points()
         w = self._support_weights(self.t)
         if self.prev_rel is not None:
             held = self.prev_weights > 0
@@ -350,15 +372,52 @@ class ZMPWalker:
         """DCM error against the plan, and the swing foot's landing adjustment from it."""
         g = self.feedback
         xi = self._measure(frame)
-        self.dcm_error = fb.dcm_error(
-            xi, self.state[0], self.state[1], self.ref[self.k], self.omega
-        )
+        raw = fb.dcm_error(xi, self.state[0], self.state[1], self.ref[self.k], self.omega)
+        if g.bias_time > 0.0:
+            self.bias = fb.error_bias(self.bias, raw, self.control_dt, g.bias_time)
+        self.dcm_error = raw - self.bias
         k, since, _ = self._phase(self.t)
         tau = self.p.single_support - since
+        self.rate = 1.0
         if k == 0 or tau <= g.freeze or self.t >= self.end_time:
             return
         self.live_step = k
-        self.delta = fb.step_adjustment(self.dcm_error, self.omega, tau, g, self._lateral_room(k))
+        side = 0 if k % 2 == 1 else 1
+        if (
+            g.touchdown > 0.0
+            and np.any(np.abs(self.dcm_error) > g.deadband)
+            and since >= g.touchdown_after * self.p.single_support
+            and self.sole_heights[side] - self.sole_heights[1 - side] <= g.touchdown
+        ):
+            self._touch_down(k, tau)
+            return
+        room = self._lateral_room(k)
+        if g.max_rate > 1.0:
+            self.rate = self._clock_rate(tau, room)
+        self.delta = fb.step_adjustment(self.dcm_error, self.omega, tau / self.rate, g, room)
+
+    def _touch_down(self, k: int, tau: float) -> None:
+        """Early landing: the swing foot of step k is down (its lowest sole corner as low as the
+        stance sole's) with the DCM error out of its deadband: it lands where it is commanded
+        now, and the plan clock jumps the tau seconds left to the touchdown this period."""
+        side = "left" if k % 2 == 1 else "right"
+        planned = self._foot(side, self.t)[:2] - np.array(self.feet[side][(k + 1) // 2][1:])
+        self.delta = planned + self._foot_offset(side, self.t)[:2] - self.shift
+        self.rate = 1.0 + tau / self.control_dt
+
+    def _clock_rate(self, tau: float, room: tuple[float, float]) -> float:
+        """Step timing adaptation: the plan clock's speed for this control period, so that the
+        swing foot lands while the capture step fits the room (``step_x``, ``room`` along y);
+        a whole number of plan periods ``dt`` per control period."""
+        g = self.feedback
+        e = fb.deadband(self.dcm_error, g.deadband)
+        reach = np.array(
+            [g.step_x[1] if e[0] > 0 else -g.step_x[0], room[1] if e[1] > 0 else -room[0]]
+        )
+        tau_star = fb.landing_time(e, self.omega, np.maximum(reach, 0.0))
+        rate = fb.clock_rate(tau, tau_star, g.max_rate)
+        ticks = self.control_dt / self.p.dt
+        return round(rate * ticks) / ticks
 
     def _lateral_room(self, k: int) -> tuple[float, float]:
         """Bounds on the landing adjustment along y for step k: ``step_y``, and the landing
@@ -382,3 +441,11 @@ class ZMPWalker:
         if self.feedback is not None:
             frame = obs[-23:] if obs is not None else env.unwrapped._frame()
         return env.unwrapped.targets_to_action(self.act(frame))
+
+
+#: The walkers by the challenge harness's names (rewdecomp.control.challenges.ZMP_WALKERS).
+WALKERS = {
+    "zmp": ZMPWalker.closed_loop,
+    "zmp-step": ZMPWalker.first_closed_loop,
+    "zmp-open": ZMPWalker,
+}

@@ -10,6 +10,10 @@ References:
   stepping onto the capture point.
 - Kajita et al. 2010, "Biped walking stabilization based on linear inverted pendulum tracking"
   (IROS): feedback of the measured CoM state of the linear inverted pendulum.
+- Khadiv, Herzog, Moosavian, Righetti 2016, "Step timing adjustment: a step toward generating
+  robust gaits" (Humanoids), and Griffin, Wiedebach, Bertrand, Leonessa, Pratt 2017, "Walking
+  stabilization using step timing and location adjustment on the humanoid robot, Atlas" (IROS):
+  landing earlier when the capture step would not fit the reach.
 """
 
 from __future__ import annotations
@@ -45,6 +49,17 @@ class FeedbackGains:
         not roll, which sways by +-0.09 rad in unpushed walking (the plan expects it).
     deadband: DCM errors up to this (m, per axis) are left to the stiff stance ankle: unpushed
         walking has errors of about 1 cm in single support (the model's cart vs the robot).
+    touchdown: early landing: with the DCM error out of its deadband, from ``touchdown_after``
+        of a single support on, the swing foot counts as down once its lowest sole corner is
+        within this height (m) of the stance sole's (IMU and encoders); it lands there and the
+        plan jumps to the touchdown. 0: off (the first closed-loop walker).
+    touchdown_after: fraction of the single support before which no early landing is taken.
+    bias_time: time constant (s) of the DCM error's slowly varying part, removed before the
+        deadband (:func:`error_bias`): slopes and the CoM offset no longer move the feet. 0: off.
+    max_rate: step timing adaptation by the plan clock: it runs up to this many times faster
+        than real time in a single support, so that the swing foot lands while the capture step
+        still fits the reach (:func:`landing_time`, :func:`clock_rate`); 1 = off (it made pushes
+        worse in tuning, docs/zmp.md).
     """
 
     step_gain: float = 1.0
@@ -57,6 +72,15 @@ class FeedbackGains:
     deadband: float = 0.025
     horizon: float = 0.4
     tilt_gain: tuple[float, float] = (0.0, 0.0)
+    touchdown: float = 0.003
+    touchdown_after: float = 0.5
+    bias_time: float = 1.0
+    max_rate: float = 1.0
+
+    @classmethod
+    def first(cls) -> FeedbackGains:
+        """The gains of the first closed-loop walker: step adjustment only, fixed timing."""
+        return cls(touchdown=0.0, bias_time=0.0)
 
 
 def omega(zc: float) -> float:
@@ -90,9 +114,37 @@ def step_adjustment(
     """Offset (2,) of the swing foot's landing point from its plan: Delta = k_step
     dz(e) exp(omega tau), dz the deadband (each axis shrunk towards 0 by ``gains.deadband``),
     clipped to ``gains.step_x`` along x and to ``lateral_room`` (low, high) along y."""
-    shrunk = np.sign(e) * np.maximum(np.abs(e) - gains.deadband, 0.0)
+    shrunk = deadband(e, gains.deadband)
     d = gains.step_gain * predicted_dcm_error(shrunk, w, min(tau, gains.horizon))
     return np.array([np.clip(d[0], *gains.step_x), np.clip(d[1], *lateral_room)])
+
+
+def deadband(e: np.ndarray, width: float) -> np.ndarray:
+    """Deadband: each axis shrunk towards 0, dz(e) = sign(e) max(|e| - width, 0); (2,) -> (2,)."""
+    return np.sign(e) * np.maximum(np.abs(e) - width, 0.0)
+
+
+def error_bias(b: np.ndarray, e: np.ndarray, dt: float, T: float) -> np.ndarray:
+    """The slowly varying part of the DCM error, a first-order low-pass with time constant T:
+    b <- b + (dt / T)(e - b); e - b is the high-passed error. b, e: (2,) -> (2,)."""
+    return b + (dt / T) * (e - b)
+
+
+def landing_time(e: np.ndarray, w: float, reach: np.ndarray) -> float:
+    """Latest touchdown (s from now) at which the capture step still fits the reach (Khadiv
+    2016): the step needed grows as |e_i| exp(omega tau), so tau* = min_i ln(reach_i / |e_i|) /
+    omega over the axes with e_i != 0; e (2,) the DCM error beyond the deadband, reach (2,) the
+    room (m, >= 0) in the direction of e. inf when e = 0, 0 when a step is already too short."""
+    taus = [math.log(r / abs(x)) / w if r > abs(x) else 0.0 for x, r in zip(e, reach) if x != 0.0]
+    return min(taus, default=math.inf)
+
+
+def clock_rate(tau_plan: float, tau_star: float, max_rate: float) -> float:
+    """Speed of the plan clock against real time, so that the tau_plan seconds of plan left to
+    touchdown pass in tau* real ones: rate = clip(tau_plan / tau*, 1, max_rate)."""
+    if tau_star <= 0.0:
+        return max_rate
+    return min(max(tau_plan / tau_star, 1.0), max_rate)
 
 
 def tilt(roll: float, pitch: float) -> np.ndarray:
@@ -133,3 +185,15 @@ class KinematicCoM:
         com = d.subtree_com[self.pelvis]
         soles = [d.geom_xpos[f] - d.geom_xmat[f].reshape(3, 3)[:, 2] * 0.005 for f in self.feet]
         return com[None, :] - np.array(soles)
+
+    def lowest_sole_points(self) -> np.ndarray:
+        """Height (2,) of the lowest corner of the left and right soles, in the world-aligned
+        frame of the last :meth:`com_minus_soles` (pelvis at 0): a tilted sole touches with it."""
+        d = self.data
+        corners = np.array([[sx * 0.06, sy * 0.035, -0.005] for sx in (-1, 1) for sy in (-1, 1)])
+        return np.array(
+            [
+                (d.geom_xpos[f][2] + corners @ d.geom_xmat[f].reshape(3, 3)[2]).min()
+                for f in self.feet
+            ]
+        )
