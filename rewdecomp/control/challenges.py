@@ -23,6 +23,8 @@ from typing import Any
 
 import numpy as np
 
+from rewdecomp.control.zmp import WALKERS
+
 PUSH_FORCES = (6.0, 8.0, 10.0, 12.0, 14.0)
 PUSH_DIRECTIONS = {
     "forward": (1, 0, 0),
@@ -112,7 +114,7 @@ def _load_policy(path: str):
 
 #: The ZMP walkers' names (rewdecomp.control.zmp.WALKERS, docs/zmp.md): the baseline, the
 #: first closed loop, the open loop.
-ZMP_WALKERS = ("zmp", "zmp-step", "zmp-open")
+ZMP_WALKERS = tuple(WALKERS)
 #: The classical controllers: the ZMP walkers and the stand pose.
 CLASSICAL = (*ZMP_WALKERS, "stand")
 
@@ -138,8 +140,6 @@ class Controller:
 
     def reset(self, env) -> None:
         if self.spec in ZMP_WALKERS:
-            from rewdecomp.control.zmp import WALKERS
-
             self.walker = WALKERS[self.spec]()
             self.walker.reset(env.unwrapped.dt)
 

@@ -129,8 +129,11 @@ def comparison_figure(
                 f"{file} is missing: rerun examples/train_aida.py on the run with --steps equal "
                 "to its steps to write it"
             )
-        r = run_row(folder)
-        label = labels[i] if labels is not None else f"{r['algo'].upper()} seed {r['seed']}"
+        if labels is None:
+            config = json.loads((Path(folder) / "config.json").read_text())
+            label = f"{config['algo'].upper()} seed {config['seed']}"
+        else:
+            label = labels[i]
         curves[label] = json.loads(file.read_text())
     return plot_component_comparison(curves, path, x=x)
 

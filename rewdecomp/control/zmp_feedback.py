@@ -189,11 +189,10 @@ class KinematicCoM:
     def lowest_sole_points(self) -> np.ndarray:
         """Height (2,) of the lowest corner of the left and right soles, in the world-aligned
         frame of the last :meth:`com_minus_soles` (pelvis at 0): a tilted sole touches with it."""
-        d = self.data
-        corners = np.array([[sx * 0.06, sy * 0.035, -0.005] for sx in (-1, 1) for sy in (-1, 1)])
+        d, signs = self.data, np.array([(sx, sy, -1.0) for sx in (-1, 1) for sy in (-1, 1)])
         return np.array(
             [
-                (d.geom_xpos[f][2] + corners @ d.geom_xmat[f].reshape(3, 3)[2]).min()
+                (d.geom_xpos[f][2] + (signs * self.model.geom_size[f]) @ d.geom_xmat[f][6:]).min()
                 for f in self.feet
             ]
         )
