@@ -223,3 +223,38 @@ def test_committed_curves_agree_with_the_runs_records():
                 assert max(full) <= rise[name]["best"] + 1e-4, (folder, name)
         else:  # older runs: at most the episodes their metrics counted
             assert curves["fall"]["episode"][-1] <= run_row(folder)["episodes"], folder
+
+
+def _fake_run(folder, algo, seed, steps, best, falls, distance):
+    folder.mkdir(parents=True)
+    settings = {"actor_lr": 3e-4, "critic_lr": 3e-4, "noise": "gaussian", "noise_sigma": 0.05}
+    (folder / "config.json").write_text(
+        json.dumps({"algo": algo, "env": "rewdecomp/AidaWalk-v1", "seed": seed, "config": settings})
+    )
+    (folder / "metrics.json").write_text(
+        json.dumps(
+            {"num_steps": steps, "num_episodes": 9, "best_return": best, "final_return": best}
+        )
+    )
+    (folder / "walk.json").write_text(
+        json.dumps(
+            {"episodes": 10, "falls": falls, "distance_mean_m": distance, "distance_max_m": 1.0}
+        )
+    )
+
+
+def test_algorithm_table_groups_seeds_at_equal_budgets(tmp_path):
+    from rewdecomp.control.training_report import algorithm_table, budget
+
+    assert budget(300_861) == 300_000 and budget(150_597) == 150_000
+    _fake_run(tmp_path / "a0", "hdpg", 0, 300_861, -30.0, 5, 0.3)
+    _fake_run(tmp_path / "a1", "hdpg", 1, 300_104, -10.0, 1, 0.5)
+    _fake_run(tmp_path / "b0", "ddpg", 0, 300_000, -55.0, 1, 0.0)
+    _fake_run(tmp_path / "c0", "hdpg", 2, 150_000, -1.0, 0, 9.0)  # another budget
+    table = algorithm_table(sorted(tmp_path.iterdir())).splitlines()
+    assert len(table) == 5
+    hdpg150, ddpg, hdpg300 = table[2], table[3], table[4]  # by settings, budget, algo
+    assert ddpg.startswith("| ddpg |") and "| 0 | -55.0 | 1 of 10 | 0.00 | b0 |" in ddpg
+    assert "| 150,000 | 2 |" in hdpg150
+    # mean ± sample sd over seeds 0 and 1: -20 ± 14.1, 0.40 ± 0.14; falls summed
+    assert "| 300,000 | 0, 1 | -20.0 ± 14.1 | 6 of 20 | 0.40 ± 0.14 | a0, a1 |" in hdpg300

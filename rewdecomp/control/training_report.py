@@ -103,6 +103,50 @@ def rise_table(folders: Sequence[str | os.PathLike[str]]) -> str:
     return rise_markdown(rises) if rises else "(no run has a rise.json yet)\n"
 
 
+def budget(steps: int) -> int:
+    """A run's step budget: its steps to the nearest 10,000 (runs stop at the first episode
+    end after their budget, so 300,861 steps is the 300k budget)."""
+    return round(steps, -4)
+
+
+def _mean_sd(values: Sequence[float], digits: int) -> str:
+    mean = sum(values) / len(values)
+    if len(values) == 1:
+        return f"{mean:.{digits}f}"
+    sd = math.sqrt(sum((v - mean) ** 2 for v in values) / (len(values) - 1))
+    return f"{mean:.{digits}f} ± {sd:.{digits}f}"
+
+
+def algorithm_table(folders: Sequence[str | os.PathLike[str]]) -> str:
+    """The runs grouped by algorithm, settings and step budget, one line per group: its seeds,
+    the mean ± sample sd over seeds of the best test return and of the 10 s walks' mean
+    distance, and all its walks' falls (the paper's comparison at equal budgets, over seeds)."""
+    groups: dict[tuple[str, str, str, int], list[dict[str, Any]]] = {}
+    for f in folders:
+        r = run_row(f)
+        key = (r["algo"], r["env"].split("/")[-1], settings_text(r["settings"]), budget(r["steps"]))
+        groups.setdefault(key, []).append(r)
+    lines = [
+        "| algo | env | settings | budget | seeds | best test return | walks: falls "
+        "| walks: mean distance (m) | runs |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for (algo, env, settings, steps), rows in sorted(
+        groups.items(), key=lambda item: (item[0][1], item[0][2], item[0][3], item[0][0])
+    ):
+        rows.sort(key=lambda r: r["seed"])
+        seeds = ", ".join(str(r["seed"]) for r in rows)
+        falls = sum(r["falls"] for r in rows)
+        walks = sum(r["walks"] for r in rows)
+        lines.append(
+            f"| {algo} | {env} | {settings} | {steps:,} | {seeds} | "
+            f"{_mean_sd([r['best_return'] for r in rows], 1)} | {falls} of {walks} | "
+            f"{_mean_sd([r['distance_mean'] for r in rows], 2)} | "
+            f"{', '.join(r['run'] for r in rows)} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
 def v1_runs(results: str | os.PathLike[str]) -> list[Path]:
     """The committed runs on the walking variant: ``results/training/v1_*``, sorted."""
     return sorted(p for p in (Path(results) / "training").glob("v1_*") if p.is_dir())
@@ -139,9 +183,9 @@ def comparison_figure(
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """``python -m rewdecomp.control.training_report [RESULTS]``: write RESULTS/training_v1.md
-    and RESULTS/rise_v1.md (default docs/results/aida) and refresh the tables of
-    RESULTS/README.md. ``--compare RUN ... --figure PNG``: instead, overlay those runs'
+    """``python -m rewdecomp.control.training_report [RESULTS]``: write RESULTS/training_v1.md,
+    RESULTS/rise_v1.md and RESULTS/algorithms_v1.md (default docs/results/aida) and refresh the
+    tables of RESULTS/README.md. ``--compare RUN ... --figure PNG``: instead, overlay those runs'
     per-component curves in one figure."""
     import argparse
 
@@ -166,6 +210,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     results = Path(args.results)
     write_text_atomic(results / "training_v1.md", training_markdown(v1_runs(results)))
     write_text_atomic(results / "rise_v1.md", rise_table(v1_runs(results)))
+    write_text_atomic(results / "algorithms_v1.md", algorithm_table(v1_runs(results)))
     readme = results / "README.md"
     if readme.exists():
         write_text_atomic(readme, readme_with_tables(readme.read_text(), results))
