@@ -130,17 +130,17 @@ def clipped_twin(q: torch.Tensor, weights: torch.Tensor, choice: TwinChoice) -> 
     With K = 1 and m = [1] both are min(Q^1, Q^2). Ties pick Q^1.
 
     Args:
-        q: (2, B, K).
-        weights: m, (K,).
+        q: (2, B, K), or (2, N, B, K) for N stacked agents.
+        weights: m, (K,), or (N, 1, K).
         choice: "weighted" or "per_head".
 
     Returns:
-        (B, K).
+        (B, K), or (N, B, K).
     """
     if choice == "per_head":
         return q.min(dim=0).values
-    pick = (q * weights).sum(dim=-1).argmin(dim=0)
-    return q[pick, torch.arange(q.shape[1], device=q.device)]
+    pick = (q * weights).sum(dim=-1).argmin(dim=0, keepdim=True)
+    return q.gather(0, pick.unsqueeze(-1).expand_as(q[:1])).squeeze(0)
 
 
 def sac_actor_loss(

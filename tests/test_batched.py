@@ -2,22 +2,30 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import pytest
 import torch
 
-from rewdecomp.algos import HDPG, HDPPO, MHDDPG, OnPolicyConfig
-from rewdecomp.algos.batched import SeedBatch, seed_folders
+from rewdecomp.algos import HDPG, HDPPO, OnPolicyConfig
+from rewdecomp.algos.batched import SeedBatch, TD3SeedBatch, seed_folders
 from rewdecomp.algos.batched_ppo import PPOSeedBatch, clip_grad_norm_per_agent
-from rewdecomp.algos.ensemble import EnsembleCritic, EnsembleLinear, stack_sequential
+from rewdecomp.algos.ensemble import (
+    EnsembleCritic,
+    EnsembleLinear,
+    EnsembleTwinCritic,
+    stack_sequential,
+)
 from rewdecomp.algos.off_policy import OffPolicyConfig
-from rewdecomp.networks import MultiHeadCritic
+from rewdecomp.networks import MultiHeadCritic, TwinMultiHeadCritic
 from rewdecomp.training.config import ConfigError
+from rewdecomp.training.registry import algorithm_class
 
 SEEDS = (0, 1, 2)
 
 
-def small_config(**overrides) -> OffPolicyConfig:
+def small_config(config_cls: type[OffPolicyConfig] = OffPolicyConfig, **overrides) -> Any:
     base = {
         "actor_hidden": (32, 32),
         "critic_state_hidden": (16,),
@@ -33,7 +41,7 @@ def small_config(**overrides) -> OffPolicyConfig:
         "weight_period": 2,
         "log_every": 100,
     }
-    return OffPolicyConfig(**{**base, **overrides})
+    return config_cls(**{**base, **overrides})
 
 
 def params(agent) -> list[torch.Tensor]:
@@ -66,38 +74,50 @@ def test_ensemble_layers_equal_their_networks():
     with pytest.raises(TypeError, match="only Linear"):
         stack_sequential([torch.nn.Sequential(torch.nn.LayerNorm(3))] * 2)
     assert EnsembleLinear([torch.nn.Linear(3, 2)] * 4).weight.shape == (4, 2, 3)
+    twins = [TwinMultiHeadCritic(5, 2, 3, state_hidden=(4,), action_hidden=(4,)) for _ in range(3)]
+    out = EnsembleTwinCritic(twins)(obs, act)
+    assert out.shape == (2, 3, 7, 3)
+    for i, c in enumerate(twins):
+        torch.testing.assert_close(out[:, i], c(obs[i], act[i]))
 
 
-def test_each_seed_equals_the_same_seed_trained_alone(tmp_path):
-    cfg = small_config()
-    batch = SeedBatch.create("hdpg", "Hopper-v5", cfg, SEEDS, logdir=tmp_path / "batch")
+@pytest.mark.parametrize("algo", ["hdpg", "hdtd3"])
+def test_each_seed_equals_the_same_seed_trained_alone(tmp_path, algo):
+    cls = algorithm_class(algo)
+    cfg = small_config(cls.Config)
+    batch = SeedBatch.create(algo, "Hopper-v5", cfg, SEEDS, logdir=tmp_path / "batch")
+    assert isinstance(batch, TD3SeedBatch) == (algo == "hdtd3")
     batch.learn(300, progress=False)
     for agent, seed in zip(batch.agents, SEEDS):
-        alone = HDPG("Hopper-v5", cfg, seed=seed).learn(300, progress=False)
+        alone = cls("Hopper-v5", cfg, seed=seed).learn(300, progress=False)
         assert_same_run(agent, alone)
+        if algo == "hdtd3":  # the delayed actor's last loss, logged between its updates
+            torch.testing.assert_close(agent._last_actor_loss, alone._last_actor_loss)
         assert (tmp_path / "batch" / f"seed-{seed}" / "checkpoint.pt").exists()
         assert (tmp_path / "batch" / f"seed-{seed}" / "metrics.json").exists()
 
 
 @pytest.mark.slow
-def test_resumed_batch_equals_resumed_single_runs(tmp_path):
+@pytest.mark.parametrize("algo", ["mhddpg", "mhtd3"])
+def test_resumed_batch_equals_resumed_single_runs(tmp_path, algo):
     """A killed batch leaves each seed's last checkpoint at its own episode end; resuming brings
     them to a common step and continues as each seed resumed alone would."""
     import shutil
 
-    cfg = small_config(checkpoint_every=60)
-    batch = SeedBatch.create("mhddpg", "Hopper-v5", cfg, SEEDS[:2], logdir=tmp_path / "b")
+    cls = algorithm_class(algo)
+    cfg = small_config(cls.Config, checkpoint_every=60)
+    batch = SeedBatch.create(algo, "Hopper-v5", cfg, SEEDS[:2], logdir=tmp_path / "b")
     batch.learn(200, progress=False)
     dirs = [tmp_path / "b" / f"seed-{s}" for s in SEEDS[:2]]
     for d in dirs:  # as if killed before the final checkpoints: the earlier ones remain
         shutil.copyfile(d / "checkpoint.prev.pt", d / "checkpoint.pt")
         shutil.copyfile(d / "checkpoint.prev.pt", tmp_path / f"{d.name}.pt")
-    steps = [MHDDPG.load(d / "checkpoint.pt").num_steps for d in dirs]
+    steps = [cls.load(d / "checkpoint.pt").num_steps for d in dirs]
     assert len(set(steps)) == 2  # different steps: the case to handle
     resumed = SeedBatch.resume(dirs)
     resumed.learn(300, progress=False)
     for agent, d in zip(resumed.agents, dirs):
-        alone = MHDDPG.load(tmp_path / f"{d.name}.pt")
+        alone = cls.load(tmp_path / f"{d.name}.pt")
         alone.learn(300, progress=False)
         assert_same_run(agent, alone)
 
@@ -113,6 +133,12 @@ def test_a_batch_refuses_what_it_cannot_train(tmp_path):
         SeedBatch([a, b])
     with pytest.raises(FileNotFoundError, match="no run to resume"):
         SeedBatch.resume([tmp_path / "nothing"])
+    td3 = algorithm_class("td3")
+    td3_agents = [td3("Hopper-v5", small_config(td3.Config), seed=s) for s in (0, 1)]
+    with pytest.raises(ConfigError, match="use TD3SeedBatch"):
+        SeedBatch(td3_agents)
+    with pytest.raises(ConfigError, match="TD3 family"):
+        SeedBatch.create("sac", "Hopper-v5", small_config(), [0, 1])
 
 
 # ------------------------------------------------------------------ the PPO family

@@ -1,12 +1,14 @@
-"""Several seeds of one DDPG-family algorithm trained as one stacked network.
+"""Several seeds of one DDPG- or TD3-family algorithm trained as one stacked network.
 
-:class:`SeedBatch` takes N agents of the same algorithm and settings that differ in their seed
-(and run folder). Each agent keeps everything that makes it a run: its env, replay buffer,
-generators, exploration noise, observation normaliser, dynamic weights, logger, evaluations and
-checkpoints. What is shared is the arithmetic: the N actors and critics are stacked
-(:mod:`rewdecomp.algos.ensemble`), the envs step in lockstep, one batched forward gives the N
-actions and one call of :func:`~rewdecomp.algos.ddpg.update` updates all N networks. Each
-seed's results are those of the same seed trained alone, to float rounding
+:class:`SeedBatch` (the DDPG family) and :class:`TD3SeedBatch` (the TD3 family, twin critics)
+take N agents of the same algorithm and settings that differ in their seed (and run folder);
+``SeedBatch.create`` and ``SeedBatch.resume`` pick the right one. Each agent keeps everything
+that makes it a run: its env, replay buffer, generators, exploration noise, observation
+normaliser, dynamic weights, logger, evaluations and checkpoints. What is shared is the
+arithmetic: the N actors and critics are stacked (:mod:`rewdecomp.algos.ensemble`), the envs
+step in lockstep, one batched forward gives the N actions and one call of the family's update
+(:func:`rewdecomp.algos.ddpg.update`, :func:`rewdecomp.algos.td3.update`) updates all N
+networks. Each seed's results are those of the same seed trained alone, to float rounding
 (tests/test_batched.py), and each run folder holds an ordinary single-agent checkpoint, so
 ``rewdecomp eval``, the experiment reports and resuming alone all work on it.
 
@@ -25,10 +27,12 @@ from typing import Any
 import numpy as np
 import torch
 
-from rewdecomp.algos.ddpg import ActorCritic, DDPGAgent, update
+from rewdecomp.algos import td3
+from rewdecomp.algos.ddpg import ActorCritic, DDPGAgent, DeterministicActorAgent, update
 from rewdecomp.algos.ensemble import (
     EnsembleActor,
     EnsembleCritic,
+    EnsembleTwinCritic,
     stack_adam_state,
     unstack_adam_state,
     unstack_into,
@@ -42,28 +46,55 @@ def seed_folders(logdir: str | os.PathLike[str], seeds: Sequence[int]) -> list[P
     return [Path(logdir) / f"seed-{s}" for s in seeds]
 
 
-class SeedBatch:
-    """N agents of one off-policy algorithm, trained in lockstep with stacked networks."""
+def batch_class(agent_cls: type[Agent]) -> type[SeedBatch]:
+    """The seed batch that stacks agents of ``agent_cls``; a ConfigError for other families."""
+    if issubclass(agent_cls, td3.TD3Agent):
+        return TD3SeedBatch
+    if issubclass(agent_cls, DDPGAgent):
+        return SeedBatch
+    raise ConfigError(
+        f"SeedBatch trains the DDPG family (ddpg, mhddpg, hdpg) and the TD3 family (td3, mhtd3, "
+        f"hdtd3); {agent_cls.algo!r} is not one of them (the PPO family: "
+        "rewdecomp.algos.batched_ppo.PPOSeedBatch)"
+    )
 
-    def __init__(self, agents: Sequence[DDPGAgent]) -> None:
+
+class SeedBatch:
+    """N agents of one DDPG-family algorithm, trained in lockstep with stacked networks.
+    Subclasses stack other critics and call another update (:class:`TD3SeedBatch`)."""
+
+    def __init__(self, agents: Sequence[DeterministicActorAgent]) -> None:
         self.agents = list(agents)
         check_compatible(self.agents)
-        if self.agents[0].config.bc_weight > 0:
-            raise ConfigError("SeedBatch does not support bc_weight > 0 (demonstrations)")
         first = self.agents[0]
+        if batch_class(type(first)) is not type(self):
+            raise ConfigError(
+                f"{type(self).__name__} cannot stack {first.algo} agents; use "
+                f"{batch_class(type(first)).__name__} (SeedBatch.create and .resume pick it)"
+            )
+        if first.config.bc_weight > 0:
+            raise ConfigError("SeedBatch does not support bc_weight > 0 (demonstrations)")
         self.config = first.config
         self.device = first.device
         self.actor = EnsembleActor([a.actor for a in self.agents]).to(self.device)
-        self.critic = EnsembleCritic([a.critic for a in self.agents]).to(self.device)
+        self.critic = self._stack_critics([a.critic for a in self.agents]).to(self.device)
         self.actor_target = EnsembleActor([a.actor_target for a in self.agents]).to(self.device)
-        self.critic_target = EnsembleCritic([a.critic_target for a in self.agents]).to(self.device)
+        self.critic_target = self._stack_critics([a.critic_target for a in self.agents])
+        self.critic_target.to(self.device)
         for p in (*self.actor_target.parameters(), *self.critic_target.parameters()):
             p.requires_grad_(False)
         self.actor_opt = self.config.adam(self.actor.parameters(), self.config.actor_lr)
         self.critic_opt = self.config.adam(self.critic.parameters(), self.config.critic_lr)
         stack_adam_state([a.actor_opt for a in self.agents], self.actor_opt)
         stack_adam_state([a.critic_opt for a in self.agents], self.critic_opt)
-        self.nets = ActorCritic(
+        self.nets = self._networks()
+
+    def _stack_critics(self, critics: Sequence[torch.nn.Module]) -> torch.nn.Module:
+        return EnsembleCritic(critics)
+
+    def _networks(self) -> Any:
+        """The stacked networks and optimisers as the family's update takes them."""
+        return ActorCritic(
             self.actor,
             self.critic,
             self.actor_target,
@@ -71,6 +102,10 @@ class SeedBatch:
             self.actor_opt,
             self.critic_opt,
         )
+
+    def _update(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+        """One update of all N networks on the stacked batch; metrics with a leading N axis."""
+        return update(self.nets, batch, self._weights(), self.config.gamma, self.config.tau)
 
     # ----------------------------------------------------------------- construction
     @classmethod
@@ -86,13 +121,8 @@ class SeedBatch:
         """Fresh agents of ``algo`` on ``env`` (an id or a factory), one per seed, each in
         ``logdir/seed-<s>`` (no files if ``logdir`` is None)."""
         agent_cls = algorithm_class(algo)
-        if not issubclass(agent_cls, DDPGAgent):
-            raise ConfigError(
-                f"SeedBatch trains the DDPG family (ddpg, mhddpg, hdpg); {algo!r} is not one "
-                "of them (the PPO family: rewdecomp.algos.batched_ppo.PPOSeedBatch)"
-            )
-        agents = create_agents(agent_cls, env, config, seeds, logdir, device)
-        return cls(agents)
+        batch_cls = batch_class(agent_cls)
+        return batch_cls(create_agents(agent_cls, env, config, seeds, logdir, device))
 
     @classmethod
     def resume(
@@ -103,12 +133,12 @@ class SeedBatch:
         Each agent checkpoints at its own episode ends, so a killed batch leaves checkpoints at
         different steps: the agents behind are first trained alone up to the furthest one (the
         same computation as in the batch, each seed being independent), then stacked."""
-        agents = load_agents(DDPGAgent, run_dirs, env, device)
+        agents = load_agents(DeterministicActorAgent, run_dirs, env, device)
         target = max(a.num_steps for a in agents)
         for a in agents:
             if a.num_steps < target:
                 a.learn(target, progress=False, finalize=False)
-        return cls(agents)
+        return batch_class(type(agents[0]))(agents)
 
     # ----------------------------------------------------------------- training
     def _actions(self, obs: list[np.ndarray]) -> list[np.ndarray]:
@@ -139,7 +169,7 @@ class SeedBatch:
                     b["obs"], b["next_obs"] = a.obs_norm(b["obs"]), a.obs_norm(b["next_obs"])
                 batches.append(b)
             batch = {k: torch.stack([b[k] for b in batches]) for k in batches[0]}
-            metrics = update(self.nets, batch, self._weights(), cfg.gamma, cfg.tau)
+            metrics = self._update(batch)
             per_head = metrics["critic_loss_per_head"]
             for i, a in enumerate(self.agents):
                 a.num_updates += 1
@@ -221,6 +251,37 @@ class SeedBatch:
             if optimizers:
                 unstack_adam_state(self.actor_opt, a.actor_opt, i)
                 unstack_adam_state(self.critic_opt, a.critic_opt, i)
+
+
+class TD3SeedBatch(SeedBatch):
+    """N agents of one TD3-family algorithm: twin critics stacked, each agent's target-policy
+    smoothing noise drawn from its own generator, the actor updated every ``policy_delay``-th
+    update of all N at once (they update in lockstep)."""
+
+    def _stack_critics(self, critics: Sequence[torch.nn.Module]) -> torch.nn.Module:
+        return EnsembleTwinCritic(critics)
+
+    def _networks(self) -> td3.TwinNets:
+        return td3.TwinNets(
+            self.actor,
+            self.critic,
+            self.actor_opt,
+            self.critic_opt,
+            self.actor_target,
+            self.critic_target,
+        )
+
+    def _update(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+        agents = self.agents
+        delayed = (agents[0].num_updates + 1) % self.config.policy_delay == 0
+        generators = [a.torch_gen for a in agents]
+        metrics = td3.update(self.nets, batch, self._weights(), self.config, delayed, generators)
+        if delayed:
+            for a, loss in zip(agents, metrics["actor_loss"]):
+                a._last_actor_loss = loss.clone()
+        else:  # between actor updates each agent logs its last actor loss, as alone
+            metrics["actor_loss"] = torch.stack([a._last_actor_loss for a in agents])
+        return metrics
 
 
 def create_agents(

@@ -15,7 +15,7 @@ from collections.abc import Sequence
 import torch
 from torch import nn
 
-from rewdecomp.networks import MultiHeadCritic
+from rewdecomp.networks import MultiHeadCritic, TwinMultiHeadCritic
 
 
 class EnsembleLinear(nn.Module):
@@ -117,3 +117,17 @@ def unstack_adam_state(
                 "exp_avg": state["exp_avg"][index].clone(),
                 "exp_avg_sq": state["exp_avg_sq"][index].clone(),
             }
+
+
+class EnsembleTwinCritic(nn.Module):
+    """N :class:`~rewdecomp.networks.TwinMultiHeadCritic` s side by side, Q^1 and Q^2 each an
+    :class:`EnsembleCritic` (parameters in the twins' order: all of Q^1, then Q^2).
+    Shapes: obs (N, B, obs_dim), act (N, B, act_dim) -> (2, N, B, K)."""
+
+    def __init__(self, critics: Sequence[TwinMultiHeadCritic]) -> None:
+        super().__init__()
+        self.q1 = EnsembleCritic([c.q1 for c in critics])
+        self.q2 = EnsembleCritic([c.q2 for c in critics])
+
+    def forward(self, obs: torch.Tensor, act: torch.Tensor) -> torch.Tensor:
+        return torch.stack([self.q1(obs, act), self.q2(obs, act)])

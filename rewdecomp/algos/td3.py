@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+from collections.abc import Sequence
 from typing import Any, ClassVar
 
 import torch
@@ -60,18 +61,24 @@ class TD3Config(OffPolicyConfig):
 
 
 class TwinNets:
-    """The actor, the twin critics, their targets and optimisers, parameter lists cached."""
+    """The actor, the twin critics, their targets and optimisers, parameter lists cached. The
+    targets are copies of the networks unless given (stacked agents bring their own)."""
 
     def __init__(
         self,
         actor: nn.Module,
-        critic: TwinMultiHeadCritic,
+        critic: nn.Module,
         actor_opt: torch.optim.Optimizer,
         critic_opt: torch.optim.Optimizer,
+        actor_target: nn.Module | None = None,
+        critic_target: nn.Module | None = None,
     ) -> None:
         self.actor, self.critic = actor, critic
-        self.actor_target = copy.deepcopy(actor).requires_grad_(False)
-        self.critic_target = copy.deepcopy(critic).requires_grad_(False)
+        if actor_target is None:
+            actor_target = copy.deepcopy(actor).requires_grad_(False)
+        if critic_target is None:
+            critic_target = copy.deepcopy(critic).requires_grad_(False)
+        self.actor_target, self.critic_target = actor_target, critic_target
         self.actor_opt, self.critic_opt = actor_opt, critic_opt
         self.actor_params = module_params(actor)
         self.critic_params = module_params(critic)
@@ -79,17 +86,29 @@ class TwinNets:
         self.critic_target_params = module_params(self.critic_target)
 
 
+Generators = torch.Generator | Sequence[torch.Generator] | None
+
+
+def standard_normal(shape: torch.Size, generator: Generators, dtype: torch.dtype) -> torch.Tensor:
+    """N(0, I) noise of ``shape`` on the CPU from ``generator``; with a sequence of N generators
+    (N stacked agents, ``shape`` (N, ...)), slice i from generator i, as agent i alone draws it."""
+    if isinstance(generator, Sequence):
+        return torch.stack([torch.randn(shape[1:], generator=g, dtype=dtype) for g in generator])
+    return torch.randn(shape, generator=generator, dtype=dtype)
+
+
 def smoothed_target_actions(
     actor_target: nn.Module,
     next_obs: torch.Tensor,
     sigma: float,
     clip: float,
-    generator: torch.Generator | None,
+    generator: Generators,
 ) -> torch.Tensor:
     """TD3's target-policy smoothing: a' = clip(pi'(s') + clip(eps, -c, c), -1, 1),
-    eps ~ N(0, sigma^2) from ``generator``. Shapes: next_obs (B, obs_dim) -> (B, act_dim)."""
+    eps ~ N(0, sigma^2) from ``generator`` (:func:`standard_normal`). Shapes: next_obs
+    (B, obs_dim) -> (B, act_dim), or (N, B, ...) for N stacked agents."""
     a = actor_target(next_obs)
-    eps = torch.randn(a.shape, generator=generator, dtype=a.dtype).to(a.device) * sigma
+    eps = standard_normal(a.shape, generator, a.dtype).to(a.device) * sigma
     return (a + eps.clamp(-clip, clip)).clamp(-1.0, 1.0)
 
 
@@ -99,7 +118,7 @@ def update(
     weights: torch.Tensor,
     cfg: TD3Config,
     update_actor: bool,
-    generator: torch.Generator | None,
+    generator: Generators,
     actor_loss_fn: ActorLoss = hybrid_actor_loss,
 ) -> dict[str, torch.Tensor]:
     """One TD3-family update on a batch (observations already normalised).
@@ -112,8 +131,10 @@ def update(
        actor and both target critics.
 
     Shapes: obs, next_obs (B, obs_dim); actions (B, act_dim); rewards (B, K); terminated (B,);
-    weights (K,). Returns detached metrics: the losses (the actor loss only when the actor was
-    updated), per-head critic losses summed over the twins (K,), mean Q^1 per head (K,).
+    weights (K,); or each with a leading axis of N stacked agents (weights (N, 1, K), one
+    generator per agent; rewdecomp.algos.batched). Returns detached metrics: the losses (the
+    actor loss only when the actor was updated), per-head critic losses summed over the twins
+    (K,), mean Q^1 per head (K,) (each (N, K) with stacked agents, the actor loss (N,)).
     """
     with torch.no_grad():
         a_next = smoothed_target_actions(
@@ -131,7 +152,7 @@ def update(
     metrics = {
         "critic_loss": critic_loss.detach(),
         "critic_loss_per_head": per_head.detach().sum(dim=0),
-        "q_per_head": q[0].detach().mean(dim=0),
+        "q_per_head": q[0].detach().mean(dim=-2),
     }
     if update_actor:
         q_pi = nets.critic.q1(batch["obs"], nets.actor(batch["obs"]))
@@ -141,6 +162,8 @@ def update(
         nets.actor_opt.step()
         soft_update(nets.actor_target_params, nets.actor_params, cfg.tau)
         soft_update(nets.critic_target_params, nets.critic_params, cfg.tau)
+        if q_pi.ndim == 3:  # stacked agents: each one's own actor loss, for its logs
+            actor_loss = -(q_pi.detach() * weights).sum(dim=-1).mean(dim=-1)
         metrics["actor_loss"] = actor_loss.detach()
     return metrics
 
@@ -150,6 +173,9 @@ class TD3Agent(DeterministicActorAgent):
 
     Config: ClassVar[type[TD3Config]] = TD3Config
     config: TD3Config
+
+    #: rewdecomp.algos.batched.SeedBatch can stack several seeds of it.
+    seed_batch: ClassVar[bool] = True
 
     def _build_networks(self, num_heads: int) -> None:
         cfg = self.config
