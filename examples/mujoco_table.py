@@ -56,8 +56,7 @@ def main(argv: list[str] | None = None) -> int:
         type=int,
         default=1,
         metavar="N",
-        help="train up to N seeds of a DDPG-, TD3- or PPO-family run as one stacked network per "
-        "worker",
+        help="train up to N seeds of a run (any family) as one stacked network per worker",
     )
     parser.add_argument("--steps", type=int, help="env steps per run instead of the budget's")
     parser.add_argument(

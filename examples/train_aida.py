@@ -34,7 +34,6 @@ import torch
 from rewdecomp.algos.ddpg import DDPGAgent
 from rewdecomp.algos.off_policy import ReplayConfig
 from rewdecomp.algos.on_policy import OnPolicyAgent, OnPolicyConfig
-from rewdecomp.algos.td3 import TD3Agent
 from rewdecomp.control.challenges import Trial, run_trial
 from rewdecomp.training.agent import CHECKPOINT_NAME, algorithm_class, resume_mismatch
 from rewdecomp.training.checkpoint import atomic_file, write_text_atomic
@@ -144,7 +143,7 @@ def main(argv: list[str] | None = None) -> int:
         default="hdpg",
         help="the paper's DDPG family, the TD3 and SAC families (docs/td3_sac.md) or the PPO "
         "family (vector envs, no replay: --start-steps does not apply); --seeds batches the "
-        "DDPG and TD3 families",
+        "DDPG, TD3 and SAC families",
     )
     parser.add_argument("--steps", type=int, default=20_000, help="total environment steps")
     parser.add_argument("--out", default="runs/aida-hdpg", help="run folder (resumed if present)")
@@ -208,10 +207,10 @@ def main(argv: list[str] | None = None) -> int:
             file=sys.stderr,
         )
         return 2
-    if args.seeds and not issubclass(algorithm_class(args.algo), (DDPGAgent, TD3Agent)):
+    if args.seeds and issubclass(algorithm_class(args.algo), OnPolicyAgent):
         print(
-            "train_aida.py: error: --seeds needs the DDPG family (ddpg, mhddpg, hdpg) or the "
-            f"TD3 family (td3, mhtd3, hdtd3), not {args.algo}",
+            "train_aida.py: error: --seeds batches the replay learners (the DDPG, TD3 and SAC "
+            f"families), not {args.algo}",
             file=sys.stderr,
         )
         return 2

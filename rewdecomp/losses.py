@@ -150,8 +150,9 @@ def sac_actor_loss(
     reparameterised (docs/sac.md). With K = 1 and m = [1] it is SAC's.
 
     Shapes: q_pi (B, K) (the clipped twin, :func:`clipped_twin`), log_prob (B,), weights (K,),
-    alpha scalar (no gradient)."""
-    return (alpha * log_prob - (q_pi * weights).sum(dim=-1)).mean()
+    alpha scalar (no gradient); or N stacked agents: (N, B, K), (N, B), (N, 1, K), (N, 1), and
+    the loss is the sum of their losses."""
+    return (alpha * log_prob - (q_pi * weights).sum(dim=-1)).mean(dim=-1).sum()
 
 
 def temperature_loss(
@@ -159,5 +160,6 @@ def temperature_loss(
 ) -> torch.Tensor:
     """SAC's automatic temperature (Haarnoja et al. 2018b): J(alpha) = E[-alpha (log pi(a|s) +
     H_target)], optimised in log alpha: loss -E[log alpha (log pi + H_target)] with log pi
-    detached. Shapes: log_alpha scalar, log_prob (B,)."""
-    return -(log_alpha * (log_prob.detach() + target_entropy)).mean()
+    detached. Shapes: log_alpha scalar, log_prob (B,); or (N, 1) and (N, B) for N stacked
+    agents (the sum of their losses)."""
+    return -(log_alpha * (log_prob.detach() + target_entropy)).mean(dim=-1).sum()

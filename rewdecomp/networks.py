@@ -116,6 +116,17 @@ class TwinMultiHeadCritic(nn.Module):
         return torch.stack([self.q1(obs, act), self.q2(obs, act)])
 
 
+Generators = torch.Generator | Sequence[torch.Generator] | None
+
+
+def standard_normal(shape: torch.Size, generator: Generators, dtype: torch.dtype) -> torch.Tensor:
+    """N(0, I) noise of ``shape`` on the CPU from ``generator``; with a sequence of N generators
+    (N stacked agents, ``shape`` (N, ...)), slice i from generator i, as agent i alone draws it."""
+    if isinstance(generator, Sequence):
+        return torch.stack([torch.randn(shape[1:], generator=g, dtype=dtype) for g in generator])
+    return torch.randn(shape, generator=generator, dtype=dtype)
+
+
 class SquashedGaussianActor(nn.Module):
     """SAC's policy: u ~ N(mu(s), sigma(s)^2), a = tanh(u) in (-1, 1)^act_dim.
 
@@ -139,13 +150,13 @@ class SquashedGaussianActor(nn.Module):
         return mu, log_std.clamp(self.log_std_min, self.log_std_max)
 
     def sample(
-        self, obs: torch.Tensor, generator: torch.Generator | None = None
+        self, obs: torch.Tensor, generator: Generators = None
     ) -> tuple[torch.Tensor, torch.Tensor]:
         """A reparameterised action a = tanh(mu + sigma eps), eps ~ N(0, I) from ``generator``
-        (drawn on the generator's device, the CPU, then moved, so that a CPU generator serves a
+        (:func:`standard_normal`: drawn on the CPU, then moved, so that a CPU generator serves a
         CUDA network), and its log-density (B,) (:func:`squashed_log_prob`)."""
         mu, log_std = self(obs)
-        eps = torch.randn(mu.shape, generator=generator, dtype=mu.dtype).to(mu.device)
+        eps = standard_normal(mu.shape, generator, mu.dtype).to(mu.device)
         u = mu + log_std.exp() * eps
         return torch.tanh(u), squashed_log_prob(u, mu, log_std)
 

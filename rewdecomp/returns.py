@@ -109,5 +109,7 @@ def soft_next_values(
     sum_k m_k Q'_k - alpha log pi of the mixed reward, whatever the weights. With K = 1 and
     m = [1] it is SAC's V(s') = Q'(s', a') - alpha log pi(a'|s'). Feed it to :func:`td_targets`.
 
-    Shapes: next_q (B, K), next_log_prob (B,), alpha scalar, weights (K,) -> (B, K)."""
-    return next_q - (alpha / weights.sum()) * next_log_prob.unsqueeze(-1)
+    Shapes: next_q (B, K), next_log_prob (B,), alpha scalar, weights (K,) -> (B, K); or N
+    stacked agents: (N, B, K), (N, B), (N, 1), (N, 1, K) -> (N, B, K)."""
+    bonus = alpha.unsqueeze(-1) / weights.sum(dim=-1, keepdim=True)
+    return next_q - bonus * next_log_prob.unsqueeze(-1)

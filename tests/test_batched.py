@@ -9,7 +9,7 @@ import pytest
 import torch
 
 from rewdecomp.algos import HDPG, HDPPO, OnPolicyConfig
-from rewdecomp.algos.batched import SeedBatch, TD3SeedBatch, seed_folders
+from rewdecomp.algos.batched import SACSeedBatch, SeedBatch, TD3SeedBatch, seed_folders
 from rewdecomp.algos.batched_ppo import PPOSeedBatch, clip_grad_norm_per_agent
 from rewdecomp.algos.ensemble import (
     EnsembleCritic,
@@ -45,8 +45,10 @@ def small_config(config_cls: type[OffPolicyConfig] = OffPolicyConfig, **override
 
 
 def params(agent) -> list[torch.Tensor]:
-    nets = (agent.actor, agent.critic, agent.actor_target, agent.critic_target)
-    return [p.detach().clone() for net in nets for p in net.parameters()]
+    names = ("actor", "critic", "actor_target", "critic_target")
+    nets = [getattr(agent, n) for n in names if hasattr(agent, n)]  # SAC has no target actor
+    extra = [agent.log_alpha.detach().clone()] if hasattr(agent, "log_alpha") else []
+    return [p.detach().clone() for net in nets for p in net.parameters()] + extra
 
 
 def assert_same_run(batched, alone) -> None:
@@ -81,12 +83,14 @@ def test_ensemble_layers_equal_their_networks():
         torch.testing.assert_close(out[:, i], c(obs[i], act[i]))
 
 
-@pytest.mark.parametrize("algo", ["hdpg", "hdtd3"])
-def test_each_seed_equals_the_same_seed_trained_alone(tmp_path, algo):
+@pytest.mark.parametrize(
+    ("algo", "batch_cls"), [("hdpg", SeedBatch), ("hdtd3", TD3SeedBatch), ("hdsac", SACSeedBatch)]
+)
+def test_each_seed_equals_the_same_seed_trained_alone(tmp_path, algo, batch_cls):
     cls = algorithm_class(algo)
     cfg = small_config(cls.Config)
     batch = SeedBatch.create(algo, "Hopper-v5", cfg, SEEDS, logdir=tmp_path / "batch")
-    assert isinstance(batch, TD3SeedBatch) == (algo == "hdtd3")
+    assert type(batch) is batch_cls
     batch.learn(300, progress=False)
     for agent, seed in zip(batch.agents, SEEDS):
         alone = cls("Hopper-v5", cfg, seed=seed).learn(300, progress=False)
@@ -98,7 +102,7 @@ def test_each_seed_equals_the_same_seed_trained_alone(tmp_path, algo):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("algo", ["mhddpg", "mhtd3"])
+@pytest.mark.parametrize("algo", ["mhddpg", "mhtd3", "sac"])
 def test_resumed_batch_equals_resumed_single_runs(tmp_path, algo):
     """A killed batch leaves each seed's last checkpoint at its own episode end; resuming brings
     them to a common step and continues as each seed resumed alone would."""
@@ -137,8 +141,8 @@ def test_a_batch_refuses_what_it_cannot_train(tmp_path):
     td3_agents = [td3("Hopper-v5", small_config(td3.Config), seed=s) for s in (0, 1)]
     with pytest.raises(ConfigError, match="use TD3SeedBatch"):
         SeedBatch(td3_agents)
-    with pytest.raises(ConfigError, match="TD3 family"):
-        SeedBatch.create("sac", "Hopper-v5", small_config(), [0, 1])
+    with pytest.raises(ConfigError, match="SAC family"):
+        SeedBatch.create("hdppo", "Hopper-v5", small_config(), [0, 1])
 
 
 # ------------------------------------------------------------------ the PPO family

@@ -209,8 +209,7 @@ def test_batched_seeds_in_the_grid_equal_runs_alone(tmp_path):
     others = [RunSpec(a, "Hopper-v5", s, 100) for a in ("hdtd3", "sac") for s in (0, 1)]
     assert [[g.algo for g in group] for group in batch_groups(others, 2)] == [
         ["hdtd3", "hdtd3"],
-        ["sac"],
-        ["sac"],
+        ["sac", "sac"],
     ]
     batched = run_grid(specs, tmp_path / "b", workers=1, echo=lambda _: None, batch_seeds=2)
     alone = run_grid(specs, tmp_path / "a", workers=1, echo=lambda _: None)

@@ -70,7 +70,7 @@ def test_train_aida_trains_resumes_and_reports(tmp_path, capsys):
     assert load_checkpoint(out / "checkpoint.pt")["counters"]["num_steps"] == 600
 
 
-def test_train_aida_batches_td3_seeds_and_refuses_sac_seeds(tmp_path, capsys):
+def test_train_aida_batches_td3_seeds_and_refuses_ppo_seeds(tmp_path, capsys):
     out = tmp_path / "td3"
     args = [*TINY, "--algo", "hdtd3", "--seeds", "0", "1", "--steps", "300", "--out", str(out)]
     assert train_aida.main(args) == 0
@@ -78,9 +78,9 @@ def test_train_aida_batches_td3_seeds_and_refuses_sac_seeds(tmp_path, capsys):
     assert [s["steps"] for s in summaries] == [300, 300]
     for seed in (0, 1):
         assert load_checkpoint(out / f"seed-{seed}" / "policy.pt")["algo"] == "hdtd3"
-    sac = [*TINY, "--algo", "sac", "--seeds", "0", "1", "--out", str(tmp_path / "sac")]
-    assert train_aida.main(sac) == 2
-    assert "TD3 family" in capsys.readouterr().err
+    ppo = [*TINY, "--algo", "hdppo", "--seeds", "0", "1", "--out", str(tmp_path / "ppo")]
+    assert train_aida.main(ppo) == 2
+    assert "SAC families" in capsys.readouterr().err
 
 
 def test_train_aida_trains_the_ppo_family_with_its_aida_preset(tmp_path, capsys):

@@ -26,17 +26,20 @@ from typing import Any
 
 import numpy as np
 import torch
+from torch import nn
 
-from rewdecomp.algos import td3
-from rewdecomp.algos.ddpg import ActorCritic, DDPGAgent, DeterministicActorAgent, update
+from rewdecomp.algos import sac, td3
+from rewdecomp.algos.ddpg import ActorCritic, DDPGAgent, update
 from rewdecomp.algos.ensemble import (
     EnsembleActor,
     EnsembleCritic,
+    EnsembleSquashedGaussianActor,
     EnsembleTwinCritic,
     stack_adam_state,
     unstack_adam_state,
     unstack_into,
 )
+from rewdecomp.algos.off_policy import OffPolicyAgent
 from rewdecomp.training.agent import CHECKPOINT_NAME, Agent, NonFiniteLossError, algorithm_class
 from rewdecomp.training.config import ConfigError
 
@@ -50,20 +53,27 @@ def batch_class(agent_cls: type[Agent]) -> type[SeedBatch]:
     """The seed batch that stacks agents of ``agent_cls``; a ConfigError for other families."""
     if issubclass(agent_cls, td3.TD3Agent):
         return TD3SeedBatch
+    if issubclass(agent_cls, sac.SACAgent):
+        return SACSeedBatch
     if issubclass(agent_cls, DDPGAgent):
         return SeedBatch
     raise ConfigError(
-        f"SeedBatch trains the DDPG family (ddpg, mhddpg, hdpg) and the TD3 family (td3, mhtd3, "
-        f"hdtd3); {agent_cls.algo!r} is not one of them (the PPO family: "
-        "rewdecomp.algos.batched_ppo.PPOSeedBatch)"
+        "SeedBatch trains the DDPG family (ddpg, mhddpg, hdpg), the TD3 family (td3, mhtd3, "
+        f"hdtd3) and the SAC family (sac, mhsac, hdsac); {agent_cls.algo!r} is not one of them "
+        "(the PPO family: rewdecomp.algos.batched_ppo.PPOSeedBatch)"
     )
 
 
 class SeedBatch:
     """N agents of one DDPG-family algorithm, trained in lockstep with stacked networks.
-    Subclasses stack other critics and call another update (:class:`TD3SeedBatch`)."""
+    Subclasses stack other networks and call another update (:class:`TD3SeedBatch`,
+    :class:`SACSeedBatch`)."""
 
-    def __init__(self, agents: Sequence[DeterministicActorAgent]) -> None:
+    #: the agents' networks and optimisers the batch stacks (attribute names on both)
+    NETWORKS: tuple[str, ...] = ("actor", "critic", "actor_target", "critic_target")
+    OPTIMIZERS: tuple[str, ...] = ("actor_opt", "critic_opt")
+
+    def __init__(self, agents: Sequence[OffPolicyAgent]) -> None:
         self.agents = list(agents)
         check_compatible(self.agents)
         first = self.agents[0]
@@ -72,29 +82,31 @@ class SeedBatch:
                 f"{type(self).__name__} cannot stack {first.algo} agents; use "
                 f"{batch_class(type(first)).__name__} (SeedBatch.create and .resume pick it)"
             )
-        if first.config.bc_weight > 0:
+        if getattr(first.config, "bc_weight", 0.0) > 0:
             raise ConfigError("SeedBatch does not support bc_weight > 0 (demonstrations)")
         self.config = first.config
         self.device = first.device
-        self.actor = EnsembleActor([a.actor for a in self.agents]).to(self.device)
-        self.critic = self._stack_critics([a.critic for a in self.agents]).to(self.device)
-        self.actor_target = EnsembleActor([a.actor_target for a in self.agents]).to(self.device)
-        self.critic_target = self._stack_critics([a.critic_target for a in self.agents])
-        self.critic_target.to(self.device)
-        for p in (*self.actor_target.parameters(), *self.critic_target.parameters()):
-            p.requires_grad_(False)
-        self.actor_opt = self.config.adam(self.actor.parameters(), self.config.actor_lr)
-        self.critic_opt = self.config.adam(self.critic.parameters(), self.config.critic_lr)
-        stack_adam_state([a.actor_opt for a in self.agents], self.actor_opt)
-        stack_adam_state([a.critic_opt for a in self.agents], self.critic_opt)
-        self.nets = self._networks()
+        self._stack()
+        for name in self.OPTIMIZERS:
+            if getattr(self, name) is not None:
+                stack_adam_state([getattr(a, name) for a in self.agents], getattr(self, name))
 
-    def _stack_critics(self, critics: Sequence[torch.nn.Module]) -> torch.nn.Module:
-        return EnsembleCritic(critics)
+    def _stacked(self, ensemble: type[nn.Module], name: str, frozen: bool = False) -> nn.Module:
+        """The agents' networks ``name`` as one ``ensemble``, on the batch's device."""
+        module = ensemble([getattr(a, name) for a in self.agents]).to(self.device)
+        return module.requires_grad_(False) if frozen else module
 
-    def _networks(self) -> Any:
-        """The stacked networks and optimisers as the family's update takes them."""
-        return ActorCritic(
+    def _stack(self) -> None:
+        """Build the stacked networks, their optimisers (states stacked afterwards) and
+        ``self.nets`` as the family's update takes them."""
+        cfg = self.config
+        self.actor = self._stacked(EnsembleActor, "actor")
+        self.critic = self._stacked(EnsembleCritic, "critic")
+        self.actor_target = self._stacked(EnsembleActor, "actor_target", frozen=True)
+        self.critic_target = self._stacked(EnsembleCritic, "critic_target", frozen=True)
+        self.actor_opt = cfg.adam(self.actor.parameters(), cfg.actor_lr)
+        self.critic_opt = cfg.adam(self.critic.parameters(), cfg.critic_lr)
+        self.nets = ActorCritic(
             self.actor,
             self.critic,
             self.actor_target,
@@ -104,8 +116,18 @@ class SeedBatch:
         )
 
     def _update(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
-        """One update of all N networks on the stacked batch; metrics with a leading N axis."""
+        """One update of all N networks on the stacked batch; metrics with a leading N axis
+        (but the critic loss, summed over agents)."""
         return update(self.nets, batch, self._weights(), self.config.gamma, self.config.tau)
+
+    def _explore(self, x: torch.Tensor) -> list[np.ndarray]:
+        """Each agent's exploration action for its normalised observation ``x[i]`` (N, 1, obs),
+        as its own ``_explore`` gives it: the actor's action plus the agent's noise."""
+        mean = self.actor(x)[:, 0].cpu().numpy().astype(np.float64)
+        return [np.clip(m + a.noise(), -1.0, 1.0) for a, m in zip(self.agents, mean)]
+
+    def _sync_extra(self, index: int) -> None:
+        """Copy what the batch holds beyond NETWORKS and OPTIMIZERS into agent ``index``."""
 
     # ----------------------------------------------------------------- construction
     @classmethod
@@ -133,7 +155,7 @@ class SeedBatch:
         Each agent checkpoints at its own episode ends, so a killed batch leaves checkpoints at
         different steps: the agents behind are first trained alone up to the furthest one (the
         same computation as in the batch, each seed being independent), then stacked."""
-        agents = load_agents(DeterministicActorAgent, run_dirs, env, device)
+        agents = load_agents(OffPolicyAgent, run_dirs, env, device)
         target = max(a.num_steps for a in agents)
         for a in agents:
             if a.num_steps < target:
@@ -153,8 +175,7 @@ class SeedBatch:
             ]
         ).unsqueeze(1)
         with torch.no_grad():
-            mean = self.actor(x)[:, 0].cpu().numpy().astype(np.float64)
-        return [np.clip(m + a.noise(), -1.0, 1.0) for a, m in zip(self.agents, mean)]
+            return self._explore(x)
 
     def _weights(self) -> torch.Tensor:
         return torch.stack([a._weights_t for a in self.agents]).unsqueeze(1)
@@ -170,15 +191,10 @@ class SeedBatch:
                 batches.append(b)
             batch = {k: torch.stack([b[k] for b in batches]) for k in batches[0]}
             metrics = self._update(batch)
-            per_head = metrics["critic_loss_per_head"]
             for i, a in enumerate(self.agents):
                 a.num_updates += 1
-                m = {
-                    "critic_loss": per_head[i].sum(),
-                    "actor_loss": metrics["actor_loss"][i],
-                    "critic_loss_per_head": per_head[i],
-                    "q_per_head": metrics["q_per_head"][i],
-                }
+                m = {k: v[i] for k, v in metrics.items() if k != "critic_loss"}
+                m["critic_loss"] = m["critic_loss_per_head"].sum()
                 if not bool(torch.isfinite(torch.stack([m["critic_loss"], m["actor_loss"]])).all()):
                     raise NonFiniteLossError(
                         f"seed {a.seed}: non-finite loss at step {a.num_steps} (update "
@@ -241,16 +257,13 @@ class SeedBatch:
         picked = range(len(self.agents)) if index is None else [index]
         for i in picked:
             a = self.agents[i]
-            for ensemble, net in (
-                (self.actor, a.actor),
-                (self.critic, a.critic),
-                (self.actor_target, a.actor_target),
-                (self.critic_target, a.critic_target),
-            ):
-                unstack_into(ensemble, net, i)
+            for name in self.NETWORKS:
+                unstack_into(getattr(self, name), getattr(a, name), i)
+            self._sync_extra(i)
             if optimizers:
-                unstack_adam_state(self.actor_opt, a.actor_opt, i)
-                unstack_adam_state(self.critic_opt, a.critic_opt, i)
+                for name in self.OPTIMIZERS:
+                    if getattr(self, name) is not None:
+                        unstack_adam_state(getattr(self, name), getattr(a, name), i)
 
 
 class TD3SeedBatch(SeedBatch):
@@ -258,11 +271,15 @@ class TD3SeedBatch(SeedBatch):
     smoothing noise drawn from its own generator, the actor updated every ``policy_delay``-th
     update of all N at once (they update in lockstep)."""
 
-    def _stack_critics(self, critics: Sequence[torch.nn.Module]) -> torch.nn.Module:
-        return EnsembleTwinCritic(critics)
-
-    def _networks(self) -> td3.TwinNets:
-        return td3.TwinNets(
+    def _stack(self) -> None:
+        cfg = self.config
+        self.actor = self._stacked(EnsembleActor, "actor")
+        self.critic = self._stacked(EnsembleTwinCritic, "critic")
+        self.actor_target = self._stacked(EnsembleActor, "actor_target", frozen=True)
+        self.critic_target = self._stacked(EnsembleTwinCritic, "critic_target", frozen=True)
+        self.actor_opt = cfg.adam(self.actor.parameters(), cfg.actor_lr)
+        self.critic_opt = cfg.adam(self.critic.parameters(), cfg.critic_lr)
+        self.nets = td3.TwinNets(
             self.actor,
             self.critic,
             self.actor_opt,
@@ -282,6 +299,58 @@ class TD3SeedBatch(SeedBatch):
         else:  # between actor updates each agent logs its last actor loss, as alone
             metrics["actor_loss"] = torch.stack([a._last_actor_loss for a in agents])
         return metrics
+
+
+class SACSeedBatch(SeedBatch):
+    """N agents of one SAC-family algorithm: squashed Gaussian actors and twin critics stacked,
+    log alpha as an (N, 1) tensor with its own optimiser, every sample (exploration, the
+    critic's next actions, the actor's actions) drawn from each agent's own generator."""
+
+    NETWORKS = ("actor", "critic", "critic_target")
+    OPTIMIZERS = ("actor_opt", "critic_opt", "alpha_opt")
+
+    def _stack(self) -> None:
+        cfg = self.config
+        self.actor = self._stacked(EnsembleSquashedGaussianActor, "actor")
+        self.critic = self._stacked(EnsembleTwinCritic, "critic")
+        self.critic_target = self._stacked(EnsembleTwinCritic, "critic_target", frozen=True)
+        alphas = torch.stack([a.log_alpha.detach() for a in self.agents]).unsqueeze(-1)
+        self.log_alpha = alphas.clone().to(self.device).requires_grad_(True)
+        self.actor_opt = cfg.adam(self.actor.parameters(), cfg.actor_lr)
+        self.critic_opt = cfg.adam(self.critic.parameters(), cfg.critic_lr)
+        self.alpha_opt = (
+            torch.optim.Adam([self.log_alpha], lr=cfg.alpha_lr) if cfg.auto_alpha else None
+        )
+        self.nets = sac.SACNets(
+            self.actor,
+            self.critic,
+            self.log_alpha,
+            self.actor_opt,
+            self.critic_opt,
+            self.alpha_opt,
+            self.critic_target,
+        )
+
+    def _update(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+        cfg, first = self.config, self.agents[0]
+        return sac.update(
+            self.nets,
+            batch,
+            self._weights(),
+            cfg.gamma,
+            cfg.tau,
+            cfg.twin_target,
+            first.target_entropy,
+            [a.torch_gen for a in self.agents],
+        )
+
+    def _explore(self, x: torch.Tensor) -> list[np.ndarray]:
+        actions = self.actor.sample(x, [a.torch_gen for a in self.agents])[0][:, 0]
+        return list(actions.cpu().numpy().astype(np.float64))
+
+    @torch.no_grad()
+    def _sync_extra(self, index: int) -> None:
+        self.agents[index].log_alpha.copy_(self.log_alpha[index, 0])
 
 
 def create_agents(

@@ -15,7 +15,7 @@ from collections.abc import Sequence
 import torch
 from torch import nn
 
-from rewdecomp.networks import MultiHeadCritic, TwinMultiHeadCritic
+from rewdecomp.networks import MultiHeadCritic, SquashedGaussianActor, TwinMultiHeadCritic
 
 
 class EnsembleLinear(nn.Module):
@@ -57,6 +57,17 @@ class EnsembleActor(nn.Module):
         return torch.tanh(self.net(obs))
 
 
+class EnsembleSquashedGaussianActor(SquashedGaussianActor):
+    """N SAC actors (:class:`~rewdecomp.networks.SquashedGaussianActor`, same sizes and log-std
+    bounds): mu_i, log sigma_i from MLP_i(s_i); ``sample`` takes one generator per actor.
+    Shapes: obs (N, B, obs_dim) -> mu, log_std (N, B, act_dim)."""
+
+    def __init__(self, actors: Sequence[SquashedGaussianActor]) -> None:
+        nn.Module.__init__(self)
+        self.net = stack_sequential([a.net for a in actors])
+        self.log_std_min, self.log_std_max = actors[0].log_std_min, actors[0].log_std_max
+
+
 class EnsembleCritic(nn.Module):
     """N :class:`~rewdecomp.networks.MultiHeadCritic` s side by side.
     Shapes: obs (N, B, obs_dim), act (N, B, act_dim) -> (N, B, K)."""
@@ -71,6 +82,20 @@ class EnsembleCritic(nn.Module):
     def forward(self, obs: torch.Tensor, act: torch.Tensor) -> torch.Tensor:
         features = torch.cat([self.state_branch(obs), self.action_branch(act)], dim=-1)
         return self.heads(self.shared(features))
+
+
+class EnsembleTwinCritic(nn.Module):
+    """N :class:`~rewdecomp.networks.TwinMultiHeadCritic` s side by side, Q^1 and Q^2 each an
+    :class:`EnsembleCritic` (parameters in the twins' order: all of Q^1, then Q^2).
+    Shapes: obs (N, B, obs_dim), act (N, B, act_dim) -> (2, N, B, K)."""
+
+    def __init__(self, critics: Sequence[TwinMultiHeadCritic]) -> None:
+        super().__init__()
+        self.q1 = EnsembleCritic([c.q1 for c in critics])
+        self.q2 = EnsembleCritic([c.q2 for c in critics])
+
+    def forward(self, obs: torch.Tensor, act: torch.Tensor) -> torch.Tensor:
+        return torch.stack([self.q1(obs, act), self.q2(obs, act)])
 
 
 @torch.no_grad()
@@ -99,8 +124,8 @@ def stack_adam_state(
             continue
         target.state[p] = {
             "step": parts[0]["step"].clone(),
-            "exp_avg": torch.stack([s["exp_avg"] for s in parts]),
-            "exp_avg_sq": torch.stack([s["exp_avg_sq"] for s in parts]),
+            "exp_avg": torch.stack([s["exp_avg"] for s in parts]).view_as(p),
+            "exp_avg_sq": torch.stack([s["exp_avg_sq"] for s in parts]).view_as(p),
         }
 
 
@@ -114,20 +139,6 @@ def unstack_adam_state(
         if state:
             target.state[p_i] = {
                 "step": state["step"].clone(),
-                "exp_avg": state["exp_avg"][index].clone(),
-                "exp_avg_sq": state["exp_avg_sq"][index].clone(),
+                "exp_avg": state["exp_avg"][index].clone().view_as(p_i),
+                "exp_avg_sq": state["exp_avg_sq"][index].clone().view_as(p_i),
             }
-
-
-class EnsembleTwinCritic(nn.Module):
-    """N :class:`~rewdecomp.networks.TwinMultiHeadCritic` s side by side, Q^1 and Q^2 each an
-    :class:`EnsembleCritic` (parameters in the twins' order: all of Q^1, then Q^2).
-    Shapes: obs (N, B, obs_dim), act (N, B, act_dim) -> (2, N, B, K)."""
-
-    def __init__(self, critics: Sequence[TwinMultiHeadCritic]) -> None:
-        super().__init__()
-        self.q1 = EnsembleCritic([c.q1 for c in critics])
-        self.q2 = EnsembleCritic([c.q2 for c in critics])
-
-    def forward(self, obs: torch.Tensor, act: torch.Tensor) -> torch.Tensor:
-        return torch.stack([self.q1(obs, act), self.q2(obs, act)])

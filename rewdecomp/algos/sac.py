@@ -29,7 +29,7 @@ from rewdecomp.losses import (
     soft_update,
     temperature_loss,
 )
-from rewdecomp.networks import SquashedGaussianActor, TwinMultiHeadCritic
+from rewdecomp.networks import Generators, SquashedGaussianActor, TwinMultiHeadCritic
 from rewdecomp.returns import soft_next_values, td_targets
 from rewdecomp.training.ranges import POSITIVE, Range
 
@@ -66,19 +66,23 @@ class SACConfig(ReplayConfig):
 
 
 class SACNets:
-    """The actor, the twin critics and their target, log alpha and the three optimisers."""
+    """The actor, the twin critics and their target, log alpha and the three optimisers. The
+    target is a copy of the critics unless given (stacked agents bring their own)."""
 
     def __init__(
         self,
-        actor: SquashedGaussianActor,
-        critic: TwinMultiHeadCritic,
+        actor: nn.Module,
+        critic: nn.Module,
         log_alpha: torch.Tensor,
         actor_opt: torch.optim.Optimizer,
         critic_opt: torch.optim.Optimizer,
         alpha_opt: torch.optim.Optimizer | None,
+        critic_target: nn.Module | None = None,
     ) -> None:
         self.actor, self.critic, self.log_alpha = actor, critic, log_alpha
-        self.critic_target = copy.deepcopy(critic).requires_grad_(False)
+        if critic_target is None:
+            critic_target = copy.deepcopy(critic).requires_grad_(False)
+        self.critic_target = critic_target
         self.actor_opt, self.critic_opt, self.alpha_opt = actor_opt, critic_opt, alpha_opt
         self.actor_params = module_params(actor)
         self.critic_params = module_params(critic)
@@ -93,7 +97,7 @@ def update(
     tau: float,
     twin: TwinChoice,
     target_entropy: float,
-    generator: torch.Generator | None,
+    generator: Generators,
 ) -> dict[str, torch.Tensor]:
     """One SAC-family update on a batch (observations already normalised).
 
@@ -106,8 +110,11 @@ def update(
     4. Soft update of the target critics.
 
     Shapes: obs, next_obs (B, obs_dim); actions (B, act_dim); rewards (B, K); terminated (B,);
-    weights (K,). Returns detached metrics: losses, per-head critic losses summed over the twins
-    (K,), mean Q^1 per head (K,), alpha and the policy's entropy estimate -E[log pi].
+    weights (K,); log alpha scalar; or each with a leading axis of N stacked agents (weights
+    (N, 1, K), log alpha (N, 1), one generator per agent; rewdecomp.algos.batched). Returns
+    detached metrics: losses, per-head critic losses summed over the twins (K,), mean Q^1 per
+    head (K,), alpha and the policy's entropy estimate -E[log pi] (with N agents, each of them
+    per agent, the actor and temperature losses too).
     """
     alpha = nets.log_alpha.detach().exp()
     with torch.no_grad():
@@ -128,20 +135,28 @@ def update(
     actor_loss.backward(inputs=nets.actor_params)
     nets.actor_opt.step()
 
+    stacked = logp.ndim == 2
+    if stacked:  # each agent's own actor loss, for its logs
+        actor_loss = (alpha * logp - (q_pi * weights).sum(dim=-1)).mean(dim=-1)
     metrics = {
         "critic_loss": critic_loss.detach(),
         "actor_loss": actor_loss.detach(),
         "critic_loss_per_head": per_head.detach().sum(dim=0),
-        "q_per_head": q[0].detach().mean(dim=0),
-        "alpha": alpha,
-        "entropy": -logp.detach().mean(),
+        "q_per_head": q[0].detach().mean(dim=-2),
+        "alpha": alpha.squeeze(-1),
+        "entropy": -logp.detach().mean(dim=-1),
     }
     if nets.alpha_opt is not None:
         alpha_loss = temperature_loss(nets.log_alpha, logp, target_entropy)
+        if stacked:  # each agent's own, before the step
+            metrics["alpha_loss"] = torch.stack(
+                [temperature_loss(la, lp, target_entropy) for la, lp in zip(nets.log_alpha, logp)]
+            ).detach()
+        else:
+            metrics["alpha_loss"] = alpha_loss.detach()
         nets.alpha_opt.zero_grad(set_to_none=True)
         alpha_loss.backward()
         nets.alpha_opt.step()
-        metrics["alpha_loss"] = alpha_loss.detach()
     soft_update(nets.critic_target_params, nets.critic_params, tau)
     return metrics
 
@@ -151,6 +166,9 @@ class SACAgent(OffPolicyAgent):
 
     Config: ClassVar[type[SACConfig]] = SACConfig
     config: SACConfig
+
+    #: rewdecomp.algos.batched.SeedBatch can stack several seeds of it.
+    seed_batch: ClassVar[bool] = True
 
     def _build_networks(self, num_heads: int) -> None:
         cfg, dev = self.config, self.device

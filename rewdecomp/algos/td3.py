@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import copy
 import dataclasses
-from collections.abc import Sequence
 from typing import Any, ClassVar
 
 import torch
@@ -30,7 +29,7 @@ from rewdecomp.losses import (
     multihead_critic_loss,
     soft_update,
 )
-from rewdecomp.networks import TwinMultiHeadCritic
+from rewdecomp.networks import Generators, TwinMultiHeadCritic, standard_normal
 from rewdecomp.returns import td_targets
 from rewdecomp.training.ranges import COUNT, NON_NEGATIVE, Range
 
@@ -84,17 +83,6 @@ class TwinNets:
         self.critic_params = module_params(critic)
         self.actor_target_params = module_params(self.actor_target)
         self.critic_target_params = module_params(self.critic_target)
-
-
-Generators = torch.Generator | Sequence[torch.Generator] | None
-
-
-def standard_normal(shape: torch.Size, generator: Generators, dtype: torch.dtype) -> torch.Tensor:
-    """N(0, I) noise of ``shape`` on the CPU from ``generator``; with a sequence of N generators
-    (N stacked agents, ``shape`` (N, ...)), slice i from generator i, as agent i alone draws it."""
-    if isinstance(generator, Sequence):
-        return torch.stack([torch.randn(shape[1:], generator=g, dtype=dtype) for g in generator])
-    return torch.randn(shape, generator=generator, dtype=dtype)
 
 
 def smoothed_target_actions(

@@ -246,8 +246,8 @@ def run_one(spec: RunSpec, out: str, threads: int = 1) -> dict[str, Any]:
 
 def batch_groups(specs: Sequence[RunSpec], size: int) -> list[list[RunSpec]]:
     """Runs that can train as one stacked network (rewdecomp.algos.batched, batched_ppo): the
-    DDPG, TD3 and PPO families' runs of one (algo, env, steps, overrides), ``size`` seeds at a time;
-    every other run alone."""
+    runs of one (algo, env, steps, overrides), ``size`` seeds at a time, for every family that
+    batches (``seed_batch``); every other run alone."""
     from rewdecomp.training.registry import algorithm_class
 
     groups: dict[tuple, list[RunSpec]] = {}
@@ -373,7 +373,7 @@ def run_grid(
 ) -> list[dict[str, Any]]:
     """Run every unfinished run of ``specs``: in local worker processes (one per core by
     default), or as Ray tasks on the cluster at ``ray_address`` (``"local"`` starts one here).
-    ``batch_seeds`` > 1 trains up to that many seeds of a DDPG-, TD3- or PPO-family run as one
+    ``batch_seeds`` > 1 trains up to that many seeds of a DDPG-, TD3-, SAC- or PPO-family run as one
     stacked network per worker or Ray task (:func:`batch_groups`). Returns the records of the
     runs it ran. Raises ConfigError, before anything trains, for overrides that do not fit an
     algorithm or folders that hold runs with other settings (:func:`check_specs`)."""
