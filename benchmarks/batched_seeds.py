@@ -7,7 +7,7 @@ one run.
     python benchmarks/batched_seeds.py --algo hdppo --env Hopper-v5 --preset tianshou --seeds 3 \
         --steps 8192 --warmup 2048
 
-Each variant trains ``--algo`` (HDPG by default; any of the DDPG or PPO family) for ``--steps``
+Each variant trains ``--algo`` (HDPG by default; any of the DDPG, TD3, SAC or PPO family) for ``--steps``
 timed steps per seed after ``--warmup`` untimed ones (the random start steps and a first update;
 for PPO whole rollouts); rounds alternate the order. PPO batches use
 rewdecomp.algos.batched_ppo.PPOSeedBatch. The ratio
