@@ -7,9 +7,9 @@ one run.
     python benchmarks/batched_seeds.py --algo hdppo --env Hopper-v5 --preset tianshou --seeds 3 \
         --steps 8192 --warmup 2048
 
-Each variant trains ``--algo`` (HDPG by default; any of the DDPG, TD3, SAC or PPO family) for ``--steps``
-timed steps per seed after ``--warmup`` untimed ones (the random start steps and a first update;
-for PPO whole rollouts); rounds alternate the order. PPO batches use
+Each variant trains ``--algo`` (HDPG by default; any of the DDPG, TD3, SAC or PPO family) for
+``--steps`` timed steps per seed after ``--warmup`` untimed ones (the random start steps and a
+first update; for PPO whole rollouts); rounds alternate the order. PPO batches use
 rewdecomp.algos.batched_ppo.PPOSeedBatch. The ratio
 ``batched / alone`` is the speed-up: above 1, N seeds batched finish sooner than N runs on one
 core one after another (and each seed's steps/s is the figure divided by N).

@@ -98,6 +98,23 @@ def gae(
     return advantages, advantages + values
 
 
+def return_bounds(
+    low: torch.Tensor, high: torch.Tensor, gamma: float
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """The range of a discounted return G = sum_{t<T} gamma^t r_t over any horizon T >= 1 when
+    every reward r_t lies in [low, high] (per head):
+
+        G_min = min(low, low / (1 - gamma)),   G_max = max(high, high / (1 - gamma)).
+
+    A TD target y = r + gamma Q'(s', a') outside that range is an error of the bootstrap, so
+    config ``target_clip`` clamps the targets to it (beyond the paper). Heads without declared
+    bounds (NaN) get (-inf, inf). Shapes: low, high (K,) -> (K,), (K,)."""
+    horizon = 1.0 / (1.0 - gamma)
+    g_min = torch.minimum(low, low * horizon).nan_to_num(nan=-torch.inf)
+    g_max = torch.maximum(high, high * horizon).nan_to_num(nan=torch.inf)
+    return g_min, g_max
+
+
 def soft_next_values(
     next_q: torch.Tensor, next_log_prob: torch.Tensor, alpha: torch.Tensor, weights: torch.Tensor
 ) -> torch.Tensor:

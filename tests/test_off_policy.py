@@ -9,7 +9,7 @@ from helpers import one_per_step_env, pendulum_env, small_config
 from rewdecomp.algos import DDPG, HDPG, MHDDPG, ConfigError, OffPolicyConfig
 from rewdecomp.algos.ddpg import update
 from rewdecomp.losses import multihead_critic_loss
-from rewdecomp.returns import td_targets
+from rewdecomp.returns import return_bounds, td_targets
 
 
 def fixed_batch(obs_dim, act_dim, k, b=64, seed=0):
@@ -107,6 +107,45 @@ def test_k_head_losses_and_targets():
         0.005,
     )
     torch.testing.assert_close(metrics["critic_loss"], loss)
+
+
+def test_return_bounds_and_clamped_targets():
+    low, high = torch.tensor([-1.0, 0.5, float("nan")]), torch.tensor([0.0, 2.0, float("nan")])
+    g_min, g_max = return_bounds(low, high, 0.9)
+    torch.testing.assert_close(g_min, torch.tensor([-10.0, 0.5, -float("inf")]))
+    torch.testing.assert_close(g_max, torch.tensor([0.0, 20.0, float("inf")]))
+
+    agent = MHDDPG("Hopper-v5", small_config())
+    batch = fixed_batch(agent.obs_dim, agent.act_dim, 3)
+    with torch.no_grad():  # a target critic far above any return its rewards allow
+        agent.critic_target.heads.bias.fill_(1e3)
+        next_q = agent.critic_target(batch["next_obs"], agent.actor_target(batch["next_obs"]))
+        y = td_targets(batch["rewards"], next_q, batch["terminated"], 0.99)
+        q = agent.critic(batch["obs"], batch["actions"])
+    bounds = (torch.tensor([-5.0, -1.0, -2.0]), torch.tensor([5.0, 0.0, 50.0]))
+    clamped, _ = multihead_critic_loss(q, torch.maximum(torch.minimum(y, bounds[1]), bounds[0]))
+    plain, _ = multihead_critic_loss(q, y)
+    nets = copy.deepcopy(agent.nets)
+    metrics = update(nets, batch, torch.ones(3), 0.99, 0.005, target_bounds=bounds)
+    torch.testing.assert_close(metrics["critic_loss"], clamped)
+    assert plain > 10 * clamped
+
+
+def test_target_clip_takes_each_heads_declared_bounds():
+    cfg = small_config(target_clip=True)
+    hdpg = HDPG(pendulum_env, cfg)
+    low, high = hdpg.head_reward_bounds()
+    horizon = 1 / (1 - cfg.gamma)
+    expected_low = np.minimum(low, low * horizon)
+    expected_high = np.maximum(high, high * horizon)
+    np.testing.assert_allclose(hdpg.target_bounds[0].numpy(), expected_low, rtol=1e-6)
+    np.testing.assert_allclose(hdpg.target_bounds[1].numpy(), expected_high, rtol=1e-6)
+    ddpg = DDPG(pendulum_env, cfg)  # one head: the bounds of the sum
+    assert ddpg.target_bounds[1].shape == (1,)
+    np.testing.assert_allclose(ddpg.head_reward_bounds()[1], [high.sum()])
+    normalized = HDPG(pendulum_env, small_config(reward_scale="normalized"))
+    np.testing.assert_array_equal(normalized.head_reward_bounds()[1], np.ones(len(low)))
+    assert normalized.target_bounds is None  # target_clip off: the paper's targets
 
 
 def test_actor_gradient_does_not_touch_the_critic():

@@ -118,7 +118,8 @@ class SeedBatch:
     def _update(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
         """One update of all N networks on the stacked batch; metrics with a leading N axis
         (but the critic loss, summed over agents)."""
-        return update(self.nets, batch, self._weights(), self.config.gamma, self.config.tau)
+        cfg, bounds = self.config, self.agents[0].target_bounds
+        return update(self.nets, batch, self._weights(), cfg.gamma, cfg.tau, target_bounds=bounds)
 
     def _explore(self, x: torch.Tensor) -> list[np.ndarray]:
         """Each agent's exploration action for its normalised observation ``x[i]`` (N, 1, obs),
@@ -292,7 +293,15 @@ class TD3SeedBatch(SeedBatch):
         agents = self.agents
         delayed = (agents[0].num_updates + 1) % self.config.policy_delay == 0
         generators = [a.torch_gen for a in agents]
-        metrics = td3.update(self.nets, batch, self._weights(), self.config, delayed, generators)
+        metrics = td3.update(
+            self.nets,
+            batch,
+            self._weights(),
+            self.config,
+            delayed,
+            generators,
+            target_bounds=agents[0].target_bounds,
+        )
         if delayed:
             for a, loss in zip(agents, metrics["actor_loss"]):
                 a._last_actor_loss = loss.clone()

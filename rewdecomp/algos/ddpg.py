@@ -27,7 +27,7 @@ from rewdecomp.losses import (
     soft_update,
 )
 from rewdecomp.networks import MultiHeadCritic, mlp
-from rewdecomp.returns import td_targets
+from rewdecomp.returns import return_bounds, td_targets
 from rewdecomp.training.checkpoint import to_storable
 from rewdecomp.training.config import ConfigError
 
@@ -74,11 +74,13 @@ def update(
     gamma: float,
     tau: float,
     actor_loss_fn: ActorLoss = hybrid_actor_loss,
+    target_bounds: tuple[torch.Tensor, torch.Tensor] | None = None,
 ) -> dict[str, torch.Tensor]:
     """One DDPG-family update on a batch (observations already normalised).
 
     1. Critic: y_k = r_k + gamma (1 - terminated) Q'_k(s', pi'(s')) (:func:`td_targets`, one
-       target action for every head), loss sum_k E[(y_k - Q_k(s, a))^2]
+       target action for every head; clamped to ``target_bounds`` if given,
+       :func:`rewdecomp.returns.return_bounds`), loss sum_k E[(y_k - Q_k(s, a))^2]
        (:func:`multihead_critic_loss`).
     2. Actor, with the updated critic: loss -E[sum_k m_k Q_k(s, pi(s))]
        (:func:`hybrid_actor_loss`, or ``actor_loss_fn``); gradients reach only the actor.
@@ -89,7 +91,7 @@ def update(
     rewdecomp.algos.batched). Returns detached metrics: losses, per-head losses (K,), mean Q per
     head (K,) (each (N, K) with stacked agents, and the actor loss per agent, (N,)).
     """
-    critic_loss, per_head, q = critic_step(nets, batch, gamma)
+    critic_loss, per_head, q = critic_step(nets, batch, gamma, target_bounds)
     q_pi = nets.critic(batch["obs"], nets.actor(batch["obs"]))
     actor_loss = actor_loss_fn(q_pi, weights)
     nets.actor_opt.zero_grad(set_to_none=True)
@@ -109,14 +111,20 @@ def update(
 
 
 def critic_step(
-    nets: ActorCritic, batch: dict[str, torch.Tensor], gamma: float
+    nets: ActorCritic,
+    batch: dict[str, torch.Tensor],
+    gamma: float,
+    target_bounds: tuple[torch.Tensor, torch.Tensor] | None = None,
 ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
     """Step 1 of :func:`update`: one optimiser step of the critic on
-    sum_k E[(y_k - Q_k(s, a))^2], y_k = r_k + gamma (1 - terminated) Q'_k(s', pi'(s')).
-    Returns the loss, the per-head losses (K,) and Q(s, a) (B, K), before the step."""
+    sum_k E[(y_k - Q_k(s, a))^2], y_k = r_k + gamma (1 - terminated) Q'_k(s', pi'(s')), clamped
+    to ``target_bounds`` (K,), (K,) if given. Returns the loss, the per-head losses (K,) and
+    Q(s, a) (B, K), before the step."""
     with torch.no_grad():
         next_q = nets.critic_target(batch["next_obs"], nets.actor_target(batch["next_obs"]))
         y = td_targets(batch["rewards"], next_q, batch["terminated"], gamma)
+        if target_bounds is not None:
+            y = y.clamp(*target_bounds)
     q = nets.critic(batch["obs"], batch["actions"])
     critic_loss, per_head = multihead_critic_loss(q, y)
     nets.critic_opt.zero_grad(set_to_none=True)
@@ -134,6 +142,18 @@ class DeterministicActorAgent(OffPolicyAgent):
 
     demos: dict[str, torch.Tensor] | None = None
     """Demonstrated {"obs", "actions"} for ``bc_weight`` (see demos.keep_demonstrations)."""
+
+    target_bounds: tuple[torch.Tensor, torch.Tensor] | None = None
+    """With ``target_clip``, the range each head's TD targets are clamped to (K,), (K,)."""
+
+    def _build(self) -> None:
+        super()._build()
+        if self.config.target_clip:
+            low, high = (
+                torch.as_tensor(b, dtype=torch.float32, device=self.device)
+                for b in self.head_reward_bounds()
+            )
+            self.target_bounds = return_bounds(low, high, self.config.gamma)
 
     def _build_actor(self) -> None:
         cfg = self.config
@@ -237,12 +257,20 @@ class DDPGAgent(DeterministicActorAgent):
 
     def _update(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
         cfg = self.config
-        return update(self.nets, batch, self._weights_t, cfg.gamma, cfg.tau, self._actor_loss())
+        return update(
+            self.nets,
+            batch,
+            self._weights_t,
+            cfg.gamma,
+            cfg.tau,
+            self._actor_loss(),
+            self.target_bounds,
+        )
 
     def critic_update(self, batch: dict[str, torch.Tensor]) -> torch.Tensor:
         """A critic step and the critic's soft target update alone (the actor fixed), as
         rewdecomp.algos.demos.pretrain_critic uses. Returns the loss before the step."""
-        loss, _, _ = critic_step(self.nets, batch, self.config.gamma)
+        loss, _, _ = critic_step(self.nets, batch, self.config.gamma, self.target_bounds)
         soft_update(self.nets.critic_target_params, self.nets.critic_params, self.config.tau)
         return loss
 

@@ -144,6 +144,10 @@ class OffPolicyConfig(ReplayConfig):
     """Exploration noise: Gaussian, or Ornstein-Uhlenbeck ("ou")."""
     noise_sigma: float = 0.1
     """Exploration noise scale, as a fraction of the action range's half-width."""
+    target_clip: bool = False
+    """Clamp each head's TD target to the range of discounted returns its component's declared
+    bounds allow (:func:`rewdecomp.returns.return_bounds`; beyond the paper). False: the
+    paper's targets."""
     ou_theta: float = 0.15
     """Mean reversion rate of the OU noise."""
     ou_dt: float = 1e-2

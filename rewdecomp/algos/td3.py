@@ -108,11 +108,13 @@ def update(
     update_actor: bool,
     generator: Generators,
     actor_loss_fn: ActorLoss = hybrid_actor_loss,
+    target_bounds: tuple[torch.Tensor, torch.Tensor] | None = None,
 ) -> dict[str, torch.Tensor]:
     """One TD3-family update on a batch (observations already normalised).
 
     1. Critics: a' by :func:`smoothed_target_actions`; Q'(s', a') (2, B, K) reduced to (B, K)
-       by :func:`clipped_twin`; y_k = r_k + gamma (1 - terminated) Q'_k (:func:`td_targets`);
+       by :func:`clipped_twin`; y_k = r_k + gamma (1 - terminated) Q'_k (:func:`td_targets`),
+       clamped to ``target_bounds`` if given (:func:`rewdecomp.returns.return_bounds`);
        loss sum_j sum_k E[(y_k - Q^j_k(s, a))^2] (:func:`multihead_critic_loss` on both twins).
     2. If ``update_actor`` (every ``policy_delay``-th update): the actor on
        -E[sum_k m_k Q^1_k(s, pi(s))] (or ``actor_loss_fn``), then soft updates of the target
@@ -132,6 +134,8 @@ def update(
             nets.critic_target(batch["next_obs"], a_next), weights, cfg.twin_target
         )
         y = td_targets(batch["rewards"], next_q, batch["terminated"], cfg.gamma)
+        if target_bounds is not None:
+            y = y.clamp(*target_bounds)
     q = nets.critic(batch["obs"], batch["actions"])
     critic_loss, per_head = multihead_critic_loss(q, y.expand_as(q))
     nets.critic_opt.zero_grad(set_to_none=True)
@@ -186,6 +190,7 @@ class TD3Agent(DeterministicActorAgent):
             delayed,
             self.torch_gen,
             self._actor_loss() if delayed else hybrid_actor_loss,
+            self.target_bounds,
         )
         # Between actor updates, the logs show the last actor loss.
         self._last_actor_loss = metrics.setdefault("actor_loss", self._last_actor_loss)

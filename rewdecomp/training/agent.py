@@ -210,6 +210,19 @@ class Agent(abc.ABC):
             return np.ones(1)
         return self.weight_scheduler.weights
 
+    def head_reward_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """Per head, the bounds of the rewards it learns from, in its scale: (0, 1) for each
+        normalised component, else the declared bounds (NaN where a component has none); the one
+        head of ``heads="sum"`` gets their sums. Shapes: (K,) and (K,)."""
+        if self.config.reward_scale == "normalized":
+            low, high = np.zeros(self.num_components), np.ones(self.num_components)
+        else:
+            norm = self.decomposition.normalizer()
+            low, high = norm.low.astype(np.float64), norm.high.astype(np.float64)
+        if self.config.heads == "sum":
+            return low.sum(keepdims=True), high.sum(keepdims=True)
+        return low, high
+
     def _rewards_for_heads(self, vec: np.ndarray) -> np.ndarray:
         """Component rewards (..., K) as the heads see them: normalised if ``reward_scale`` says
         so, then (..., 1) summed (one head) or left per component."""
