@@ -35,12 +35,14 @@ from rewdecomp.algos.ddpg import DDPGAgent
 from rewdecomp.algos.off_policy import ReplayConfig
 from rewdecomp.algos.on_policy import OnPolicyAgent, OnPolicyConfig
 from rewdecomp.control.challenges import Trial, run_trial
+from rewdecomp.returns import return_bounds
 from rewdecomp.training.agent import CHECKPOINT_NAME, algorithm_class, resume_mismatch
 from rewdecomp.training.checkpoint import atomic_file, write_text_atomic
 from rewdecomp.training.config import ConfigError
 from rewdecomp.training.curves import (
     component_curve_tags,
     component_rise,
+    critic_summary,
     curve_summary,
     plot_component_curves,
     read_scalars,
@@ -242,9 +244,21 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
+def critic_report(agent, out: Path) -> dict | None:
+    """The Q heads' logged values against the range of returns their rewards allow
+    (rewdecomp.training.curves.critic_summary); None before the first training log."""
+    low, high = (torch.as_tensor(b, dtype=torch.float64) for b in agent.head_reward_bounds())
+    bounds = return_bounds(low, high, agent.config.gamma)
+    heads = list(agent.head_names)
+    data = read_scalars(out, [f"q/{h}" for h in heads])
+    if any(len(data.get(f"q/{h}", ())) == 0 for h in heads):
+        return None
+    return critic_summary(data, heads, (bounds[0].tolist(), bounds[1].tolist()))
+
+
 def finish(agent, out: Path, args: argparse.Namespace) -> dict:
-    """policy.pt (no buffer), components.png, rise.json, curves.json and walk.json of a trained
-    agent; its summary."""
+    """policy.pt (no buffer), components.png, rise.json, curves.json, critic.json (replay
+    learners) and walk.json of a trained agent; its summary."""
     policy = agent.save(out / "policy.pt", include_buffer=False)
     names = agent.component_names
     data = read_scalars(out, component_curve_tags(names))  # the event files, read once
@@ -258,6 +272,9 @@ def finish(agent, out: Path, args: argparse.Namespace) -> dict:
     rise = component_rise(out, names, data=data)
     write_text_atomic(out / "rise.json", json.dumps(rise, indent=2))
     write_text_atomic(out / "curves.json", json.dumps(curve_summary(data, names)))
+    critic = None if isinstance(agent, OnPolicyAgent) else critic_report(agent, out)
+    if critic is not None:
+        write_text_atomic(out / "critic.json", json.dumps(critic))
     summary = {"algo": agent.algo, "seed": agent.seed, "steps": agent.num_steps}
     if args.walk_episodes > 0:
         walk = walk_report(policy, args.walk_episodes)

@@ -55,6 +55,7 @@ def test_train_aida_trains_resumes_and_reports(tmp_path, capsys):
     names = ["gait", "step", "torque", "height", "orientation", "fall"]
     curves = read_scalars(out, [f"train/component_return/{n}" for n in names])
     assert all(len(c) >= 1 for c in curves.values())
+    assert not (out / "critic.json").exists()  # no training log yet at 400 steps
     summary_curves = json.loads((out / "curves.json").read_text())
     assert list(summary_curves) == names
     assert summary_curves["fall"]["episode"][-1] == len(curves["train/component_return/fall"])
@@ -73,11 +74,16 @@ def test_train_aida_trains_resumes_and_reports(tmp_path, capsys):
 def test_train_aida_batches_td3_seeds_and_refuses_ppo_seeds(tmp_path, capsys):
     out = tmp_path / "td3"
     args = [*TINY, "--algo", "hdtd3", "--seeds", "0", "1", "--steps", "300", "--out", str(out)]
-    assert train_aida.main(args) == 0
+    assert train_aida.main([*args, "--set", "log_every=100"]) == 0
     summaries = json.loads(capsys.readouterr().out)
     assert [s["steps"] for s in summaries] == [300, 300]
+    names = ["gait", "step", "torque", "height", "orientation", "fall"]
     for seed in (0, 1):
         assert load_checkpoint(out / f"seed-{seed}" / "policy.pt")["algo"] == "hdtd3"
+        critic = json.loads((out / f"seed-{seed}" / "critic.json").read_text())
+        assert list(critic) == names and critic["fall"]["bounds"] == [-5000.0, 0.0]
+        assert len(critic["fall"]["q"]) == len(critic["fall"]["step"]) >= 1
+        assert critic["fall"]["step"][-1] == 300
     ppo = [*TINY, "--algo", "hdppo", "--seeds", "0", "1", "--out", str(tmp_path / "ppo")]
     assert train_aida.main(ppo) == 2
     assert "SAC families" in capsys.readouterr().err
@@ -271,3 +277,19 @@ def test_algorithm_table_groups_seeds_at_equal_budgets(tmp_path):
     assert "| 150,000 | 2 |" in hdpg150
     # mean ± sample sd over seeds 0 and 1: -20 ± 14.1, 0.40 ± 0.14; falls summed
     assert "| 300,000 | 0, 1 | -20.0 ± 14.1 | 6 of 20 | 0.40 ± 0.14 | a0, a1 |" in hdpg300
+
+
+def test_critic_summary_flags_values_outside_the_return_bounds():
+    from rewdecomp.training.curves import critic_summary
+
+    steps = np.arange(1, 11) * 1000.0
+    data = {
+        "q/fall": np.stack([steps, np.linspace(-10, 8, 10)], axis=1),  # leaves (-5000, 0]
+        "q/step": np.stack([steps, np.full(10, 3.0)], axis=1),
+    }
+    out = critic_summary(data, ["fall", "step"], ([-5000.0, -np.inf], [0.0, np.inf]), points=5)
+    assert out["fall"]["bounds"] == [-5000.0, 0.0] and out["step"]["bounds"] == [None, None]
+    assert out["fall"]["outside"] == 0.4 and out["step"]["outside"] == 0.0
+    assert out["fall"]["final"] == 8.0 and len(out["fall"]["q"]) == 5
+    with pytest.raises(ValueError, match="q/torque"):
+        critic_summary(data, ["torque"], ([0.0], [1.0]))

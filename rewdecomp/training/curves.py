@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -164,6 +165,35 @@ def curve_summary(
             "episode": (idx + 1).tolist(),
             "step": curve[idx, 0].astype(int).tolist(),
             "average": [round(float(v), 5) for v in avg[idx]],
+        }
+    return out
+
+
+def critic_summary(
+    data: dict[str, np.ndarray],
+    heads: Sequence[str],
+    bounds: tuple[Sequence[float], Sequence[float]],
+    points: int = 100,
+) -> dict[str, dict[str, Any]]:
+    """Each critic head's mean Q(s, a) over its training batches (TensorBoard ``q/<head>``) at
+    up to ``points`` logs spread evenly over the run, beside the range of discounted returns its
+    rewards allow (``bounds``, :func:`rewdecomp.returns.return_bounds`; None where unbounded),
+    and the share of the logged values outside it: a head whose values leave that range has
+    learned a bootstrap error, not a return (``critic.json`` of examples/train_aida.py)."""
+    out: dict[str, dict[str, Any]] = {}
+    for head, low, high in zip(heads, *bounds):
+        curve = data.get(f"q/{head}", np.zeros((0, 2)))
+        if len(curve) == 0:
+            raise ValueError(f"no q/{head} to summarise (a learner without Q heads?)")
+        idx = np.unique(np.linspace(0, len(curve) - 1, min(points, len(curve))).round().astype(int))
+        q = curve[:, 1]
+        outside = (q < low) | (q > high)
+        out[head] = {
+            "step": curve[idx, 0].astype(int).tolist(),
+            "q": [round(float(v), 4) for v in q[idx]],
+            "bounds": [None if not np.isfinite(b) else round(float(b), 4) for b in (low, high)],
+            "outside": round(float(outside.mean()), 4),
+            "final": round(float(q[-1]), 4),
         }
     return out
 
