@@ -169,6 +169,8 @@ def test_settings_text_tells_the_families_apart():
     assert settings_text(replay) == "actor lr 0.0001, gaussian σ 0.1"
     replay["critic_lr"] = 3e-4
     assert settings_text(replay) == "actor lr 0.0001, critic lr 0.0003, gaussian σ 0.1"
+    replay["target_clip"] = True
+    assert settings_text(replay).endswith("σ 0.1, targets clamped to the return ranges")
     sac = {"actor_lr": 3e-4, "critic_lr": 1e-3, "auto_alpha": True}
     assert settings_text(sac) == "actor lr 0.0003, critic lr 0.001, automatic α"
     ppo = {"lr": 3e-4, "gamma": 0.99, "gae_lambda": 0.95, "num_envs": 8, "log_std_init": -1.6}

@@ -19,6 +19,7 @@ SHOWN = (
     "auto_alpha",
     "noise",
     "noise_sigma",
+    "target_clip",
     "lr",
     "gamma",
     "gae_lambda",
@@ -53,7 +54,8 @@ def run_row(folder: str | os.PathLike[str]) -> dict[str, Any]:
 
 def settings_text(settings: dict[str, Any]) -> str:
     """The learning settings that tell runs apart: actor and critic lr and the temperature for
-    the SAC family, actor and critic lr and exploration noise for the other replay learners, and lr,
+    the SAC family, actor and critic lr, exploration noise and ``target_clip`` for the other
+    replay learners, and lr,
     gamma, lambda, envs and the policy's initial sigma (exp of ``log_std_init``, in action
     units) for the PPO family."""
     if "auto_alpha" in settings:
@@ -61,9 +63,10 @@ def settings_text(settings: dict[str, Any]) -> str:
         return f"actor lr {settings['actor_lr']:g}, critic lr {settings['critic_lr']:g}, {alpha}"
     if "actor_lr" in settings:
         critic = f", critic lr {settings['critic_lr']:g}" if "critic_lr" in settings else ""
+        clip = ", targets clamped to the return ranges" if settings.get("target_clip") else ""
         return (
             f"actor lr {settings['actor_lr']:g}{critic}, {settings.get('noise', '?')} σ "
-            f"{settings.get('noise_sigma', '?')}"
+            f"{settings.get('noise_sigma', '?')}{clip}"
         )
     return (
         f"lr {settings['lr']:g}, γ {settings['gamma']}, λ {settings['gae_lambda']}, "
