@@ -190,6 +190,21 @@ def test_committed_hdsac_policy_walks_from_scratch():
     assert record["success"] and not record["fell"] and record["distance"] > 1.0
 
 
+def test_committed_hdpg_policy_with_clamped_targets_walks_from_scratch():
+    """examples/checkpoints/aida_hdpg_clip_v1.pt, HDPG with target_clip trained from scratch on
+    AidaWalk-v1 for 300k steps (docs/results/aida/README.md): it walks a flat-ground trial."""
+    from helpers import ROOT
+
+    from rewdecomp.control.challenges import Trial, run_trial
+
+    path = ROOT / "examples" / "checkpoints" / "aida_hdpg_clip_v1.pt"
+    policy = load_checkpoint(path)
+    assert policy["algo"] == "hdpg" and policy["algo_state"]["buffer"] is None
+    assert policy["config"]["target_clip"] is True and policy["config"]["weights"] == "dynamic"
+    record = run_trial(Trial(str(path), "flat", 0.0, "", 0))
+    assert record["success"] and not record["fell"] and record["distance"] > 1.5
+
+
 def test_curve_summary_samples_the_moving_average():
     ret = np.arange(1000, dtype=np.float64)
     data = {"train/component_return/a": np.stack([ret * 10, ret], axis=1)}
