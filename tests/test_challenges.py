@@ -23,6 +23,7 @@ from rewdecomp.control.challenges import (
 )
 from rewdecomp.control.training_report import (
     algorithm_table,
+    critic_table,
     rise_table,
     settings_text,
     training_markdown,
@@ -193,10 +194,12 @@ def test_committed_aida_report_matches_its_trials():
     assert (folder / "training_v1.md").read_text() == training_markdown(v1_runs(folder))
     assert (folder / "rise_v1.md").read_text() == rise_table(v1_runs(folder))
     assert (folder / "algorithms_v1.md").read_text() == algorithm_table(v1_runs(folder))
+    assert (folder / "critic_v1.md").read_text() == critic_table(v1_runs(folder))
     readme = (folder / "README.md").read_text()
     assert "<!-- table: comparison.md -->" in readme
     assert "<!-- table: training_v1.md -->" in readme
     assert "<!-- table: algorithms_v1.md -->" in readme
+    assert "<!-- table: critic_v1.md -->" in readme
     assert readme == readme_with_tables(readme, folder)
 
 

@@ -106,6 +106,37 @@ def rise_table(folders: Sequence[str | os.PathLike[str]]) -> str:
     return rise_markdown(rises) if rises else "(no run has a rise.json yet)\n"
 
 
+def critic_table(folders: Sequence[str | os.PathLike[str]]) -> str:
+    """What the Q heads learned, for the runs among ``folders`` that have a ``critic.json``
+    (rewdecomp.training.curves.critic_summary): per head its mean Q at the end of training, the
+    range of returns its rewards allow, and the share of its logged values outside that range."""
+    runs = {
+        Path(f).name: json.loads((Path(f) / "critic.json").read_text())
+        for f in folders
+        if (Path(f) / "critic.json").is_file()
+    }
+    if not runs:
+        return "(no run has a critic.json yet)\n"
+    heads = list(dict.fromkeys(h for critic in runs.values() for h in critic))
+    lines = [
+        "| run | " + " | ".join(heads) + " |",
+        "|---|" + "---|" * len(heads),
+    ]
+    for name, critic in runs.items():
+        cells = []
+        for h in heads:
+            if h not in critic:
+                cells.append("")
+                continue
+            c = critic[h]
+            low, high = (
+                ("-∞", "∞")[i] if b is None else f"{b:g}" for i, b in enumerate(c["bounds"])
+            )
+            cells.append(f"{c['final']:+.1f}; range [{low}, {high}]; {c['outside']:.0%} outside")
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
 def budget(steps: int) -> int:
     """A run's step budget: its steps to the nearest 10,000 (runs stop at the first episode
     end after their budget, so 300,861 steps is the 300k budget)."""
@@ -187,9 +218,9 @@ def comparison_figure(
 
 def main(argv: Sequence[str] | None = None) -> int:
     """``python -m rewdecomp.control.training_report [RESULTS]``: write RESULTS/training_v1.md,
-    RESULTS/rise_v1.md and RESULTS/algorithms_v1.md (default docs/results/aida) and refresh the
-    tables of RESULTS/README.md. ``--compare RUN ... --figure PNG``: instead, overlay those runs'
-    per-component curves in one figure."""
+    RESULTS/rise_v1.md, RESULTS/algorithms_v1.md and RESULTS/critic_v1.md (default
+    docs/results/aida) and refresh the tables of RESULTS/README.md. ``--compare RUN ... --figure
+    PNG``: instead, overlay those runs' per-component curves in one figure."""
     import argparse
 
     from rewdecomp.control.challenges import readme_with_tables
@@ -214,6 +245,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     write_text_atomic(results / "training_v1.md", training_markdown(v1_runs(results)))
     write_text_atomic(results / "rise_v1.md", rise_table(v1_runs(results)))
     write_text_atomic(results / "algorithms_v1.md", algorithm_table(v1_runs(results)))
+    write_text_atomic(results / "critic_v1.md", critic_table(v1_runs(results)))
     readme = results / "README.md"
     if readme.exists():
         write_text_atomic(readme, readme_with_tables(readme.read_text(), results))
