@@ -281,6 +281,7 @@ def test_algorithm_table_groups_seeds_at_equal_budgets(tmp_path):
     from rewdecomp.control.training_report import algorithm_table, budget
 
     assert budget(300_861) == 300_000 and budget(150_597) == 150_000
+    assert budget(225_635) == 225_000
     _fake_run(tmp_path / "a0", "hdpg", 0, 300_861, -30.0, 5, 0.3)
     _fake_run(tmp_path / "a1", "hdpg", 1, 300_104, -10.0, 1, 0.5)
     _fake_run(tmp_path / "b0", "ddpg", 0, 300_000, -55.0, 1, 0.0)

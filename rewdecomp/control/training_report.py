@@ -138,9 +138,9 @@ def critic_table(folders: Sequence[str | os.PathLike[str]]) -> str:
 
 
 def budget(steps: int) -> int:
-    """A run's step budget: its steps to the nearest 10,000 (runs stop at the first episode
+    """A run's step budget: its steps to the nearest 5,000 (runs stop at the first episode
     end after their budget, so 300,861 steps is the 300k budget)."""
-    return round(steps, -4)
+    return 5_000 * round(steps / 5_000)
 
 
 def _mean_sd(values: Sequence[float], digits: int) -> str:
