@@ -35,7 +35,6 @@ from rewdecomp.algos.ddpg import DDPGAgent
 from rewdecomp.algos.off_policy import ReplayConfig
 from rewdecomp.algos.on_policy import OnPolicyAgent, OnPolicyConfig
 from rewdecomp.control.challenges import Trial, run_trial
-from rewdecomp.returns import return_bounds
 from rewdecomp.training.agent import CHECKPOINT_NAME, algorithm_class, resume_mismatch
 from rewdecomp.training.checkpoint import atomic_file, write_text_atomic
 from rewdecomp.training.config import ConfigError
@@ -244,16 +243,20 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
-def critic_report(agent, out: Path) -> dict | None:
-    """The Q heads' logged values against the range of returns their rewards allow
-    (rewdecomp.training.curves.critic_summary); None before the first training log."""
-    low, high = (torch.as_tensor(b, dtype=torch.float64) for b in agent.head_reward_bounds())
-    bounds = return_bounds(low, high, agent.config.gamma)
-    heads = list(agent.head_names)
-    data = read_scalars(out, [f"q/{h}" for h in heads])
-    if any(len(data.get(f"q/{h}", ())) == 0 for h in heads):
+def critic_tags(agent) -> list[str]:
+    """The TensorBoard tags of a replay learner's Q heads (none for the PPO family)."""
+    return [] if isinstance(agent, OnPolicyAgent) else [f"q/{h}" for h in agent.head_names]
+
+
+def critic_report(agent, data: dict[str, np.ndarray]) -> dict | None:
+    """The Q heads' logged values (``data``: read_scalars of :func:`critic_tags`) against the
+    range of returns their rewards allow (rewdecomp.training.curves.critic_summary); None for
+    the PPO family and before the first training log."""
+    tags = critic_tags(agent)
+    if not tags or any(len(data.get(t, ())) == 0 for t in tags):
         return None
-    return critic_summary(data, heads, (bounds[0].tolist(), bounds[1].tolist()))
+    low, high = agent.head_return_bounds()
+    return critic_summary(data, list(agent.head_names), (low.tolist(), high.tolist()))
 
 
 def finish(agent, out: Path, args: argparse.Namespace) -> dict:
@@ -261,7 +264,8 @@ def finish(agent, out: Path, args: argparse.Namespace) -> dict:
     learners) and walk.json of a trained agent; its summary."""
     policy = agent.save(out / "policy.pt", include_buffer=False)
     names = agent.component_names
-    data = read_scalars(out, component_curve_tags(names))  # the event files, read once
+    # the event files, read once
+    data = read_scalars(out, [*component_curve_tags(names), *critic_tags(agent)])
     curves = plot_component_curves(
         out,
         names,
@@ -272,7 +276,7 @@ def finish(agent, out: Path, args: argparse.Namespace) -> dict:
     rise = component_rise(out, names, data=data)
     write_text_atomic(out / "rise.json", json.dumps(rise, indent=2))
     write_text_atomic(out / "curves.json", json.dumps(curve_summary(data, names)))
-    critic = None if isinstance(agent, OnPolicyAgent) else critic_report(agent, out)
+    critic = critic_report(agent, data)
     if critic is not None:
         write_text_atomic(out / "critic.json", json.dumps(critic))
     summary = {"algo": agent.algo, "seed": agent.seed, "steps": agent.num_steps}

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from typing import Literal
 
 import torch
@@ -43,6 +43,12 @@ def hybrid_actor_loss(q_pi: torch.Tensor, weights: torch.Tensor) -> torch.Tensor
         batch). With K = 1 and m = [1] it is DDPG's -E[Q(s, pi(s))].
     """
     return -(q_pi * weights).sum(dim=-1).mean(dim=-1).sum()
+
+
+def per_agent(loss_fn: Callable[..., torch.Tensor], *stacked: torch.Tensor) -> torch.Tensor:
+    """Each of N stacked agents' own value of ``loss_fn`` (for its logs): ``loss_fn`` on slice i
+    of every argument (each with a leading N axis). Shape (N,)."""
+    return torch.stack([loss_fn(*parts) for parts in zip(*stacked)])
 
 
 @torch.no_grad()

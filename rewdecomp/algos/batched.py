@@ -1,13 +1,14 @@
-"""Several seeds of one DDPG- or TD3-family algorithm trained as one stacked network.
+"""Several seeds of one DDPG-, TD3- or SAC-family algorithm trained as one stacked network.
 
-:class:`SeedBatch` (the DDPG family) and :class:`TD3SeedBatch` (the TD3 family, twin critics)
-take N agents of the same algorithm and settings that differ in their seed (and run folder);
-``SeedBatch.create`` and ``SeedBatch.resume`` pick the right one. Each agent keeps everything
-that makes it a run: its env, replay buffer, generators, exploration noise, observation
-normaliser, dynamic weights, logger, evaluations and checkpoints. What is shared is the
-arithmetic: the N actors and critics are stacked (:mod:`rewdecomp.algos.ensemble`), the envs
-step in lockstep, one batched forward gives the N actions and one call of the family's update
-(:func:`rewdecomp.algos.ddpg.update`, :func:`rewdecomp.algos.td3.update`) updates all N
+:class:`SeedBatch` (the DDPG family), :class:`TD3SeedBatch` (the TD3 family, twin critics) and
+:class:`SACSeedBatch` (the SAC family) take N agents of the same algorithm and settings that
+differ in their seed (and run folder); ``SeedBatch.create`` and ``SeedBatch.resume`` pick the
+right one. Each agent keeps everything that makes it a run: its env, replay buffer,
+generators, exploration noise, observation normaliser, dynamic weights, logger, evaluations
+and checkpoints. What is shared is the arithmetic: the N actors and critics are stacked
+(:mod:`rewdecomp.algos.ensemble`), the envs step in lockstep, one batched forward gives the N
+actions and one call of the family's update (:func:`rewdecomp.algos.ddpg.update`,
+:func:`rewdecomp.algos.td3.update`, :func:`rewdecomp.algos.sac.update`) updates all N
 networks. Each seed's results are those of the same seed trained alone, to float rounding
 (tests/test_batched.py), and each run folder holds an ordinary single-agent checkpoint, so
 ``rewdecomp eval``, the experiment reports and resuming alone all work on it.
@@ -72,6 +73,8 @@ class SeedBatch:
     #: the agents' networks and optimisers the batch stacks (attribute names on both)
     NETWORKS: tuple[str, ...] = ("actor", "critic", "actor_target", "critic_target")
     OPTIMIZERS: tuple[str, ...] = ("actor_opt", "critic_opt")
+    #: the ensemble that stacks the agents' critics
+    CRITIC: type[nn.Module] = EnsembleCritic
 
     def __init__(self, agents: Sequence[OffPolicyAgent]) -> None:
         self.agents = list(agents)
@@ -101,12 +104,16 @@ class SeedBatch:
         ``self.nets`` as the family's update takes them."""
         cfg = self.config
         self.actor = self._stacked(EnsembleActor, "actor")
-        self.critic = self._stacked(EnsembleCritic, "critic")
+        self.critic = self._stacked(self.CRITIC, "critic")
         self.actor_target = self._stacked(EnsembleActor, "actor_target", frozen=True)
-        self.critic_target = self._stacked(EnsembleCritic, "critic_target", frozen=True)
+        self.critic_target = self._stacked(self.CRITIC, "critic_target", frozen=True)
         self.actor_opt = cfg.adam(self.actor.parameters(), cfg.actor_lr)
         self.critic_opt = cfg.adam(self.critic.parameters(), cfg.critic_lr)
-        self.nets = ActorCritic(
+        self.nets = self._networks()
+
+    def _networks(self) -> Any:
+        """The stacked networks and optimisers as the family's update takes them."""
+        return ActorCritic(
             self.actor,
             self.critic,
             self.actor_target,
@@ -272,15 +279,10 @@ class TD3SeedBatch(SeedBatch):
     smoothing noise drawn from its own generator, the actor updated every ``policy_delay``-th
     update of all N at once (they update in lockstep)."""
 
-    def _stack(self) -> None:
-        cfg = self.config
-        self.actor = self._stacked(EnsembleActor, "actor")
-        self.critic = self._stacked(EnsembleTwinCritic, "critic")
-        self.actor_target = self._stacked(EnsembleActor, "actor_target", frozen=True)
-        self.critic_target = self._stacked(EnsembleTwinCritic, "critic_target", frozen=True)
-        self.actor_opt = cfg.adam(self.actor.parameters(), cfg.actor_lr)
-        self.critic_opt = cfg.adam(self.critic.parameters(), cfg.critic_lr)
-        self.nets = td3.TwinNets(
+    CRITIC = EnsembleTwinCritic
+
+    def _networks(self) -> td3.TwinNets:
+        return td3.TwinNets(
             self.actor,
             self.critic,
             self.actor_opt,

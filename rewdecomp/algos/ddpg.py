@@ -24,10 +24,11 @@ from rewdecomp.losses import (
     bc_regularised_actor_loss,
     hybrid_actor_loss,
     multihead_critic_loss,
+    per_agent,
     soft_update,
 )
 from rewdecomp.networks import MultiHeadCritic, mlp
-from rewdecomp.returns import return_bounds, td_targets
+from rewdecomp.returns import td_targets
 from rewdecomp.training.checkpoint import to_storable
 from rewdecomp.training.config import ConfigError
 
@@ -101,7 +102,7 @@ def update(
     soft_update(nets.actor_target_params, nets.actor_params, tau)
     soft_update(nets.critic_target_params, nets.critic_params, tau)
     if q_pi.ndim == 3:  # stacked agents: each one's own actor loss, for its logs
-        actor_loss = -(q_pi.detach() * weights).sum(dim=-1).mean(dim=-1)
+        actor_loss = per_agent(actor_loss_fn, q_pi.detach(), weights)
     return {
         "critic_loss": critic_loss.detach(),
         "actor_loss": actor_loss.detach(),
@@ -149,11 +150,7 @@ class DeterministicActorAgent(OffPolicyAgent):
     def _build(self) -> None:
         super()._build()
         if self.config.target_clip:
-            low, high = (
-                torch.as_tensor(b, dtype=torch.float32, device=self.device)
-                for b in self.head_reward_bounds()
-            )
-            self.target_bounds = return_bounds(low, high, self.config.gamma)
+            self.target_bounds = self.head_return_bounds()
 
     def _build_actor(self) -> None:
         cfg = self.config

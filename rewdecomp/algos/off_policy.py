@@ -26,6 +26,7 @@ from torch import nn
 
 from rewdecomp.algos.buffer import ReplayBuffer
 from rewdecomp.algos.obs_norm import ObsNormalizer
+from rewdecomp.returns import return_bounds
 from rewdecomp.training.agent import Agent, NonFiniteLossError
 from rewdecomp.training.checkpoint import to_storable
 from rewdecomp.training.config import AgentConfig, ConfigError
@@ -222,6 +223,15 @@ class OffPolicyAgent(Agent):
         self.obs_norm = ObsNormalizer(self.obs_dim, cfg.obs_norm)
         self._last_metrics: dict[str, torch.Tensor] = {}
         self._episode = {"return": 0.0, "components": np.zeros(self.num_components), "length": 0}
+
+    def head_return_bounds(self) -> tuple[torch.Tensor, torch.Tensor]:
+        """Per head, the range of discounted returns its rewards allow
+        (:func:`rewdecomp.returns.return_bounds` of :meth:`head_reward_bounds`), (K,), (K,)."""
+        low, high = (
+            torch.as_tensor(b, dtype=torch.float32, device=self.device)
+            for b in self.head_reward_bounds()
+        )
+        return return_bounds(low, high, self.config.gamma)
 
     def _refresh_weights(self) -> None:
         self._weights_t = torch.as_tensor(self.weights, dtype=torch.float32, device=self.device)

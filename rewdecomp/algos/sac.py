@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import functools
 import math
 from typing import Any, ClassVar
 
@@ -25,6 +26,7 @@ from rewdecomp.losses import (
     TwinChoice,
     clipped_twin,
     multihead_critic_loss,
+    per_agent,
     sac_actor_loss,
     soft_update,
     temperature_loss,
@@ -137,7 +139,7 @@ def update(
 
     stacked = logp.ndim == 2
     if stacked:  # each agent's own actor loss, for its logs
-        actor_loss = (alpha * logp - (q_pi * weights).sum(dim=-1)).mean(dim=-1)
+        actor_loss = per_agent(sac_actor_loss, q_pi.detach(), logp.detach(), weights, alpha)
     metrics = {
         "critic_loss": critic_loss.detach(),
         "actor_loss": actor_loss.detach(),
@@ -149,9 +151,8 @@ def update(
     if nets.alpha_opt is not None:
         alpha_loss = temperature_loss(nets.log_alpha, logp, target_entropy)
         if stacked:  # each agent's own, before the step
-            metrics["alpha_loss"] = torch.stack(
-                [temperature_loss(la, lp, target_entropy) for la, lp in zip(nets.log_alpha, logp)]
-            ).detach()
+            loss_fn = functools.partial(temperature_loss, target_entropy=target_entropy)
+            metrics["alpha_loss"] = per_agent(loss_fn, nets.log_alpha, logp).detach()
         else:
             metrics["alpha_loss"] = alpha_loss.detach()
         nets.alpha_opt.zero_grad(set_to_none=True)

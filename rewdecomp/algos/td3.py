@@ -27,6 +27,7 @@ from rewdecomp.losses import (
     clipped_twin,
     hybrid_actor_loss,
     multihead_critic_loss,
+    per_agent,
     soft_update,
 )
 from rewdecomp.networks import Generators, TwinMultiHeadCritic, standard_normal
@@ -155,7 +156,7 @@ def update(
         soft_update(nets.actor_target_params, nets.actor_params, cfg.tau)
         soft_update(nets.critic_target_params, nets.critic_params, cfg.tau)
         if q_pi.ndim == 3:  # stacked agents: each one's own actor loss, for its logs
-            actor_loss = -(q_pi.detach() * weights).sum(dim=-1).mean(dim=-1)
+            actor_loss = per_agent(actor_loss_fn, q_pi.detach(), weights)
         metrics["actor_loss"] = actor_loss.detach()
     return metrics
 
