@@ -39,6 +39,9 @@ def main(argv: list[str] | None = None) -> int:
         choices=list(CHALLENGES),
     )
     parser.add_argument("--trials", type=int, default=100, help="trials per setting")
+    parser.add_argument(
+        "--first-seed", type=int, default=0, help="trial seeds from this one (default 0)"
+    )
     parser.add_argument("--out", default="results/aida")
     parser.add_argument("--workers", type=int, help="worker processes (default: one per core)")
     parser.add_argument(
@@ -65,7 +68,14 @@ def main(argv: list[str] | None = None) -> int:
             r = record_video(trial, path, 320, 240, every=2)
             print(f"{path}: {r['distance']:.2f} m in {r['time']:.1f} s, fell: {r['fell']}")
     if args.challenges:
-        run_challenges(args.controllers, args.challenges, args.trials, args.out, args.workers)
+        run_challenges(
+            args.controllers,
+            args.challenges,
+            args.trials,
+            args.out,
+            args.workers,
+            first_seed=args.first_seed,
+        )
         print((Path(args.out) / "summary.md").read_text())
     return 0
 

@@ -61,8 +61,11 @@ class Trial:
     seed: int
 
 
-def trials_for(controller: str, challenges: Sequence[str], n: int) -> list[Trial]:
-    """Every setting of the paper's challenges, ``n`` seeded trials each."""
+def trials_for(
+    controller: str, challenges: Sequence[str], n: int, first_seed: int = 0
+) -> list[Trial]:
+    """Every setting of the paper's challenges, ``n`` seeded trials each (seeds ``first_seed``
+    to ``first_seed + n - 1``)."""
     out = []
     for ch in challenges:
         if ch == "push":
@@ -75,7 +78,8 @@ def trials_for(controller: str, challenges: Sequence[str], n: int) -> list[Trial
             settings = [(0.0, "")]
         else:
             raise ValueError(f"unknown challenge {ch!r}; known: {', '.join(CHALLENGES)}")
-        out += [Trial(controller, ch, v, d, s) for v, d in settings for s in range(n)]
+        seeds = range(first_seed, first_seed + n)
+        out += [Trial(controller, ch, v, d, s) for v, d in settings for s in seeds]
     return out
 
 
@@ -285,12 +289,22 @@ def run_challenges(
     out: str | os.PathLike[str],
     workers: int | None = None,
     echo: Callable[[str], None] = print,
+    first_seed: int = 0,
 ) -> list[dict[str, Any]]:
     """Run every trial in worker processes; write the report (:func:`write_report`)."""
+    todo = [t for c in controllers for t in trials_for(c, challenges, trials, first_seed)]
+    records = run_trials(todo, workers, echo)
+    write_report(records, out)
+    return records
+
+
+def run_trials(
+    todo: Sequence[Trial], workers: int | None = None, echo: Callable[[str], None] = print
+) -> list[dict[str, Any]]:
+    """The records of ``todo``'s trials, run in ``workers`` processes (default: one per core)."""
     import multiprocessing as mp
     from concurrent.futures import ProcessPoolExecutor
 
-    todo = [t for c in controllers for t in trials_for(c, challenges, trials)]
     echo(f"{len(todo)} trials on {workers or os.cpu_count()} workers")
     records = []
     ctx = mp.get_context("spawn")
@@ -299,7 +313,6 @@ def run_challenges(
             records.append(record)
             if len(records) % max(1, len(todo) // 10) == 0 or len(records) == len(todo):
                 echo(f"  {len(records)}/{len(todo)} trials done")
-    write_report(records, out)
     return records
 
 

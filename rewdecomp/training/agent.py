@@ -56,6 +56,8 @@ CHECKPOINT_NAME = "checkpoint.pt"
 METRICS_NAME = "metrics.json"
 #: The policy at its best test evaluation so far (no replay buffer): for evaluation, not resuming.
 BEST_NAME = "best.pt"
+#: Folder of the policies kept at every evaluation (``keep_policies``).
+POLICIES_DIR = "policies"
 
 
 class NonFiniteLossError(FloatingPointError):
@@ -317,6 +319,8 @@ class Agent(abc.ABC):
         )
         if improved and self.logdir is not None:
             self.save(self.logdir / BEST_NAME, include_buffer=False)
+        if self.config.keep_policies and self.logdir is not None:
+            self.save(snapshot_path(self.logdir, step), include_buffer=False)
         if self._progress is not None:
             self._progress.set_postfix_str(self._postfix(), refresh=False)
         return result
@@ -561,6 +565,21 @@ class Agent(abc.ABC):
         if self.logdir is not None:
             text = json.dumps(self.metrics(), indent=2)
             write_text_atomic(self.logdir / METRICS_NAME, text)
+
+
+def snapshot_path(logdir: str | os.PathLike[str], step: int) -> Path:
+    """Where ``keep_policies`` saves the policy evaluated at env step ``step``."""
+    return Path(logdir) / POLICIES_DIR / f"step-{step:09d}.pt"
+
+
+def policy_snapshots(logdir: str | os.PathLike[str]) -> list[tuple[int, Path]]:
+    """The policies ``keep_policies`` saved in run folder ``logdir``: (env step, path), by step."""
+    found = []
+    for path in (Path(logdir) / POLICIES_DIR).glob("step-*.pt"):
+        digits = path.stem.removeprefix("step-")
+        if digits.isdigit():
+            found.append((int(digits), path))
+    return sorted(found)
 
 
 def _versions() -> dict[str, str]:

@@ -132,6 +132,10 @@ class AgentConfig(BaseConfig):
     """Env steps between deterministic evaluations (at the next safe point)."""
     eval_episodes: int = 10
     """Deterministic episodes per evaluation (0: no evaluation)."""
+    keep_policies: bool = False
+    """Also save the policy at every evaluation as ``policies/step-<N>.pt`` in the run folder (no
+    replay buffer), so a checkpoint can be chosen afterwards by another criterion than the test
+    return (rewdecomp.training.agent.policy_snapshots)."""
     checkpoint_every: int = 50_000
     """Env steps between checkpoints (at the next safe point); 0: only at the end."""
     fused_adam: bool = True

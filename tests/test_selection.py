@@ -1,0 +1,56 @@
+"""keep_policies and rewdecomp.control.selection: a run's policies kept at every evaluation,
+and the one chosen on held-out flat-ground trials."""
+
+import json
+
+import pytest
+import torch
+from helpers import load_example
+
+from rewdecomp.control.challenges import trials_for
+from rewdecomp.control.selection import SELECTION_SEED, select_policy
+from rewdecomp.training.agent import policy_snapshots
+from rewdecomp.training.checkpoint import load_checkpoint
+
+train_aida = load_example("train_aida")
+select_cli = load_example("select_policy")
+
+TINY = [
+    "--steps", "400", "--start-steps", "200", "--eval-every", "200", "--eval-episodes", "1",
+    "--checkpoint-every", "200", "--walk-episodes", "0", "--action-scale", "0.5",
+    "--duration", "2", "--no-progress",
+]  # fmt: skip
+
+
+def test_trial_seeds_start_where_asked():
+    assert [t.seed for t in trials_for("stand", ["flat"], 3, first_seed=1000)] == [1000, 1001, 1002]
+
+
+def test_kept_policies_are_chosen_on_held_out_flat_trials(tmp_path, capsys):
+    out = tmp_path / "run"
+    assert train_aida.main([*TINY, "--out", str(out), "--set", "keep_policies=true"]) == 0
+    kept = policy_snapshots(out)
+    assert [step for step, _ in kept] == [200, 400]
+    for step, path in kept:
+        state = load_checkpoint(path)
+        assert state["counters"]["num_steps"] == step and state["algo_state"]["buffer"] is None
+    final = load_checkpoint(out / "policy.pt")["algo_state"]["modules"]["actor"]
+    last = load_checkpoint(kept[-1][1])["algo_state"]["modules"]["actor"]
+    assert all(torch.equal(final[k], last[k]) for k in final)
+
+    capsys.readouterr()
+    assert select_cli.main([str(out), "--trials", "2", "--workers", "1"]) == 0
+    assert "selected: step" in capsys.readouterr().out
+    result = json.loads((out / "selection.json").read_text())
+    assert result["first_seed"] == SELECTION_SEED and result["trials"] == 2
+    assert [r["step"] for r in result["policies"]] == [200, 400]
+    best = max(result["policies"], key=lambda r: (r["success_rate"], r["distance_mean"], r["step"]))
+    assert result["selected"] == best
+    assert (out / "selected.pt").read_bytes() == (out / best["policy"]).read_bytes()
+
+
+def test_selection_needs_kept_policies(tmp_path, capsys):
+    with pytest.raises(FileNotFoundError, match="keep_policies=true"):
+        select_policy(tmp_path)
+    assert select_cli.main([str(tmp_path)]) == 2
+    assert "keep_policies=true" in capsys.readouterr().err
