@@ -46,6 +46,7 @@ from rewdecomp.training.curves import (
     plot_component_curves,
     read_scalars,
 )
+from rewdecomp.training.loading import adopt_free_settings
 
 ALGOS = (
     *("ddpg", "mhddpg", "hdpg"),
@@ -229,6 +230,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"train_aida.py: error: {out} holds a run with other {mismatch}", file=sys.stderr)
             print("use another --out", file=sys.stderr)
             return 2
+        adopt_free_settings(agent, config)
         print(f"resuming {out} at step {agent.num_steps:,}", file=sys.stderr)
     else:
         agent = cls(args.env, config, seed=args.seed, logdir=out)
@@ -322,6 +324,7 @@ def train_seed_batch(args: argparse.Namespace, config: ReplayConfig) -> int:
                     file=sys.stderr,
                 )
                 return 2
+            adopt_free_settings(agent, config)
         print(f"resuming {args.out} at step {batch.agents[0].num_steps:,}", file=sys.stderr)
     else:
         batch = SeedBatch.create(args.algo, args.env, config, args.seeds, logdir=args.out)

@@ -81,6 +81,7 @@ def build_config(args: argparse.Namespace):
 
 def _train(args: argparse.Namespace) -> int:
     from rewdecomp.training.agent import CHECKPOINT_NAME, resume_mismatch
+    from rewdecomp.training.loading import adopt_free_settings
     from rewdecomp.training.registry import algorithm_class
 
     _user_imports_from_cwd()
@@ -102,6 +103,7 @@ def _train(args: argparse.Namespace) -> int:
         if mismatch:
             print(f"rewdecomp: error: --resume with other {mismatch}", file=sys.stderr)
             return 2
+        adopt_free_settings(agent, config)
         if args.steps <= agent.num_steps:
             return _nothing_to_train(logdir, agent.num_steps, args.steps)
         print(f"resuming {logdir} at step {agent.num_steps:,}", file=sys.stderr)

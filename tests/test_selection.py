@@ -54,3 +54,18 @@ def test_selection_needs_kept_policies(tmp_path, capsys):
         select_policy(tmp_path)
     assert select_cli.main([str(tmp_path)]) == 2
     assert "keep_policies=true" in capsys.readouterr().err
+
+
+def test_a_resumed_run_may_start_keeping_policies(tmp_path, capsys):
+    out = tmp_path / "run"
+    assert train_aida.main([*TINY, "--out", str(out)]) == 0
+    assert policy_snapshots(out) == []
+    keep = ["--set", "keep_policies=true"]
+    assert train_aida.main([*TINY, "--out", str(out), "--steps", "600", *keep]) == 0
+    assert "resuming" in capsys.readouterr().err
+    assert [step for step, _ in policy_snapshots(out)] == [600]
+    assert load_checkpoint(out / "checkpoint.pt")["config"]["keep_policies"] is True
+    # a setting that changes what is learned is still refused
+    other = ["--set", "keep_policies=true", "tau=0.01"]
+    assert train_aida.main([*TINY, "--out", str(out), "--steps", "800", *other]) == 2
+    assert "tau" in capsys.readouterr().err

@@ -28,6 +28,11 @@ class SavedRun(Protocol):
     seed: int
 
 
+#: Settings that change only what a run writes, not what it learns: a resumed run may take new
+#: values (:func:`adopt_free_settings`), and :func:`resume_mismatch` does not count them.
+FREE_ON_RESUME = ("keep_policies",)
+
+
 def settings_differences(saved: Mapping[str, Any], wanted: Mapping[str, Any]) -> dict[str, Any]:
     """``key -> (saved, wanted)`` for every setting of ``wanted`` (a config's ``to_dict``) that
     ``saved`` does not hold with the same value."""
@@ -40,7 +45,9 @@ def resume_mismatch(agent: SavedRun, config: BaseConfig, env: str | EnvRecipe, s
     saved = agent.config.to_dict()
     wanted = config.with_algorithm(agent.algo, agent.PRESET).to_dict()
     parts = []
-    differs = settings_differences(saved, wanted)
+    differs = {
+        k: v for k, v in settings_differences(saved, wanted).items() if k not in FREE_ON_RESUME
+    }
     if differs:
         parts.append(f"settings (saved, asked) {differs}")
     recipe = EnvRecipe(id=env) if isinstance(env, str) else env
@@ -52,6 +59,12 @@ def resume_mismatch(agent: SavedRun, config: BaseConfig, env: str | EnvRecipe, s
     if agent.seed != seed:
         parts.append(f"seed {agent.seed} vs {seed}")
     return ", ".join(parts)
+
+
+def adopt_free_settings(agent: SavedRun, config: BaseConfig) -> None:
+    """Give a resumed ``agent`` the :data:`FREE_ON_RESUME` settings of ``config``."""
+    free = {k: getattr(config, k) for k in FREE_ON_RESUME if hasattr(config, k)}
+    agent.config = agent.config.replace(**free)
 
 
 def set_threads(threads: int | None) -> None:
