@@ -25,6 +25,7 @@ from rewdecomp.control.training_report import (
     algorithm_table,
     critic_table,
     rise_table,
+    selection_table,
     settings_text,
     training_markdown,
     v1_runs,
@@ -195,11 +196,16 @@ def test_committed_aida_report_matches_its_trials():
     assert (folder / "rise_v1.md").read_text() == rise_table(v1_runs(folder))
     assert (folder / "algorithms_v1.md").read_text() == algorithm_table(v1_runs(folder))
     assert (folder / "critic_v1.md").read_text() == critic_table(v1_runs(folder))
+    assert (folder / "selection_v1.md").read_text() == selection_table(v1_runs(folder))
+    flat = summarise(read_trials_csv(folder / "flat_v1" / "trials.csv"))
+    assert (folder / "flat_v1" / "comparison.md").read_text() == comparison_markdown(flat)
     readme = (folder / "README.md").read_text()
     assert "<!-- table: comparison.md -->" in readme
     assert "<!-- table: training_v1.md -->" in readme
     assert "<!-- table: algorithms_v1.md -->" in readme
     assert "<!-- table: critic_v1.md -->" in readme
+    assert "<!-- table: selection_v1.md -->" in readme
+    assert "<!-- table: flat_v1/comparison.md -->" in readme
     assert readme == readme_with_tables(readme, folder)
 
 

@@ -9,6 +9,7 @@ from helpers import load_example
 
 from rewdecomp.control.challenges import trials_for
 from rewdecomp.control.selection import SELECTION_SEED, select_policy
+from rewdecomp.control.training_report import selection_table
 from rewdecomp.training.agent import policy_snapshots
 from rewdecomp.training.checkpoint import load_checkpoint
 
@@ -69,3 +70,17 @@ def test_a_resumed_run_may_start_keeping_policies(tmp_path, capsys):
     other = ["--set", "keep_policies=true", "tau=0.01"]
     assert train_aida.main([*TINY, "--out", str(out), "--steps", "800", *other]) == 2
     assert "tau" in capsys.readouterr().err
+
+
+def test_selection_table_marks_the_selected_policy(tmp_path):
+    run = tmp_path / "v1_hdpg"
+    run.mkdir()
+    table = [
+        {"step": 200_000, "policy": "p", "success_rate": 0.5, "distance_mean": 1.2},
+        {"step": 325_000, "policy": "q", "success_rate": 0.8, "distance_mean": 1.6},
+    ]
+    sel = {"trials": 50, "first_seed": 1000, "selected": table[1], "policies": table}
+    (run / "selection.json").write_text(json.dumps(sel))
+    text = selection_table([run, tmp_path / "no_selection"])
+    assert "| v1_hdpg | 50 (1000-1049) | 200k: 0.50, **325k: 0.80** | 325k (0.80, 1.60 m) |" in text
+    assert "no run" in selection_table([tmp_path / "no_selection"])

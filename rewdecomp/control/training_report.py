@@ -181,6 +181,37 @@ def algorithm_table(folders: Sequence[str | os.PathLike[str]]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def selection_table(folders: Sequence[str | os.PathLike[str]]) -> str:
+    """The kept policies of the runs among ``folders`` that have a ``selection.json``
+    (rewdecomp.control.selection): per run, each kept policy's success rate on the selection's
+    flat-ground trials, the selected one in bold."""
+    runs = {
+        Path(f).name: json.loads((Path(f) / "selection.json").read_text())
+        for f in folders
+        if (Path(f) / "selection.json").is_file()
+    }
+    if not runs:
+        return "(no run has a selection.json yet)\n"
+    lines = [
+        "| run | trials per policy (seeds) | success rate of each kept policy (env step: rate) "
+        "| selected |",
+        "|---|---|---|---|",
+    ]
+    for name, sel in runs.items():
+        chosen = sel["selected"]["step"]
+        cells = []
+        for p in sel["policies"]:
+            cell = f"{p['step'] / 1000:g}k: {p['success_rate']:.2f}"
+            cells.append(f"**{cell}**" if p["step"] == chosen else cell)
+        seeds = f"{sel['trials']} ({sel['first_seed']}-{sel['first_seed'] + sel['trials'] - 1})"
+        best = sel["selected"]
+        lines.append(
+            f"| {name} | {seeds} | {', '.join(cells)} | {chosen / 1000:g}k "
+            f"({best['success_rate']:.2f}, {best['distance_mean']:.2f} m) |"
+        )
+    return "\n".join(lines) + "\n"
+
+
 def v1_runs(results: str | os.PathLike[str]) -> list[Path]:
     """The committed runs on the walking variant: ``results/training/v1_*``, sorted."""
     return sorted(p for p in (Path(results) / "training").glob("v1_*") if p.is_dir())
@@ -218,7 +249,7 @@ def comparison_figure(
 
 def main(argv: Sequence[str] | None = None) -> int:
     """``python -m rewdecomp.control.training_report [RESULTS]``: write RESULTS/training_v1.md,
-    RESULTS/rise_v1.md, RESULTS/algorithms_v1.md and RESULTS/critic_v1.md (default
+    RESULTS/rise_v1.md, RESULTS/algorithms_v1.md, RESULTS/critic_v1.md and RESULTS/selection_v1.md (default
     docs/results/aida) and refresh the tables of RESULTS/README.md. ``--compare RUN ... --figure
     PNG``: instead, overlay those runs' per-component curves in one figure."""
     import argparse
@@ -246,6 +277,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     write_text_atomic(results / "rise_v1.md", rise_table(v1_runs(results)))
     write_text_atomic(results / "algorithms_v1.md", algorithm_table(v1_runs(results)))
     write_text_atomic(results / "critic_v1.md", critic_table(v1_runs(results)))
+    write_text_atomic(results / "selection_v1.md", selection_table(v1_runs(results)))
     readme = results / "README.md"
     if readme.exists():
         write_text_atomic(readme, readme_with_tables(readme.read_text(), results))
