@@ -57,14 +57,14 @@ def test_selection_needs_kept_policies(tmp_path, capsys):
     assert "keep_policies=true" in capsys.readouterr().err
 
 
-def test_a_resumed_run_may_start_keeping_policies(tmp_path, capsys):
+def test_a_resumed_run_may_keep_policies_and_evaluate_more_often(tmp_path, capsys):
     out = tmp_path / "run"
     assert train_aida.main([*TINY, "--out", str(out)]) == 0
     assert policy_snapshots(out) == []
-    keep = ["--set", "keep_policies=true"]
+    keep = ["--set", "keep_policies=true", "--eval-every", "100"]
     assert train_aida.main([*TINY, "--out", str(out), "--steps", "600", *keep]) == 0
     assert "resuming" in capsys.readouterr().err
-    assert [step for step, _ in policy_snapshots(out)] == [600]
+    assert [step for step, _ in policy_snapshots(out)] == [500, 600]
     assert load_checkpoint(out / "checkpoint.pt")["config"]["keep_policies"] is True
     # a setting that changes what is learned is still refused
     other = ["--set", "keep_policies=true", "tau=0.01"]
@@ -84,3 +84,38 @@ def test_selection_table_marks_the_selected_policy(tmp_path):
     text = selection_table([run, tmp_path / "no_selection"])
     assert "| v1_hdpg | 50 (1000-1049) | 200k: 0.50, **325k: 0.80** | 325k (0.80, 1.60 m) |" in text
     assert "no run" in selection_table([tmp_path / "no_selection"])
+
+
+@pytest.mark.parametrize("algo", ["hdpg", "hdsac", "hdppo"])
+def test_evaluations_and_checkpoints_do_not_change_what_is_learned(tmp_path, algo):
+    """The settings FREE_ON_RESUME lets a resumed run change: with other values, the same
+    parameters after the same steps."""
+    from helpers import SMALL_OFF_POLICY, pendulum_env
+
+    from rewdecomp.training.registry import algorithm_class
+
+    cls = algorithm_class(algo)
+    small = {**SMALL_OFF_POLICY, "start_steps": 200}
+    if algo == "hdppo":
+        small = {
+            "num_envs": 2,
+            "steps_per_collect": 128,
+            "repeats": 1,
+            "minibatch_size": 64,
+            "actor_hidden": (32, 32),
+            "critic_hidden": (32, 32),
+            "weight_period": 3,
+        }
+    params = []
+    for i, free in enumerate(
+        [
+            {"eval_every": 10**9, "checkpoint_every": 0},
+            {"eval_every": 150, "eval_episodes": 2, "checkpoint_every": 100, "keep_policies": True},
+        ]
+    ):
+        config = cls.Config(**{**small, **free})
+        agent = cls(pendulum_env, config, seed=3, logdir=tmp_path / str(i))
+        agent.learn(700, progress=False)
+        actor = agent.policy if algo == "hdppo" else agent.nets.actor
+        params.append([p.detach().clone() for p in actor.parameters()])
+    assert all(torch.equal(a, b) for a, b in zip(*params))

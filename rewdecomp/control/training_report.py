@@ -249,9 +249,10 @@ def comparison_figure(
 
 def main(argv: Sequence[str] | None = None) -> int:
     """``python -m rewdecomp.control.training_report [RESULTS]``: write RESULTS/training_v1.md,
-    RESULTS/rise_v1.md, RESULTS/algorithms_v1.md, RESULTS/critic_v1.md and RESULTS/selection_v1.md (default
-    docs/results/aida) and refresh the tables of RESULTS/README.md. ``--compare RUN ... --figure
-    PNG``: instead, overlay those runs' per-component curves in one figure."""
+    RESULTS/rise_v1.md, RESULTS/algorithms_v1.md, RESULTS/critic_v1.md and
+    RESULTS/selection_v1.md (default docs/results/aida) and refresh the tables of
+    RESULTS/README.md. ``--compare RUN ... --figure PNG``: instead, overlay those runs'
+    per-component curves in one figure."""
     import argparse
 
     from rewdecomp.control.challenges import readme_with_tables

@@ -28,9 +28,10 @@ class SavedRun(Protocol):
     seed: int
 
 
-#: Settings that change only what a run writes, not what it learns: a resumed run may take new
-#: values (:func:`adopt_free_settings`), and :func:`resume_mismatch` does not count them.
-FREE_ON_RESUME = ("keep_policies",)
+#: Settings that change only when a run evaluates and what it writes, not what it learns (a test
+#: trains with other values and gets the same parameters): a resumed run may take new values
+#: (:func:`adopt_free_settings`), and :func:`resume_mismatch` does not count them.
+FREE_ON_RESUME = ("keep_policies", "eval_every", "checkpoint_every")
 
 
 def settings_differences(saved: Mapping[str, Any], wanted: Mapping[str, Any]) -> dict[str, Any]:
