@@ -190,15 +190,21 @@ def test_committed_hdsac_policy_walks_from_scratch():
     assert record["success"] and not record["fell"] and record["distance"] > 1.0
 
 
-def test_committed_hdpg_policy_with_clamped_targets_walks_from_scratch():
+@pytest.mark.parametrize(
+    ("name", "steps"), [("aida_hdpg_clip_v1", 300_000), ("aida_hdpg_clip_v1_selected", 325_000)]
+)
+def test_committed_hdpg_policy_with_clamped_targets_walks_from_scratch(name, steps):
     """examples/checkpoints/aida_hdpg_clip_v1.pt, HDPG with target_clip trained from scratch on
-    AidaWalk-v1 for 300k steps (docs/results/aida/README.md): it walks a flat-ground trial."""
+    AidaWalk-v1 for 300k steps, and ``_selected``, the same run's policy at 325k steps that
+    examples/select_policy.py chose (docs/results/aida/README.md): each walks a flat-ground
+    trial."""
     from helpers import ROOT
 
     from rewdecomp.control.challenges import Trial, run_trial
 
-    path = ROOT / "examples" / "checkpoints" / "aida_hdpg_clip_v1.pt"
+    path = ROOT / "examples" / "checkpoints" / f"{name}.pt"
     policy = load_checkpoint(path)
+    assert policy["counters"]["num_steps"] == steps
     assert policy["algo"] == "hdpg" and policy["algo_state"]["buffer"] is None
     assert policy["config"]["target_clip"] is True and policy["config"]["weights"] == "dynamic"
     record = run_trial(Trial(str(path), "flat", 0.0, "", 0))
