@@ -198,14 +198,14 @@ def test_committed_aida_report_matches_its_trials():
     assert (folder / "critic_v1.md").read_text() == critic_table(v1_runs(folder))
     assert (folder / "selection_v1.md").read_text() == selection_table(v1_runs(folder))
     flat = summarise(read_trials_csv(folder / "flat_v1" / "trials.csv"))
-    assert (folder / "flat_v1" / "comparison.md").read_text() == comparison_markdown(flat)
+    assert (folder / "flat_v1" / "summary.md").read_text() == summary_markdown(flat)
     readme = (folder / "README.md").read_text()
     assert "<!-- table: comparison.md -->" in readme
     assert "<!-- table: training_v1.md -->" in readme
     assert "<!-- table: algorithms_v1.md -->" in readme
     assert "<!-- table: critic_v1.md -->" in readme
     assert "<!-- table: selection_v1.md -->" in readme
-    assert "<!-- table: flat_v1/comparison.md -->" in readme
+    assert "<!-- table: flat_v1/summary.md -->" in readme
     assert readme == readme_with_tables(readme, folder)
 
 
