@@ -29,12 +29,11 @@ import time
 from collections import Counter
 from pathlib import Path
 
-import numpy as np
 import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from aida_train_speed import V1, factory
+from aida_train_speed import env_speed, factory
 
 from rewdecomp.algos import HDPG
 from rewdecomp.algos.off_policy import OffPolicyConfig
@@ -95,21 +94,13 @@ def main() -> None:
     ).replace(**G05)
     agent = HDPG(factory(AidaWalkEnv), cfg, seed=0)
     agent.learn(args.warmup, progress=False)
-    env = AidaWalkEnv(**V1)
-    env.reset(seed=0)
-    rng = np.random.default_rng(0)
     obs = agent.buffer.sample(1, agent.torch_gen)["obs"][0].numpy()
     shapes = matmul_shapes(agent)
 
-    def env_step() -> None:
-        *_, terminated, truncated, _ = env.step(rng.uniform(-0.2, 0.2, 10))
-        if terminated or truncated:
-            env.reset()
-
     steps = agent.num_steps
     parts: dict[str, list[float]] = {k: [] for k in ("env", "act", "update", "learn", "floor")}
-    for _ in range(args.rounds):
-        parts["env"].append(per_call_us(env_step, args.calls))
+    for r in range(args.rounds):
+        parts["env"].append(1e6 / env_speed(AidaWalkEnv, args.calls, r))
         parts["act"].append(per_call_us(lambda: agent._act(obs), args.calls))
         parts["update"].append(per_call_us(agent._train_step, args.calls))
         t0 = time.perf_counter()

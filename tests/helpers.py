@@ -27,6 +27,27 @@ PENDULUM = load_example("custom_env").PENDULUM
 pendulum_env = functools.partial(rewdecomp.make, "Pendulum-v1", decomposition=PENDULUM)
 
 
+#: examples/train_aida.py on a tiny budget (2 s episodes, 400 steps).
+TINY_AIDA = [
+    "--steps", "400", "--start-steps", "200", "--eval-every", "200", "--eval-episodes", "1",
+    "--checkpoint-every", "200", "--walk-episodes", "2", "--action-scale", "0.5",
+    "--duration", "2", "--no-progress",
+]  # fmt: skip
+
+#: Small PPO-family settings.
+SMALL_PPO = {
+    "num_envs": 4,
+    "steps_per_collect": 256,
+    "repeats": 2,
+    "minibatch_size": 64,
+    "eval_every": 512,
+    "eval_episodes": 2,
+    "checkpoint_every": 256,
+    "actor_hidden": (32, 32),
+    "critic_hidden": (32, 32),
+    "weight_period": 3,
+}
+
 #: Small off-policy settings shared by the tests of every replay-buffer learner.
 SMALL_OFF_POLICY = {
     "actor_hidden": (32, 32),

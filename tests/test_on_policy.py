@@ -7,7 +7,14 @@ import subprocess
 import numpy as np
 import pytest
 import torch
-from helpers import ROOT, kill_once_checkpointed, one_per_step_env, pendulum_env, train_cmd
+from helpers import (
+    ROOT,
+    SMALL_PPO,
+    kill_once_checkpointed,
+    one_per_step_env,
+    pendulum_env,
+    train_cmd,
+)
 
 import rewdecomp
 from rewdecomp.algos import HDPPO, MHPPO, PPO, ConfigError, OnPolicyConfig
@@ -18,19 +25,7 @@ from rewdecomp.training.checkpoint import load_checkpoint
 
 
 def small_ppo(**overrides) -> OnPolicyConfig:
-    base = {
-        "num_envs": 4,
-        "steps_per_collect": 256,
-        "repeats": 2,
-        "minibatch_size": 64,
-        "eval_every": 512,
-        "eval_episodes": 2,
-        "checkpoint_every": 256,
-        "actor_hidden": (32, 32),
-        "critic_hidden": (32, 32),
-        "weight_period": 3,
-    }
-    return OnPolicyConfig(**{**base, **overrides})
+    return OnPolicyConfig(**{**SMALL_PPO, **overrides})
 
 
 def test_presets():

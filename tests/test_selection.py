@@ -5,7 +5,7 @@ import json
 
 import pytest
 import torch
-from helpers import load_example
+from helpers import TINY_AIDA, load_example
 
 from rewdecomp.control.challenges import trials_for
 from rewdecomp.control.selection import SELECTION_SEED, select_policy
@@ -16,11 +16,7 @@ from rewdecomp.training.checkpoint import load_checkpoint
 train_aida = load_example("train_aida")
 select_cli = load_example("select_policy")
 
-TINY = [
-    "--steps", "400", "--start-steps", "200", "--eval-every", "200", "--eval-episodes", "1",
-    "--checkpoint-every", "200", "--walk-episodes", "0", "--action-scale", "0.5",
-    "--duration", "2", "--no-progress",
-]  # fmt: skip
+TINY = [*TINY_AIDA, "--walk-episodes", "0"]
 
 
 def test_trial_seeds_start_where_asked():
@@ -90,22 +86,14 @@ def test_selection_table_marks_the_selected_policy(tmp_path):
 def test_evaluations_and_checkpoints_do_not_change_what_is_learned(tmp_path, algo):
     """The settings FREE_ON_RESUME lets a resumed run change: with other values, the same
     parameters after the same steps."""
-    from helpers import SMALL_OFF_POLICY, pendulum_env
+    from helpers import SMALL_OFF_POLICY, SMALL_PPO, pendulum_env
 
     from rewdecomp.training.registry import algorithm_class
 
     cls = algorithm_class(algo)
     small = {**SMALL_OFF_POLICY, "start_steps": 200}
     if algo == "hdppo":
-        small = {
-            "num_envs": 2,
-            "steps_per_collect": 128,
-            "repeats": 1,
-            "minibatch_size": 64,
-            "actor_hidden": (32, 32),
-            "critic_hidden": (32, 32),
-            "weight_period": 3,
-        }
+        small = {**SMALL_PPO, "num_envs": 2, "steps_per_collect": 128, "repeats": 1}
     params = []
     for i, free in enumerate(
         [

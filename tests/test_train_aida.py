@@ -4,7 +4,7 @@ import json
 
 import numpy as np
 import pytest
-from helpers import load_example, pendulum_env, small_config
+from helpers import TINY_AIDA, load_example, pendulum_env, small_config
 
 import rewdecomp
 from rewdecomp.algos import DDPG, HDPG
@@ -21,11 +21,7 @@ from rewdecomp.training.curves import (
 
 train_aida = load_example("train_aida")
 
-TINY = [
-    "--steps", "400", "--start-steps", "200", "--eval-every", "200", "--eval-episodes", "1",
-    "--checkpoint-every", "200", "--walk-episodes", "2", "--action-scale", "0.5",
-    "--duration", "2", "--no-progress",
-]  # fmt: skip
+TINY = TINY_AIDA
 
 
 def test_train_aida_trains_resumes_and_reports(tmp_path, capsys):

@@ -87,12 +87,16 @@ class SeedBatch:
             )
         if getattr(first.config, "bc_weight", 0.0) > 0:
             raise ConfigError("SeedBatch does not support bc_weight > 0 (demonstrations)")
-        self.config = first.config
         self.device = first.device
         self._stack()
         for name in self.OPTIMIZERS:
             if getattr(self, name) is not None:
                 stack_adam_state([getattr(a, name) for a in self.agents], getattr(self, name))
+
+    @property
+    def config(self) -> Any:
+        """The agents' settings (the same for all; a resumed run's free settings included)."""
+        return self.agents[0].config
 
     def _stacked(self, ensemble: type[nn.Module], name: str, frozen: bool = False) -> nn.Module:
         """The agents' networks ``name`` as one ``ensemble``, on the batch's device."""

@@ -112,12 +112,17 @@ class PPOSeedBatch:
         self.agents = list(agents)
         check_compatible(self.agents)
         first = self.agents[0]
-        self.config, self.device = first.config, first.device
+        self.device = first.device
         self.policy = EnsembleGaussianPolicy([a.policy for a in self.agents]).to(self.device)
         self.value = EnsembleValue([a.value for a in self.agents]).to(self.device)
         params = [*self.policy.parameters(), *self.value.parameters()]
         self.optimizer = self.config.adam(params, first.optimizer.param_groups[0]["lr"])
         stack_adam_state([a.optimizer for a in self.agents], self.optimizer)
+
+    @property
+    def config(self) -> Any:
+        """The agents' settings (the same for all; a resumed run's free settings included)."""
+        return self.agents[0].config
 
     @classmethod
     def create(

@@ -49,15 +49,17 @@ def select_policy(
         raise ValueError(f"trials must be >= 1, got {trials}")
     todo = [t for _, path in kept for t in trials_for(str(path), ["flat"], trials, first_seed)]
     rows = {r["controller"]: r for r in summarise(run_trials(todo, workers, echo))}
-    table = [
-        {
-            "step": step,
-            "policy": str(path.relative_to(run)),
-            "success_rate": rows[str(path)]["success_rate"],
-            "distance_mean": rows[str(path)]["distance_mean"],
-        }
-        for step, path in kept
-    ]
+    table = []
+    for step, path in kept:
+        row = rows[str(path)]
+        table.append(
+            {
+                "step": step,
+                "policy": str(path.relative_to(run)),
+                "success_rate": row["success_rate"],
+                "distance_mean": row["distance_mean"],
+            }
+        )
     best = max(table, key=lambda r: (r["success_rate"], r["distance_mean"], r["step"]))
     with atomic_file(run / SELECTED_NAME) as tmp:
         shutil.copyfile(run / best["policy"], tmp)

@@ -106,15 +106,20 @@ def rise_table(folders: Sequence[str | os.PathLike[str]]) -> str:
     return rise_markdown(rises) if rises else "(no run has a rise.json yet)\n"
 
 
+def _run_files(folders: Sequence[str | os.PathLike[str]], name: str) -> dict[str, Any]:
+    """Run folder name -> its JSON file ``name``, for the runs among ``folders`` that have one."""
+    return {
+        Path(f).name: json.loads((Path(f) / name).read_text())
+        for f in folders
+        if (Path(f) / name).is_file()
+    }
+
+
 def critic_table(folders: Sequence[str | os.PathLike[str]]) -> str:
     """What the Q heads learned, for the runs among ``folders`` that have a ``critic.json``
     (rewdecomp.training.curves.critic_summary): per head its mean Q at the end of training, the
     range of returns its rewards allow, and the share of its logged values outside that range."""
-    runs = {
-        Path(f).name: json.loads((Path(f) / "critic.json").read_text())
-        for f in folders
-        if (Path(f) / "critic.json").is_file()
-    }
+    runs = _run_files(folders, "critic.json")
     if not runs:
         return "(no run has a critic.json yet)\n"
     heads = list(dict.fromkeys(h for critic in runs.values() for h in critic))
@@ -185,11 +190,7 @@ def selection_table(folders: Sequence[str | os.PathLike[str]]) -> str:
     """The kept policies of the runs among ``folders`` that have a ``selection.json``
     (rewdecomp.control.selection): per run, each kept policy's success rate on the selection's
     flat-ground trials, the selected one in bold."""
-    runs = {
-        Path(f).name: json.loads((Path(f) / "selection.json").read_text())
-        for f in folders
-        if (Path(f) / "selection.json").is_file()
-    }
+    runs = _run_files(folders, "selection.json")
     if not runs:
         return "(no run has a selection.json yet)\n"
     lines = [
