@@ -18,6 +18,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from rewdecomp.algos.lean import LeanNets, lean_update
 from rewdecomp.algos.noise import GaussianNoise, OUNoise
 from rewdecomp.algos.off_policy import OffPolicyAgent, OffPolicyConfig, module_params
 from rewdecomp.losses import (
@@ -251,9 +252,16 @@ class DDPGAgent(DeterministicActorAgent):
             self.actor_opt,
             self.critic_opt,
         )
+        self.lean_nets = LeanNets.of(self.nets)
 
     def _update(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+        """:func:`rewdecomp.algos.lean.lean_update` (the same numbers as :func:`update`, in
+        less time); with ``bc_weight`` > 0, :func:`update` with the behaviour-cloning loss."""
         cfg = self.config
+        if cfg.bc_weight == 0:
+            return lean_update(
+                self.lean_nets, batch, self._weights_t, cfg.gamma, cfg.tau, self.target_bounds
+            )
         return update(
             self.nets,
             batch,
