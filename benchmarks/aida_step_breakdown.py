@@ -40,8 +40,21 @@ from rewdecomp.algos.off_policy import OffPolicyConfig
 from rewdecomp.envs.aida import AidaWalkEnv
 from rewdecomp.training.checkpoint import write_text_atomic
 
-#: The train_aida.py overrides of the committed HDPG runs (docs/results/aida/README.md).
-G05 = {"actor_lr": 3e-4, "critic_lr": 3e-4, "noise": "gaussian", "noise_sigma": 0.05}
+#: The train_aida.py overrides of the committed HDPG-clip runs (docs/results/aida/README.md).
+G05 = {
+    "actor_lr": 3e-4,
+    "critic_lr": 3e-4,
+    "noise": "gaussian",
+    "noise_sigma": 0.05,
+    "target_clip": True,
+}
+
+
+def timing_config() -> OffPolicyConfig:
+    """The committed runs' settings, without an evaluation or checkpoint inside a timed call."""
+    return OffPolicyConfig.preset(
+        "aida-walk", start_steps=1000, eval_every=10**12, eval_episodes=0, checkpoint_every=0
+    ).replace(**G05)
 
 
 def per_call_us(fn, n: int) -> float:
@@ -89,10 +102,7 @@ def main() -> None:
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
 
-    cfg = OffPolicyConfig.preset(
-        "aida-walk", start_steps=1000, eval_every=10**12, checkpoint_every=0
-    ).replace(**G05)
-    agent = HDPG(factory(AidaWalkEnv), cfg, seed=0)
+    agent = HDPG(factory(AidaWalkEnv), timing_config(), seed=0)
     agent.learn(args.warmup, progress=False)
     obs = agent.buffer.sample(1, agent.torch_gen)["obs"][0].numpy()
     shapes = matmul_shapes(agent)

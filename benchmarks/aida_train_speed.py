@@ -43,7 +43,7 @@ def factory(cls: type[AidaWalkEnv]):
 
 def train_speed(cls: type[AidaWalkEnv], steps: int, warmup: int, seed: int) -> float:
     cfg = OffPolicyConfig.preset(
-        "aida-walk", start_steps=warmup, eval_every=10**12, checkpoint_every=0
+        "aida-walk", start_steps=warmup, eval_every=10**12, eval_episodes=0, checkpoint_every=0
     )
     agent = HDPG(factory(cls), cfg, seed=seed)
     agent.learn(warmup, progress=False)
