@@ -45,6 +45,20 @@ def test_kept_policies_are_chosen_on_held_out_flat_trials(tmp_path, capsys):
     assert result["selected"] == best
     assert (out / "selected.pt").read_bytes() == (out / best["policy"]).read_bytes()
 
+    # a second round: the best one again on 3 fresh trials (seeds 1002-1004), selected by those
+    assert (
+        select_cli.main(
+            [str(out), "--trials", "2", "--workers", "1", "--confirm", "1", "--confirm-trials", "3"]
+        )
+        == 0
+    )
+    again = json.loads((out / "selection.json").read_text())
+    assert again["confirm"] == {"candidates": 1, "trials": 3, "first_seed": SELECTION_SEED + 2}
+    confirmed = [r for r in again["policies"] if "confirm_success_rate" in r]
+    assert confirmed == [again["selected"]] and again["selected"]["step"] == best["step"]
+    printed = capsys.readouterr().out
+    assert "second round" in printed and "first round: the figures of" in printed
+
 
 def test_selection_needs_kept_policies(tmp_path, capsys):
     with pytest.raises(FileNotFoundError, match="keep_policies=true"):
@@ -80,6 +94,14 @@ def test_selection_table_marks_the_selected_policy(tmp_path):
     text = selection_table([run, tmp_path / "no_selection"])
     assert "| v1_hdpg | 50 (1000-1049) | 200k: 0.50, **325k: 0.80** | 325k (0.80, 1.60 m) |" in text
     assert "no run" in selection_table([tmp_path / "no_selection"])
+    table[0] |= {"confirm_success_rate": 0.4, "confirm_distance_mean": 1.0}
+    table[1] |= {"confirm_success_rate": 0.7, "confirm_distance_mean": 1.5}
+    sel |= {"confirm": {"candidates": 2, "trials": 200, "first_seed": 1050}}
+    (run / "selection.json").write_text(json.dumps(sel))
+    assert (
+        "| v1_hdpg | 50 (1000-1049); the best 2: 200 (1050-1249) | 200k: 0.50 / 0.40, "
+        "**325k: 0.80 / 0.70** | 325k (0.70, 1.50 m) |" in selection_table([run])
+    )
 
 
 @pytest.mark.parametrize("algo", ["hdpg", "hdsac", "hdppo"])

@@ -33,11 +33,19 @@ def select_policy(
     first_seed: int = SELECTION_SEED,
     workers: int | None = None,
     echo: Callable[[str], None] = print,
+    confirm: int = 0,
+    confirm_trials: int = 200,
 ) -> dict[str, Any]:
     """Run each kept policy of ``run_dir`` on ``trials`` flat-ground trials (seeds from
-    ``first_seed``); the one with the highest success rate (ties: the longer mean distance,
-    then the later step) is copied to ``run_dir/selected.pt``. Writes and returns the table
-    (``selection.json``): per policy its step, success rate and distance."""
+    ``first_seed``; taken from an earlier ``selection.json`` of the same policies, trials and
+    seeds instead, since the trials are deterministic); the one with the highest success rate
+    (ties: the longer mean distance, then the later step) is copied to ``run_dir/selected.pt``. Writes and returns the table
+    (``selection.json``): per policy its step, success rate and distance.
+
+    With ``confirm`` = n > 0 the n best of that first round run ``confirm_trials`` more trials
+    each (the seeds after the first round's, still disjoint from the benchmark's), and the best
+    of those second figures is selected: picking the maximum of many noisy 50-trial rates
+    favours a lucky policy, and the second round measures the few candidates afresh."""
     run = Path(run_dir)
     kept = policy_snapshots(run)
     if not kept:
@@ -45,30 +53,92 @@ def select_policy(
             f"{run} holds no kept policies (policies/step-*.pt): train with --set "
             "keep_policies=true"
         )
-    if trials < 1:
-        raise ValueError(f"trials must be >= 1, got {trials}")
-    todo = [t for _, path in kept for t in trials_for(str(path), ["flat"], trials, first_seed)]
-    rows = {r["controller"]: r for r in summarise(run_trials(todo, workers, echo))}
+    if trials < 1 or (confirm > 0 and confirm_trials < 1):
+        raise ValueError(
+            f"trials and confirm_trials must be >= 1, got {trials} and {confirm_trials}"
+        )
+    if confirm < 0:
+        raise ValueError(f"confirm must be >= 0 (candidates for a second round), got {confirm}")
+    rates = _earlier_first_round(run, kept, trials, first_seed)
+    if rates is None:
+        rates = flat_rates([str(path) for _, path in kept], trials, first_seed, workers, echo)
+    else:
+        echo(f"first round: the figures of {run / SELECTION_NAME} (same policies and trials)")
     table = []
     for step, path in kept:
-        row = rows[str(path)]
+        rate, distance = rates[str(path)]
         table.append(
             {
                 "step": step,
                 "policy": str(path.relative_to(run)),
-                "success_rate": row["success_rate"],
-                "distance_mean": row["distance_mean"],
+                "success_rate": rate,
+                "distance_mean": distance,
             }
         )
-    best = max(table, key=lambda r: (r["success_rate"], r["distance_mean"], r["step"]))
-    with atomic_file(run / SELECTED_NAME) as tmp:
-        shutil.copyfile(run / best["policy"], tmp)
-    result = {
+    result: dict[str, Any] = {
         "criterion": "flat-ground success (>= 1 m in 10 s without a fall)",
         "trials": trials,
         "first_seed": first_seed,
-        "selected": best,
-        "policies": table,
     }
+    ranked = sorted(table, key=_rank, reverse=True)
+    best = ranked[0]
+    if confirm > 0:
+        candidates = ranked[:confirm]
+        seed = first_seed + trials
+        again = flat_rates(
+            [str(run / r["policy"]) for r in candidates], confirm_trials, seed, workers, echo
+        )
+        for r in candidates:
+            r["confirm_success_rate"], r["confirm_distance_mean"] = again[str(run / r["policy"])]
+        best = max(
+            candidates,
+            key=lambda r: (r["confirm_success_rate"], r["confirm_distance_mean"], r["step"]),
+        )
+        result["confirm"] = {
+            "candidates": len(candidates),
+            "trials": confirm_trials,
+            "first_seed": seed,
+        }
+    with atomic_file(run / SELECTED_NAME) as tmp:
+        shutil.copyfile(run / best["policy"], tmp)
+    result |= {"selected": best, "policies": table}
     write_text_atomic(run / SELECTION_NAME, json.dumps(result, indent=2))
     return result
+
+
+def _rank(row: dict[str, Any]) -> tuple[float, float, int]:
+    return row["success_rate"], row["distance_mean"], row["step"]
+
+
+def flat_rates(
+    policies: list[str],
+    trials: int,
+    first_seed: int,
+    workers: int | None,
+    echo: Callable[[str], None],
+) -> dict[str, tuple[float, float]]:
+    """Per policy path, its success rate and mean distance on ``trials`` flat-ground trials
+    with seeds from ``first_seed``."""
+    todo = [t for path in policies for t in trials_for(path, ["flat"], trials, first_seed)]
+    rows = summarise(run_trials(todo, workers, echo))
+    return {r["controller"]: (r["success_rate"], r["distance_mean"]) for r in rows}
+
+
+def _earlier_first_round(
+    run: Path, kept: list[tuple[int, Path]], trials: int, first_seed: int
+) -> dict[str, tuple[float, float]] | None:
+    """The first round's figures from ``run/selection.json`` if it ran these kept policies on
+    the same trials, else None."""
+    try:
+        earlier = json.loads((run / SELECTION_NAME).read_text())
+        rows = {r["policy"]: r for r in earlier["policies"]}
+        same = (earlier["trials"], earlier["first_seed"]) == (trials, first_seed)
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+    names = [str(path.relative_to(run)) for _, path in kept]
+    if not same or sorted(rows) != sorted(names):
+        return None
+    return {
+        str(path): (rows[n]["success_rate"], rows[n]["distance_mean"])
+        for (_, path), n in zip(kept, names)
+    }

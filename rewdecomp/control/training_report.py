@@ -189,7 +189,8 @@ def algorithm_table(folders: Sequence[str | os.PathLike[str]]) -> str:
 def selection_table(folders: Sequence[str | os.PathLike[str]]) -> str:
     """The kept policies of the runs among ``folders`` that have a ``selection.json``
     (rewdecomp.control.selection): per run, each kept policy's success rate on the selection's
-    flat-ground trials, the selected one in bold."""
+    flat-ground trials (after a slash, its rate in the second round, if it had one), the
+    selected one in bold."""
     runs = _run_files(folders, "selection.json")
     if not runs:
         return "(no run has a selection.json yet)\n"
@@ -203,14 +204,25 @@ def selection_table(folders: Sequence[str | os.PathLike[str]]) -> str:
         cells = []
         for p in sel["policies"]:
             cell = f"{p['step'] / 1000:g}k: {p['success_rate']:.2f}"
+            if "confirm_success_rate" in p:
+                cell += f" / {p['confirm_success_rate']:.2f}"
             cells.append(f"**{cell}**" if p["step"] == chosen else cell)
-        seeds = f"{sel['trials']} ({sel['first_seed']}-{sel['first_seed'] + sel['trials'] - 1})"
+        seeds = _seed_range(sel["trials"], sel["first_seed"])
         best = sel["selected"]
+        rate, distance = best["success_rate"], best["distance_mean"]
+        if "confirm" in sel:
+            c = sel["confirm"]
+            seeds += f"; the best {c['candidates']}: {_seed_range(c['trials'], c['first_seed'])}"
+            rate, distance = best["confirm_success_rate"], best["confirm_distance_mean"]
         lines.append(
             f"| {name} | {seeds} | {', '.join(cells)} | {chosen / 1000:g}k "
-            f"({best['success_rate']:.2f}, {best['distance_mean']:.2f} m) |"
+            f"({rate:.2f}, {distance:.2f} m) |"
         )
     return "\n".join(lines) + "\n"
+
+
+def _seed_range(trials: int, first: int) -> str:
+    return f"{trials} ({first}-{first + trials - 1})"
 
 
 def v1_runs(results: str | os.PathLike[str]) -> list[Path]:
