@@ -39,8 +39,9 @@ def select_policy(
     """Run each kept policy of ``run_dir`` on ``trials`` flat-ground trials (seeds from
     ``first_seed``; taken from an earlier ``selection.json`` of the same policies, trials and
     seeds instead, since the trials are deterministic); the one with the highest success rate
-    (ties: the longer mean distance, then the later step) is copied to ``run_dir/selected.pt``. Writes and returns the table
-    (``selection.json``): per policy its step, success rate and distance.
+    (ties: the longer mean distance, then the later step) is copied to ``run_dir/selected.pt``.
+    Writes and returns the table (``selection.json``): per policy its step, success rate and
+    distance.
 
     With ``confirm`` = n > 0 the n best of that first round run ``confirm_trials`` more trials
     each (the seeds after the first round's, still disjoint from the benchmark's), and the best
