@@ -18,6 +18,7 @@ Each backward step is the derivative autograd would take, with the kernel it wou
 from __future__ import annotations
 
 import dataclasses
+from typing import TYPE_CHECKING
 
 import torch
 from torch import nn
@@ -25,6 +26,9 @@ from torch import nn
 from rewdecomp.losses import soft_update
 from rewdecomp.networks import MultiHeadCritic
 from rewdecomp.returns import td_targets
+
+if TYPE_CHECKING:
+    from rewdecomp.algos.ddpg import ActorCritic
 
 aten = torch.ops.aten
 
@@ -152,11 +156,13 @@ def actor_forward(layers: Layers, obs: torch.Tensor) -> tuple[torch.Tensor, Trac
 def adam_step(opt: torch.optim.Optimizer, grads: list[torch.Tensor]) -> None:
     """One step of ``opt`` (torch.optim.Adam, one parameter group) with these gradients, in
     ``params`` order: torch's fused kernel called as Adam.step calls it once every state exists;
-    before that (the first step) and for the unfused optimiser, Adam.step itself."""
+    before that (the first step), for the unfused optimiser, AMSGrad and AdamW's decoupled
+    weight decay, Adam.step itself."""
     (group,) = opt.param_groups
     params = group["params"]
     states = [opt.state.get(p) for p in params]
-    if not group["fused"] or not all(states) or group["amsgrad"]:
+    plain = group["amsgrad"] or group.get("decoupled_weight_decay", False)
+    if not group.get("fused") or not all(states) or plain:
         for p, g in zip(params, grads):
             p.grad = g
         opt.step()
@@ -201,7 +207,7 @@ class LeanNets:
     critic_target_params: list[torch.Tensor]
 
     @classmethod
-    def of(cls, nets) -> LeanNets:
+    def of(cls, nets: ActorCritic) -> LeanNets:
         """From a rewdecomp.algos.ddpg.ActorCritic whose actor is rewdecomp.algos.ddpg.Actor."""
         lean = cls(
             dense_layers(nets.actor.net),
