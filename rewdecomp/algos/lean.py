@@ -18,7 +18,7 @@ Each backward step is the derivative autograd would take, with the kernel it wou
 from __future__ import annotations
 
 import dataclasses
-from typing import TYPE_CHECKING
+from typing import Any
 
 import torch
 from torch import nn
@@ -26,9 +26,6 @@ from torch import nn
 from rewdecomp.losses import soft_update
 from rewdecomp.networks import MultiHeadCritic
 from rewdecomp.returns import td_targets
-
-if TYPE_CHECKING:
-    from rewdecomp.algos.ddpg import ActorCritic
 
 aten = torch.ops.aten
 
@@ -207,7 +204,7 @@ class LeanNets:
     critic_target_params: list[torch.Tensor]
 
     @classmethod
-    def of(cls, nets: ActorCritic) -> LeanNets:
+    def of(cls, nets: Any) -> LeanNets:
         """From a rewdecomp.algos.ddpg.ActorCritic whose actor is rewdecomp.algos.ddpg.Actor."""
         lean = cls(
             dense_layers(nets.actor.net),
