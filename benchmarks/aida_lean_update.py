@@ -28,7 +28,6 @@ from aida_step_breakdown import per_call_us, timing_config
 from aida_train_speed import factory
 
 from rewdecomp.algos import HDPG
-from rewdecomp.algos.ddpg import update
 from rewdecomp.envs.aida import AidaWalkEnv
 from rewdecomp.training.checkpoint import write_text_atomic
 
@@ -37,16 +36,7 @@ class AutogradHDPG(HDPG):
     """HDPG with the autograd update (the path before rewdecomp.algos.lean)."""
 
     def _update(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
-        cfg = self.config
-        return update(
-            self.nets,
-            batch,
-            self._weights_t,
-            cfg.gamma,
-            cfg.tau,
-            self._actor_loss(),
-            self.target_bounds,
-        )
+        return self.autograd_update(batch)
 
 
 def main() -> None:

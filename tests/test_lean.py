@@ -96,8 +96,7 @@ def test_agents_learn_the_same_parameters_with_either_update():
 
     class AutogradHDPG(HDPG):
         def _update(self, batch):
-            cfg = self.config
-            return update(self.nets, batch, self._weights_t, cfg.gamma, cfg.tau, self._actor_loss())
+            return self.autograd_update(batch)
 
     cfg = small_config(start_steps=200, batch_size=32)
     runs = [

@@ -256,12 +256,19 @@ class DDPGAgent(DeterministicActorAgent):
 
     def _update(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
         """:func:`rewdecomp.algos.lean.lean_update` (the same numbers as :func:`update`, in
-        less time); with ``bc_weight`` > 0, :func:`update` with the behaviour-cloning loss."""
+        less time); with ``bc_weight`` > 0, :meth:`autograd_update` with the behaviour-cloning
+        loss."""
         cfg = self.config
         if cfg.bc_weight == 0:
             return lean_update(
                 self.lean_nets, batch, self._weights_t, cfg.gamma, cfg.tau, self.target_bounds
             )
+        return self.autograd_update(batch)
+
+    def autograd_update(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+        """This agent's update through autograd (:func:`update`), the reference that
+        :func:`rewdecomp.algos.lean.lean_update` equals."""
+        cfg = self.config
         return update(
             self.nets,
             batch,
