@@ -32,12 +32,13 @@ import numpy as np
 import torch
 
 from rewdecomp.algos.ddpg import DDPGAgent
-from rewdecomp.algos.off_policy import ReplayConfig
+from rewdecomp.algos.off_policy import ReplayConfig, continued_run
 from rewdecomp.algos.on_policy import OnPolicyAgent, OnPolicyConfig
 from rewdecomp.control.challenges import Trial, run_trial
+from rewdecomp.errors import CheckpointError
 from rewdecomp.training.agent import CHECKPOINT_NAME, algorithm_class, resume_mismatch
 from rewdecomp.training.checkpoint import atomic_file, write_text_atomic
-from rewdecomp.training.config import ConfigError
+from rewdecomp.training.config import ConfigError, parse_items
 from rewdecomp.training.curves import (
     component_curve_tags,
     component_rise,
@@ -191,6 +192,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--bc-epochs", type=int, default=20)
     parser.add_argument("--critic-pretrain", type=int, default=20_000, help="critic updates")
     parser.add_argument("--set", nargs="*", metavar="KEY=VALUE", help="config overrides")
+    parser.add_argument(
+        "--continue-from",
+        metavar="CHECKPOINT",
+        help="start --out from another run's checkpoint.pt (networks, buffer, counters) with "
+        "--set's changes of the learning rates, noise and schedule (a fine-tuning phase); the "
+        "other settings are the checkpoint's, --steps counts its steps too",
+    )
     parser.add_argument("--export", help="also copy the small policy checkpoint here")
     parser.add_argument("--threads", type=int, default=1)
     parser.add_argument("--no-progress", action="store_true")
@@ -216,12 +224,22 @@ def main(argv: list[str] | None = None) -> int:
             file=sys.stderr,
         )
         return 2
+    if args.continue_from and (args.seeds or args.demos > 0):
+        print(
+            "train_aida.py: error: --continue-from takes neither --seeds nor --demos",
+            file=sys.stderr,
+        )
+        return 2
     if args.seeds:
         return train_seed_batch(args, config)
     cls = algorithm_class(args.algo)
     out = Path(args.out)
     ckpt = out / CHECKPOINT_NAME
-    if ckpt.exists():
+    if args.continue_from:
+        agent = continue_run(args)
+        if agent is None:
+            return 2
+    elif ckpt.exists():
         agent = cls.load(ckpt, logdir=out)
         mismatch = resume_mismatch(agent, config, args.env, args.seed)
         if agent.algo != args.algo:
@@ -243,6 +261,20 @@ def main(argv: list[str] | None = None) -> int:
             shutil.copyfile(summary["policy"], tmp)
     print(json.dumps(summary, indent=2))
     return 0
+
+
+def continue_run(args: argparse.Namespace):
+    """--continue-from: the agent of --out, going on from another run's checkpoint with
+    --set's changes (rewdecomp.algos.off_policy.continued_run), or resumed; None after an
+    error (printed)."""
+    try:
+        agent, resumed = continued_run(args.continue_from, args.out, parse_items(args.set or []))
+    except (ConfigError, CheckpointError) as exc:
+        print(f"train_aida.py: error: {exc}", file=sys.stderr)
+        return None
+    verb = "resuming" if resumed else "continuing"
+    print(f"{verb} {args.continue_from} in {args.out} at step {agent.num_steps:,}", file=sys.stderr)
+    return agent
 
 
 def critic_tags(agent) -> list[str]:

@@ -18,6 +18,9 @@ from __future__ import annotations
 
 import abc
 import dataclasses
+import os
+from collections.abc import Mapping
+from pathlib import Path
 from typing import Any, ClassVar, Literal
 
 import numpy as np
@@ -27,9 +30,11 @@ from torch import nn
 from rewdecomp.algos.buffer import ReplayBuffer
 from rewdecomp.algos.obs_norm import ObsNormalizer
 from rewdecomp.returns import return_bounds
-from rewdecomp.training.agent import Agent, NonFiniteLossError
-from rewdecomp.training.checkpoint import to_storable
+from rewdecomp.training.agent import CHECKPOINT_NAME, Agent, NonFiniteLossError
+from rewdecomp.training.checkpoint import load_checkpoint, to_storable
 from rewdecomp.training.config import AgentConfig, ConfigError
+from rewdecomp.training.envs import EnvSource
+from rewdecomp.training.loading import TUNABLE_ON_CONTINUE, class_for, settings_differences
 from rewdecomp.training.ranges import COUNT, NON_NEGATIVE, POSITIVE, STEPS, UNIT, Range
 from rewdecomp.wrappers import INFO_KEY
 
@@ -177,6 +182,61 @@ class OffPolicyAgent(Agent):
 
     Config: ClassVar[type[ReplayConfig]] = ReplayConfig
     config: ReplayConfig
+
+    @classmethod
+    def continue_from(
+        cls,
+        path: str | os.PathLike[str],
+        logdir: str | os.PathLike[str] | None,
+        overrides: Mapping[str, Any] | None = None,
+        env: EnvSource | None = None,
+        device: str = "cpu",
+        threads: int | None = None,
+    ) -> OffPolicyAgent:
+        """A new run that goes on from the checkpoint at ``path`` (its networks, optimiser
+        moments, replay buffer, observation statistics, weights m_k, counters and generators)
+        with ``overrides`` of :data:`~rewdecomp.training.loading.TUNABLE_ON_CONTINUE` (values or
+        ``key=value`` strings' values) for the steps from there: a fine-tuning phase at a lower
+        learning rate or noise. It writes to ``logdir``, never to the source run, and records
+        the source in :attr:`continued_from`. Unlike :meth:`load`, the optimisers take the
+        new learning rates."""
+        overrides = dict(overrides or {})
+        state = load_checkpoint(path, map_location=device)
+        agent_cls = class_for(cls, state["algo"], path)
+        if not issubclass(agent_cls, OffPolicyAgent):
+            raise ConfigError(
+                f"{path} holds a {state['algo']} run; continue_from takes replay learners"
+            )
+        saved = agent_cls.Config.from_dict(state["config"])
+        fixed = sorted(k for k in overrides if k not in TUNABLE_ON_CONTINUE)
+        unknown = sorted(k for k in overrides if not hasattr(saved, k))
+        if unknown:
+            raise ConfigError(f"{agent_cls.__name__} has no settings {unknown}")
+        if fixed:
+            raise ConfigError(
+                f"a continued run keeps what it learns with; it cannot change {fixed}. It may "
+                f"change {[k for k in TUNABLE_ON_CONTINUE if hasattr(saved, k)]}"
+            )
+        config = saved.replace(**overrides)
+        agent = agent_cls._rebuild(state, path, config, env, logdir, device, threads)
+        optimisers = {
+            name: m
+            for name, m in agent._saved_modules().items()
+            if isinstance(m, torch.optim.Optimizer)
+        }
+        rates = {name: [g["lr"] for g in opt.param_groups] for name, opt in optimisers.items()}
+        agent.load_state_dict(state)
+        for name, opt in optimisers.items():
+            for group, lr in zip(opt.param_groups, rates[name], strict=True):
+                group["lr"] = lr
+        before, after = saved.to_dict(), config.to_dict()
+        agent.continued_from = {
+            "checkpoint": str(path),
+            "step": agent.num_steps,
+            "changed": {k: [before[k], after[k]] for k in overrides if before[k] != after[k]},
+            "source": state.get("continued_from"),
+        }
+        return agent
 
     # ----------------------------------------------------------------- the learner's hooks
     @abc.abstractmethod
@@ -390,3 +450,35 @@ class OffPolicyAgent(Agent):
             self.buffer.load_state_dict(state["buffer"])
         self._load_extra_state(state)
         self._refresh_weights()
+
+
+def continued_run(
+    source: str | os.PathLike[str],
+    logdir: str | os.PathLike[str],
+    overrides: Mapping[str, Any] | None = None,
+    env: EnvSource | None = None,
+    device: str = "cpu",
+    threads: int | None = None,
+) -> tuple[OffPolicyAgent, bool]:
+    """The run in ``logdir`` that continues the checkpoint ``source`` with ``overrides``
+    (:meth:`OffPolicyAgent.continue_from`): started there if ``logdir`` holds no checkpoint,
+    else resumed, after checking that it continues ``source`` with the same settings. Returns
+    the agent and whether it was resumed. ``env``: as for :meth:`OffPolicyAgent.load`."""
+    ckpt = Path(logdir) / CHECKPOINT_NAME
+    if not ckpt.exists():
+        agent = OffPolicyAgent.continue_from(source, logdir, overrides, env, device, threads)
+        return agent, False
+    agent = OffPolicyAgent.load(ckpt, env=env, logdir=logdir, device=device, threads=threads)
+    started = (agent.continued_from or {}).get("checkpoint")
+    if started != str(source):
+        raise ConfigError(
+            f"{logdir} holds a run that continues {started or 'no checkpoint'}, not {source}; "
+            "use another folder"
+        )
+    wanted = agent.config.replace(**dict(overrides or {}))
+    differs = settings_differences(agent.config.to_dict(), wanted.to_dict())
+    if differs:
+        raise ConfigError(
+            f"{logdir} continues {source} with other settings (saved, asked) {differs}"
+        )
+    return agent, True

@@ -155,6 +155,8 @@ class Agent(abc.ABC):
         self.wall_time = 0.0
         self._last_checkpoint_step = 0
         self._needs_reset = True
+        #: Where a run made by ``continue_from`` started: checkpoint, step, changed settings.
+        self.continued_from: dict[str, Any] | None = None
         self._build()
 
     # ----------------------------------------------------------------- to implement
@@ -446,6 +448,7 @@ class Agent(abc.ABC):
             "evaluations": self.evaluations,
             "best_return": self.best_return,
             "env_recipe": self.env_recipe.to_dict() if self.env_recipe else None,
+            "continued_from": self.continued_from,
             "rng": {
                 "numpy": generator_state(self.rng),
                 "torch": torch_rng_state(),
@@ -484,6 +487,7 @@ class Agent(abc.ABC):
         self.wall_time = float(c["wall_time"])
         self.evaluations = list(state["evaluations"])
         self.best_return = float(state["best_return"])
+        self.continued_from = state.get("continued_from")
         restore_generator(self.rng, state["rng"]["numpy"])
         restore_torch_rng(state["rng"]["torch"])
         self.torch_gen.set_state(state["rng"]["torch_gen"])
@@ -513,9 +517,26 @@ class Agent(abc.ABC):
         state = load_checkpoint(path, map_location=device)
         agent_cls = class_for(cls, state["algo"], path)
         config = agent_cls.Config.from_dict(state["config"])
-        source = env if env is not None else saved_env(state, path, agent_cls)
+        agent = agent_cls._rebuild(state, path, config, env, logdir, device, threads)
+        agent.load_state_dict(state)
+        return agent
+
+    @classmethod
+    def _rebuild(
+        cls,
+        state: dict[str, Any],
+        path: str | os.PathLike[str],
+        config: BaseConfig,
+        env: EnvSource | None,
+        logdir: str | os.PathLike[str] | None,
+        device: str,
+        threads: int | None,
+    ) -> Agent:
+        """A fresh agent of this class with ``config`` on the env of checkpoint ``state`` (read
+        from ``path``) unless ``env`` is given; its state is not loaded yet."""
+        source = env if env is not None else saved_env(state, path, cls)
         try:
-            agent = agent_cls(
+            return cls(
                 source, config, seed=int(state["seed"]), logdir=logdir, device=device,
                 threads=threads,
             )  # fmt: skip
@@ -524,11 +545,9 @@ class Agent(abc.ABC):
                 raise
             raise CheckpointError(
                 f"cannot rebuild the training env of {path} ({exc}); pass it with "
-                f"{agent_cls.__name__}.load(path, env=...), or --env/--decomposition to "
+                f"{cls.__name__}.load(path, env=...), or --env/--decomposition to "
                 "rewdecomp eval"
             ) from exc
-        agent.load_state_dict(state)
-        return agent
 
     # ----------------------------------------------------------------- results
     def _run_info(self) -> dict[str, Any]:
@@ -541,6 +560,7 @@ class Agent(abc.ABC):
             "threads": torch.get_num_threads(),
             "components": list(self.component_names),
             "config": self.config.to_dict(),
+            **({"continued_from": self.continued_from} if self.continued_from else {}),
             "versions": _versions(),
         }
 

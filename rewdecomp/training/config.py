@@ -20,6 +20,18 @@ C = TypeVar("C", bound="BaseConfig")
 __all__ = ["AgentConfig", "BaseConfig", "ConfigError"]
 
 
+def parse_items(items: Iterable[str]) -> dict[str, str]:
+    """``key=value`` strings as ``{key: value}`` (dashes in keys read as underscores); the
+    values stay strings for the config's ``replace`` to parse by field type."""
+    values: dict[str, str] = {}
+    for item in items:
+        key, sep, raw = item.partition("=")
+        if not sep:
+            raise ConfigError(f"override {item!r} must look like key=value")
+        values[key.strip().replace("-", "_")] = raw
+    return values
+
+
 @dataclasses.dataclass
 class BaseConfig:
     """Shared behaviour: presets, ``key=value`` overrides, JSON/TOML files, round trips, and
@@ -73,12 +85,7 @@ class BaseConfig:
     def with_overrides(self: C, items: Iterable[str]) -> C:
         """Apply ``key=value`` strings; values are parsed by the field's type (JSON for
         lists and dicts)."""
-        values: dict[str, Any] = {}
-        for item in items:
-            key, sep, raw = item.partition("=")
-            if not sep:
-                raise ConfigError(f"override {item!r} must look like key=value")
-            values[key.strip().replace("-", "_")] = raw
+        values = parse_items(items)
         self.check_not_fixed(values)
         return self.replace(**values)
 

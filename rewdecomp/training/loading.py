@@ -34,6 +34,16 @@ class SavedRun(Protocol):
 FREE_ON_RESUME = ("keep_policies", "eval_every", "checkpoint_every")
 
 
+#: Settings a run continued from another's checkpoint (``OffPolicyAgent.continue_from``) may
+#: change: how it learns from there on, not what it learns with (networks, heads, observations,
+#: rewards, env, buffer). A fine-tuning phase lowers the learning rates or the exploration noise.
+TUNABLE_ON_CONTINUE = (
+    *FREE_ON_RESUME,
+    *("actor_lr", "critic_lr", "alpha_lr", "noise_sigma", "policy_noise", "noise_clip", "tau"),
+    *("batch_size", "updates_per_step", "eval_episodes", "log_every"),
+)
+
+
 def settings_differences(saved: Mapping[str, Any], wanted: Mapping[str, Any]) -> dict[str, Any]:
     """``key -> (saved, wanted)`` for every setting of ``wanted`` (a config's ``to_dict``) that
     ``saved`` does not hold with the same value."""
