@@ -85,6 +85,12 @@ def _train(args: argparse.Namespace) -> int:
     from rewdecomp.training.registry import algorithm_class
 
     _user_imports_from_cwd()
+    if args.continue_from:
+        return _continue(args)
+    missing = [f"--{name}" for name in ("algo", "env") if getattr(args, name) is None]
+    if missing:
+        print(f"rewdecomp train: error: {' and '.join(missing)} required", file=sys.stderr)
+        return 2
     cls = algorithm_class(args.algo)
     config = build_config(args)
     recipe = _env_recipe(args)
@@ -110,6 +116,44 @@ def _train(args: argparse.Namespace) -> int:
     else:
         agent = cls(recipe, config, seed=args.seed, logdir=logdir, device=args.device,
                     threads=args.threads)  # fmt: skip
+    agent.learn(args.steps, progress=not args.no_progress)
+    print(_summary(agent, logdir))
+    return 0
+
+
+def _continue(args: argparse.Namespace) -> int:
+    """``train --continue-from``: rewdecomp.algos.off_policy.continued_run in --logdir."""
+    from rewdecomp.algos.off_policy import continued_run
+    from rewdecomp.training.agent import CHECKPOINT_NAME
+    from rewdecomp.training.config import parse_items
+
+    given = [f"--{n}" for n in ("algo", "env", "decomposition", "config") if getattr(args, n)]
+    if given:
+        print(
+            f"rewdecomp train: error: --continue-from takes the checkpoint's settings; drop "
+            f"{', '.join(given)} (--set changes what may change)",
+            file=sys.stderr,
+        )
+        return 2
+    if args.logdir is None:
+        print("rewdecomp train: error: --continue-from needs --logdir", file=sys.stderr)
+        return 2
+    logdir = Path(args.logdir)
+    if (logdir / CHECKPOINT_NAME).exists() and not args.resume:
+        print(
+            f"rewdecomp: error: {logdir} already holds a run; pass --resume to continue it, or "
+            "choose another --logdir",
+            file=sys.stderr,
+        )
+        return 2
+    agent, resumed = continued_run(
+        args.continue_from, logdir, parse_items(args.set or []), device=args.device,
+        threads=args.threads,
+    )  # fmt: skip
+    if resumed and args.steps <= agent.num_steps:
+        return _nothing_to_train(logdir, agent.num_steps, args.steps)
+    verb = "resuming" if resumed else "continuing"
+    print(f"{verb} {args.continue_from} in {logdir} at step {agent.num_steps:,}", file=sys.stderr)
     agent.learn(args.steps, progress=not args.no_progress)
     print(_summary(agent, logdir))
     return 0
@@ -251,8 +295,10 @@ def build_parser() -> argparse.ArgumentParser:
         help="train an agent; logs, checkpoints and metrics in --logdir",
         formatter_class=_TrainHelp,
     )
-    train.add_argument("--algo", choices=algorithm_names(), required=True)
-    train.add_argument("--env", required=True, help=env_help)
+    train.add_argument(
+        "--algo", choices=algorithm_names(), help="required, except with --continue-from"
+    )
+    train.add_argument("--env", help=f"{env_help}; required, except with --continue-from")
     train.add_argument("--decomposition", help=decomp_help)
     train.add_argument(
         "--steps", type=_positive_int, required=True, help="total env steps (a resumed run's too)"
@@ -269,6 +315,13 @@ def build_parser() -> argparse.ArgumentParser:
         "--threads", type=_positive_int, help="torch CPU threads (default: torch's choice)"
     )
     train.add_argument("--resume", action="store_true", help="continue the run in --logdir")
+    train.add_argument(
+        "--continue-from",
+        metavar="CHECKPOINT",
+        help="start --logdir from a replay learner's checkpoint (its algorithm, env, networks, "
+        "buffer and counters) with --set's changes of the learning rates, noise or schedule: a "
+        "fine-tuning phase; --steps counts the checkpoint's steps too",
+    )
     train.add_argument("--no-progress", action="store_true", help="no progress bar")
     train.set_defaults(func=_train)
 

@@ -243,3 +243,23 @@ def test_envs_into_a_closed_pipe_ends_quietly(tmp_path):
     out = subprocess.run(["bash", "-c", shell], cwd=tmp_path, env=env, capture_output=True)
     assert out.stdout.decode().strip() == "Ant-v5"
     assert err.read_text() == ""
+
+
+def test_train_continue_from_a_checkpoint(trained, tmp_path, capsys):
+    fine = tmp_path / "fine"
+    args = ["train", "--continue-from", str(trained / "checkpoint.pt"), "--steps", "1000"]
+    args += ["--logdir", str(fine), "--no-progress", "--set", "actor_lr=1e-5", "noise_sigma=0.05"]
+    assert cli.main(args) == 0
+    captured = capsys.readouterr()
+    assert "continuing" in captured.err and "1,000 steps" in captured.out
+    config = json.loads((fine / "config.json").read_text())
+    assert config["env"] == "Hopper-v5" and config["config"]["actor_hidden"] == [32, 32]
+    assert config["continued_from"]["changed"]["noise_sigma"] == [0.1, 0.05]
+    assert cli.main(args) == 2  # the folder holds a run now: --resume
+    assert "--resume" in capsys.readouterr().err
+    assert cli.main([*args, "--resume"]) == 0
+    assert "nothing to train" in capsys.readouterr().out
+    assert cli.main([*args, "--algo", "ddpg"]) == 2
+    assert "drop --algo" in capsys.readouterr().err
+    assert cli.main(["train", "--steps", "10"]) == 2
+    assert "--algo and --env required" in capsys.readouterr().err
