@@ -129,3 +129,30 @@ def test_evaluations_and_checkpoints_do_not_change_what_is_learned(tmp_path, alg
         actor = agent.policy if algo == "hdppo" else agent.nets.actor
         params.append([p.detach().clone() for p in actor.parameters()])
     assert all(torch.equal(a, b) for a, b in zip(*params))
+
+
+def test_a_later_selection_runs_only_the_policies_it_has_not_measured(tmp_path, capsys):
+    out = tmp_path / "run"
+    keep = ["--set", "keep_policies=true"]
+    assert train_aida.main([*TINY, "--out", str(out), *keep]) == 0
+    args = [str(out), "--trials", "2", "--workers", "1", "--confirm", "1", "--confirm-trials", "2"]
+    assert select_cli.main(args) == 0
+    first = json.loads((out / "selection.json").read_text())
+    assert all(len(r["sha256"]) == 64 for r in first["policies"])
+    # the run goes on to 600 steps: one more kept policy
+    assert train_aida.main([*TINY, "--out", str(out), "--steps", "600", *keep]) == 0
+    capsys.readouterr()
+    assert select_cli.main(args) == 0
+    printed = capsys.readouterr().out
+    assert "for 2 of 3 policies" in printed and "\n2 trials on 1 worker" in printed
+    later = json.loads((out / "selection.json").read_text())
+    for old, new in zip(first["policies"], later["policies"], strict=False):
+        assert (old["success_rate"], old["distance_mean"]) == (
+            new["success_rate"],
+            new["distance_mean"],
+        )
+    # a policy file that changed is measured again
+    kept = out / later["policies"][0]["policy"]
+    kept.write_bytes((out / later["policies"][1]["policy"]).read_bytes())
+    assert select_cli.main(args) == 0
+    assert "for 2 of 3 policies" in capsys.readouterr().out

@@ -10,6 +10,7 @@ the chosen policy stays a held-out measurement, and copies the winner to ``selec
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import shutil
@@ -60,11 +61,16 @@ def select_policy(
         )
     if confirm < 0:
         raise ValueError(f"confirm must be >= 0 (candidates for a second round), got {confirm}")
-    rates = _earlier_first_round(run, kept, trials, first_seed)
-    if rates is None:
-        rates = flat_rates([str(path) for _, path in kept], trials, first_seed, workers, echo)
-    else:
-        echo(f"first round: the figures of {run / SELECTION_NAME} (same policies and trials)")
+    digests = {str(path): file_digest(path) for _, path in kept}
+    earlier = _earlier_selection(run)
+    reused = _reusable(earlier, run, digests, "", trials, first_seed)
+    if reused:
+        echo(
+            f"first round: the figures of {run / SELECTION_NAME} for {len(reused)} of "
+            f"{len(kept)} policies (same policies and trials)"
+        )
+    todo = [p for p in digests if p not in reused]
+    rates = {**reused, **(flat_rates(todo, trials, first_seed, workers, echo) if todo else {})}
     table = []
     for step, path in kept:
         rate, distance = rates[str(path)]
@@ -72,6 +78,7 @@ def select_policy(
             {
                 "step": step,
                 "policy": str(path.relative_to(run)),
+                "sha256": digests[str(path)],
                 "success_rate": rate,
                 "distance_mean": distance,
             }
@@ -86,9 +93,12 @@ def select_policy(
     if confirm > 0:
         candidates = ranked[:confirm]
         seed = first_seed + trials
-        again = flat_rates(
-            [str(run / r["policy"]) for r in candidates], confirm_trials, seed, workers, echo
-        )
+        again = _reusable(earlier, run, digests, "confirm_", confirm_trials, seed)
+        todo = [str(run / r["policy"]) for r in candidates if str(run / r["policy"]) not in again]
+        if len(todo) < len(candidates):
+            echo(f"second round: {len(candidates) - len(todo)} candidates' figures reused")
+        if todo:
+            again |= flat_rates(todo, confirm_trials, seed, workers, echo)
         for r in candidates:
             r["confirm_success_rate"], r["confirm_distance_mean"] = again[str(run / r["policy"])]
         best = max(
@@ -125,21 +135,43 @@ def flat_rates(
     return {r["controller"]: (r["success_rate"], r["distance_mean"]) for r in rows}
 
 
-def _earlier_first_round(
-    run: Path, kept: list[tuple[int, Path]], trials: int, first_seed: int
-) -> dict[str, tuple[float, float]] | None:
-    """The first round's figures from ``run/selection.json`` if it ran these kept policies on
-    the same trials, else None."""
+def file_digest(path: Path) -> str:
+    """The SHA-256 of a file's bytes (hex)."""
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def _earlier_selection(run: Path) -> dict[str, Any] | None:
     try:
         earlier = json.loads((run / SELECTION_NAME).read_text())
-        rows = {r["policy"]: r for r in earlier["policies"]}
-        same = (earlier["trials"], earlier["first_seed"]) == (trials, first_seed)
-    except (OSError, ValueError, KeyError, TypeError):
+    except (OSError, ValueError):
         return None
-    names = [str(path.relative_to(run)) for _, path in kept]
-    if not same or sorted(rows) != sorted(names):
-        return None
-    return {
-        str(path): (rows[n]["success_rate"], rows[n]["distance_mean"])
-        for (_, path), n in zip(kept, names)
-    }
+    return earlier if isinstance(earlier, dict) else None
+
+
+def _reusable(
+    earlier: dict[str, Any] | None,
+    run: Path,
+    digests: dict[str, str],
+    prefix: str,
+    trials: int,
+    first_seed: int,
+) -> dict[str, tuple[float, float]]:
+    """Per policy path, the figures (``prefix`` "" for the first round, "confirm_" for the
+    second) an earlier ``selection.json`` holds for that policy on the same trials: the same
+    number from the same seed, and the same file (its SHA-256, where the row records one)."""
+    if earlier is None:
+        return {}
+    try:
+        where = earlier["confirm"] if prefix else earlier
+        if (where["trials"], where["first_seed"]) != (trials, first_seed):
+            return {}
+        rows = earlier["policies"]
+        found = {}
+        for r in rows:
+            path = str(run / r["policy"])
+            same_file = path in digests and r.get("sha256", digests[path]) == digests[path]
+            if same_file and f"{prefix}success_rate" in r:
+                found[path] = (r[f"{prefix}success_rate"], r[f"{prefix}distance_mean"])
+        return found
+    except (KeyError, TypeError):
+        return {}
