@@ -25,6 +25,7 @@ from rewdecomp.control.training_report import (
     algorithm_table,
     critic_table,
     rise_table,
+    run_settings,
     selection_table,
     settings_text,
     training_markdown,
@@ -177,6 +178,10 @@ def test_settings_text_tells_the_families_apart():
     assert settings_text(sac) == "actor lr 0.0003, critic lr 0.001, automatic α"
     ppo = {"lr": 3e-4, "gamma": 0.99, "gae_lambda": 0.95, "num_envs": 8, "log_std_init": -1.6}
     assert settings_text(ppo) == "lr 0.0003, γ 0.99, λ 0.95, 8 envs, initial σ 0.20"
+    source = {"checkpoint": "runs/aida-a/checkpoint-325951.pt", "step": 325_951}
+    row = {"settings": replay, "continued_from": source}
+    assert run_settings(row).endswith("ranges; continued from step 325,951 of aida-a")
+    assert run_settings({"settings": replay}) == settings_text(replay)
 
 
 def test_committed_aida_report_matches_its_trials():

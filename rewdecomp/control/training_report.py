@@ -41,6 +41,7 @@ def run_row(folder: str | os.PathLike[str]) -> dict[str, Any]:
         "env": config["env"],
         "seed": config["seed"],
         "settings": {k: config["config"][k] for k in SHOWN if k in config["config"]},
+        "continued_from": config.get("continued_from"),
         "steps": metrics["num_steps"],
         "episodes": metrics["num_episodes"],
         "best_return": metrics["best_return"],
@@ -74,6 +75,18 @@ def settings_text(settings: dict[str, Any]) -> str:
     )
 
 
+def run_settings(row: dict[str, Any]) -> str:
+    """:func:`settings_text` of a :func:`run_row`, and for a run continued from another's
+    checkpoint (``train_aida.py --continue-from``) where it started."""
+    text = settings_text(row["settings"])
+    source = row.get("continued_from")
+    if source:
+        text += (
+            f"; continued from step {source['step']:,} of {Path(source['checkpoint']).parent.name}"
+        )
+    return text
+
+
 def training_markdown(folders: Sequence[str | os.PathLike[str]]) -> str:
     """One line per run folder."""
     lines = [
@@ -85,7 +98,7 @@ def training_markdown(folders: Sequence[str | os.PathLike[str]]) -> str:
         r = run_row(f)
         lines.append(
             f"| {r['run']} | {r['algo']} | {r['env'].split('/')[-1]} | {r['seed']} | "
-            f"{settings_text(r['settings'])} | "
+            f"{run_settings(r)} | "
             f"{r['steps']:,} | {r['episodes']:,} | {r['best_return']:.1f} / "
             f"{r['final_return']:.1f} | {r['falls']} of {r['walks']}, {r['distance_mean']:.2f} "
             f"({r['distance_max']:.2f}) m |"
@@ -163,7 +176,7 @@ def algorithm_table(folders: Sequence[str | os.PathLike[str]]) -> str:
     groups: dict[tuple[str, str, str, int], list[dict[str, Any]]] = {}
     for f in folders:
         r = run_row(f)
-        key = (r["algo"], r["env"].split("/")[-1], settings_text(r["settings"]), budget(r["steps"]))
+        key = (r["algo"], r["env"].split("/")[-1], run_settings(r), budget(r["steps"]))
         groups.setdefault(key, []).append(r)
     lines = [
         "| algo | env | settings | budget | seeds | best test return | walks: falls "
