@@ -184,6 +184,16 @@ def test_settings_text_tells_the_families_apart():
     assert run_settings({"settings": replay}) == settings_text(replay)
 
 
+def test_the_rise_table_leaves_out_continued_runs(tmp_path):
+    rise = {"fall": {"start": -50.0, "best": -10.0, "episode": 40, "step": 4000, "episodes": 90}}
+    for name, config in [("scratch", {}), ("fine", {"continued_from": {"step": 5}})]:
+        (tmp_path / name).mkdir()
+        (tmp_path / name / "rise.json").write_text(json.dumps(rise))
+        (tmp_path / name / "config.json").write_text(json.dumps(config))
+    table = rise_table([tmp_path / "scratch", tmp_path / "fine"])
+    assert "| scratch |" in table and "fine" not in table
+
+
 def test_committed_aida_report_matches_its_trials():
     """docs/results/aida: comparison.md and summary.md are what the committed trials give, and
     the README's tables are those files."""

@@ -106,15 +106,23 @@ def training_markdown(folders: Sequence[str | os.PathLike[str]]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _continued(folder: Path) -> bool:
+    """Whether the run in ``folder`` went on from another's checkpoint (its components rose in
+    the source run, so its rise.json says nothing of when)."""
+    config = folder / "config.json"
+    return config.is_file() and bool(json.loads(config.read_text()).get("continued_from"))
+
+
 def rise_table(folders: Sequence[str | os.PathLike[str]]) -> str:
     """When each component rose, for the runs among ``folders`` that have a ``rise.json``
-    (written by examples/train_aida.py; rewdecomp.training.curves.component_rise)."""
+    (written by examples/train_aida.py; rewdecomp.training.curves.component_rise), except
+    runs continued from another's checkpoint."""
     from rewdecomp.training.curves import rise_markdown
 
     rises = {
         Path(f).name: json.loads((Path(f) / "rise.json").read_text())
         for f in folders
-        if (Path(f) / "rise.json").is_file()
+        if (Path(f) / "rise.json").is_file() and not _continued(Path(f))
     }
     return rise_markdown(rises) if rises else "(no run has a rise.json yet)\n"
 
