@@ -1,6 +1,7 @@
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from rewdecomp.control.challenges import (
@@ -239,3 +240,62 @@ def test_zmp_walker_names_and_the_first_closed_loop_reproduces_its_committed_tri
         record = run_trial(Trial("zmp-step", key[0], key[1], key[2], 0))
         assert record["fell"] == old[key]["fell"]
         assert record["distance"] == pytest.approx(old[key]["distance"], abs=1e-9)
+
+
+#: The controllers of docs/results/aida/flat_v1/com_offsets.md.
+COM_OFFSET_CONTROLLERS = [
+    f"runs/flat/{name}.pt"
+    for name in (
+        "hdpg_clip_s0_325k_selected",
+        "hdpg_clip_s0_fine_460k_selected",
+        "hdpg_clip_s0_dense_280k_round1",
+        "mhddpg_clip_s0_250k_selected",
+    )
+]
+
+
+def test_trial_com_offsets_are_the_ones_the_trials_draw():
+    from rewdecomp.control.challenges import Controller, trial_env_kwargs
+    from rewdecomp.control.failures import trial_com_offset
+
+    offsets = np.array([trial_com_offset("flat", 0.0, "", s) for s in range(40)])
+    assert np.abs(offsets).max() <= 0.01 and np.abs(offsets).max() > 0.008
+    assert len({tuple(o) for o in offsets}) == 40
+    # a policy's trial env draws the same offset (the harness's com_offset wins over its own)
+    policy = str(Path(__file__).resolve().parents[1] / "examples/checkpoints/aida_hdpg_clip_v1.pt")
+    kwargs, _ = trial_env_kwargs(Trial(policy, "push", 10.0, "forward", 3))
+    env = Controller(policy).make_env(kwargs)
+    env.reset(seed=3)
+    aida = env.unwrapped
+    drawn = aida.model.body_ipos[aida.pelvis] - aida._nominal["body_ipos"][aida.pelvis]
+    assert np.allclose(trial_com_offset("push", 10.0, "forward", 3), drawn)
+
+
+def test_success_by_com_offset_bins_each_axis():
+    from rewdecomp.control.failures import (
+        com_offset_markdown,
+        success_by_com_offset,
+        trial_com_offset,
+    )
+
+    records = [
+        {"controller": "a", "challenge": "flat", "value": 0.0, "direction": "", "seed": s,
+         "success": trial_com_offset("flat", 0.0, "", s)[0] <= 0.005}
+        for s in range(30)
+    ]  # fmt: skip
+    rows = success_by_com_offset(records)
+    x = rows[0]
+    assert x["axis"] == "x" and sum(x["trials"]) == 30 and x["success_rate"][2] == 0.0
+    assert x["success_rate"][0] == x["success_rate"][1] == 1.0
+    assert "| a | x | 1.00 (" in com_offset_markdown(rows)
+    with pytest.raises(ValueError, match="no trials of 'b'"):
+        success_by_com_offset(records, ["b"])
+
+
+def test_committed_com_offset_table_matches_its_trials():
+    from rewdecomp.control.failures import com_offset_markdown, success_by_com_offset
+
+    folder = Path(__file__).resolve().parents[1] / "docs" / "results" / "aida" / "flat_v1"
+    records = read_trials_csv(folder / "trials.csv")
+    table = com_offset_markdown(success_by_com_offset(records, COM_OFFSET_CONTROLLERS))
+    assert (folder / "com_offsets.md").read_text() == table

@@ -99,6 +99,13 @@ def _env_kwargs(trial: Trial, rng: np.random.Generator) -> tuple[dict[str, Any],
     return {"slope_deg": trial.value, "slope_start": 0.3, "duration": 10.0}, None
 
 
+def trial_env_kwargs(trial: Trial) -> tuple[dict[str, Any], float | None]:
+    """The env settings of ``trial`` (push, obstacles, slope, duration) drawn from its seed, and
+    the push's start time (None without a push)."""
+    code = {"push": 1, "obstacle": 2, "slope": 3, "flat": 4}[trial.challenge]
+    return _env_kwargs(trial, np.random.default_rng([trial.seed, code, int(trial.value * 100)]))
+
+
 def _one_thread() -> None:
     """Worker processes run small networks: one torch thread each avoids oversubscription."""
     try:
@@ -203,9 +210,7 @@ def _rollout(
     extra_env: dict[str, Any] | None = None,
     frame_hook: Callable[[np.ndarray], None] | None = None,
 ) -> dict[str, Any]:
-    code = {"push": 1, "obstacle": 2, "slope": 3, "flat": 4}[trial.challenge]
-    rng = np.random.default_rng([trial.seed, code, int(trial.value * 100)])
-    kwargs, t_push = _env_kwargs(trial, rng)
+    kwargs, t_push = trial_env_kwargs(trial)
     ctrl = Controller(trial.controller)
     env = ctrl.make_env({**kwargs, **(extra_env or {})})
     obs, _ = env.reset(seed=trial.seed)
