@@ -266,9 +266,9 @@ def test_trial_com_offsets_are_the_ones_the_trials_draw():
     kwargs, _ = trial_env_kwargs(Trial(policy, "push", 10.0, "forward", 3))
     env = Controller(policy).make_env(kwargs)
     env.reset(seed=3)
-    aida = env.unwrapped
-    drawn = aida.model.body_ipos[aida.pelvis] - aida._nominal["body_ipos"][aida.pelvis]
-    assert np.allclose(trial_com_offset("push", 10.0, "forward", 3), drawn)
+    assert np.allclose(
+        trial_com_offset("push", 10.0, "forward", 3), env.unwrapped.pelvis_com_offset()
+    )
 
 
 def test_success_by_com_offset_bins_each_axis():

@@ -33,8 +33,7 @@ def trial_com_offset(challenge: str, value: float, direction: str, seed: int) ->
     kwargs, _ = trial_env_kwargs(Trial("stand", challenge, value, direction, seed))
     env = Controller("stand").make_env(kwargs)
     env.reset(seed=seed)
-    aida = env.unwrapped
-    offset = aida.model.body_ipos[aida.pelvis] - aida._nominal["body_ipos"][aida.pelvis]
+    offset = env.unwrapped.pelvis_com_offset()
     env.close()
     return tuple(float(v) for v in offset)
 

@@ -233,6 +233,11 @@ class AidaWalkEnv(gym.Env):
     def terrain_height(self, x: float) -> float:
         return am.terrain_height(x, self.slope_deg, self.slope_start)
 
+    def pelvis_com_offset(self) -> np.ndarray:
+        """How far the last reset moved the pelvis CoM from the model's (m, x y z;
+        ``com_offset``)."""
+        return self.model.body_ipos[self.pelvis] - self._nominal["body_ipos"][self.pelvis]
+
     def pelvis_height(self) -> float:
         x, _, z = self.data.xpos[self.pelvis]
         return float(z - self.terrain_height(float(x)))
