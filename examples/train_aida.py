@@ -205,6 +205,16 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     torch.set_num_threads(args.threads)
 
+    if args.continue_from:
+        # the checkpoint's algorithm and settings, not --algo's preset: no build_config
+        if args.seeds or args.demos > 0:
+            print(
+                "train_aida.py: error: --continue-from takes neither --seeds nor --demos",
+                file=sys.stderr,
+            )
+            return 2
+        agent = continue_run(args)
+        return 2 if agent is None else train_and_report(agent, Path(args.out), args)
     try:
         config = build_config(args)
     except ConfigError as exc:
@@ -224,22 +234,12 @@ def main(argv: list[str] | None = None) -> int:
             file=sys.stderr,
         )
         return 2
-    if args.continue_from and (args.seeds or args.demos > 0):
-        print(
-            "train_aida.py: error: --continue-from takes neither --seeds nor --demos",
-            file=sys.stderr,
-        )
-        return 2
     if args.seeds:
         return train_seed_batch(args, config)
     cls = algorithm_class(args.algo)
     out = Path(args.out)
     ckpt = out / CHECKPOINT_NAME
-    if args.continue_from:
-        agent = continue_run(args)
-        if agent is None:
-            return 2
-    elif ckpt.exists():
+    if ckpt.exists():
         agent = cls.load(ckpt, logdir=out)
         mismatch = resume_mismatch(agent, config, args.env, args.seed)
         if agent.algo != args.algo:
@@ -254,6 +254,11 @@ def main(argv: list[str] | None = None) -> int:
         agent = cls(args.env, config, seed=args.seed, logdir=out)
         if args.demos > 0:
             start_from_zmp(agent, args, out)
+    return train_and_report(agent, out, args)
+
+
+def train_and_report(agent, out: Path, args: argparse.Namespace) -> int:
+    """Train ``agent`` to --steps, write its result files (:func:`finish`), --export, print."""
     agent.learn(args.steps, progress=not args.no_progress)
     summary = finish(agent, out, args)
     if args.export:

@@ -126,3 +126,16 @@ def test_train_aida_continue_from(tmp_path, capsys):
     bad = [*fine, "--set", "actor_hidden=[8]", "--out", str(tmp_path / "bad")]
     assert train_aida.main(bad) == 2
     assert "cannot change ['actor_hidden']" in capsys.readouterr().err
+
+
+def test_train_aida_continues_another_algorithm_without_algo(tmp_path):
+    """--continue-from takes the checkpoint's algorithm: a SAC-only setting is accepted without
+    --algo (whose default, hdpg, has none)."""
+    tiny = [*TINY_AIDA, "--walk-episodes", "0"]
+    first = tmp_path / "sac"
+    assert train_aida.main([*tiny, "--algo", "hdsac", "--out", str(first)]) == 0
+    fine = ["--continue-from", str(first / "checkpoint.pt"), "--steps", "600", "--no-progress"]
+    fine += ["--walk-episodes", "0", "--set", "alpha_lr=1e-4", "--out", str(tmp_path / "fine")]
+    assert train_aida.main(fine) == 0
+    saved = load_checkpoint(tmp_path / "fine" / "checkpoint.pt")
+    assert saved["algo"] == "hdsac" and saved["config"]["alpha_lr"] == 1e-4
