@@ -111,7 +111,8 @@ def test_train_aida_continue_from(tmp_path, capsys):
     first = tmp_path / "first"
     assert train_aida.main([*tiny, "--out", str(first)]) == 0
     ckpt = first / "checkpoint.pt"
-    fine = ["--continue-from", str(ckpt), "--steps", "600", "--set", "actor_lr=3e-6"]
+    fine = ["--continue-from", str(ckpt), "--steps", "600"]
+    fine += ["--set", "actor_lr=3e-6", "env.com_offset=0.025", "env.mass_scale=[0.9, 1.1]"]
     fine += ["--walk-episodes", "0", "--no-progress"]
     assert train_aida.main([*fine, "--out", str(tmp_path / "fine")]) == 0
     assert "continuing" in capsys.readouterr().err
@@ -120,12 +121,22 @@ def test_train_aida_continue_from(tmp_path, capsys):
     assert saved["config"]["actor_lr"] == 3e-6
     # the settings not named are the source's, whatever train_aida's defaults are
     assert saved["config"]["env_kwargs"]["action_scale"] == 0.5
+    assert saved["config"]["env_kwargs"]["com_offset"] == 0.025
+    assert saved["continued_from"]["changed"]["env.com_offset"] == [0.015, 0.025]
+    assert saved["continued_from"]["changed"]["env.mass_scale"] == [None, [0.9, 1.1]]
     fine[3] = "800"
     assert train_aida.main([*fine, "--out", str(tmp_path / "fine")]) == 0
     assert "resuming" in capsys.readouterr().err
     bad = [*fine, "--set", "actor_hidden=[8]", "--out", str(tmp_path / "bad")]
     assert train_aida.main(bad) == 2
     assert "cannot change ['actor_hidden']" in capsys.readouterr().err
+    # what actions, observations and rewards mean stays the source's; values are JSON
+    bad[-3] = "env.action_scale=0.3"
+    assert train_aida.main(bad) == 2
+    assert "cannot change ['env.action_scale']" in capsys.readouterr().err
+    bad[-3] = "env.com_offset=wide"
+    assert train_aida.main(bad) == 2
+    assert "env.com_offset='wide' is not a JSON value" in capsys.readouterr().err
 
 
 def test_train_aida_continues_another_algorithm_without_algo(tmp_path):

@@ -34,7 +34,12 @@ from rewdecomp.training.agent import CHECKPOINT_NAME, Agent, NonFiniteLossError
 from rewdecomp.training.checkpoint import load_checkpoint, to_storable
 from rewdecomp.training.config import AgentConfig, ConfigError
 from rewdecomp.training.envs import EnvSource
-from rewdecomp.training.loading import TUNABLE_ON_CONTINUE, class_for, settings_differences
+from rewdecomp.training.loading import (
+    class_for,
+    continued_changes,
+    continued_config,
+    settings_differences,
+)
 from rewdecomp.training.ranges import COUNT, NON_NEGATIVE, POSITIVE, STEPS, UNIT, Range
 from rewdecomp.wrappers import INFO_KEY
 
@@ -195,11 +200,12 @@ class OffPolicyAgent(Agent):
     ) -> OffPolicyAgent:
         """A new run that goes on from the checkpoint at ``path`` (its networks, optimiser
         moments, replay buffer, observation statistics, weights m_k, counters and generators)
-        with ``overrides`` of :data:`~rewdecomp.training.loading.TUNABLE_ON_CONTINUE` (values or
-        ``key=value`` strings' values) for the steps from there: a fine-tuning phase at a lower
-        learning rate or noise. It writes to ``logdir``, never to the source run, and records
-        the source in :attr:`continued_from`. Unlike :meth:`load`, the optimisers take the
-        new learning rates."""
+        with ``overrides`` of :data:`~rewdecomp.training.loading.TUNABLE_ON_CONTINUE` and
+        ``env.NAME`` ones of :data:`~rewdecomp.training.loading.ENV_TUNABLE_ON_CONTINUE` (values
+        or ``key=value`` strings' values) for the steps from there: a fine-tuning phase at a
+        lower learning rate or noise, or on a wider randomisation. It writes to ``logdir``,
+        never to the source run, and records the source in :attr:`continued_from`. Unlike
+        :meth:`load`, the optimisers take the new learning rates."""
         overrides = dict(overrides or {})
         state = load_checkpoint(path, map_location=device)
         agent_cls = class_for(cls, state["algo"], path)
@@ -208,16 +214,7 @@ class OffPolicyAgent(Agent):
                 f"{path} holds a {state['algo']} run; continue_from takes replay learners"
             )
         saved = agent_cls.Config.from_dict(state["config"])
-        fixed = sorted(k for k in overrides if k not in TUNABLE_ON_CONTINUE)
-        unknown = sorted(k for k in overrides if not hasattr(saved, k))
-        if unknown:
-            raise ConfigError(f"{agent_cls.__name__} has no settings {unknown}")
-        if fixed:
-            raise ConfigError(
-                f"a continued run keeps what it learns with; it cannot change {fixed}. It may "
-                f"change {[k for k in TUNABLE_ON_CONTINUE if hasattr(saved, k)]}"
-            )
-        config = saved.replace(**overrides)
+        config = continued_config(saved, overrides)
         agent = agent_cls._rebuild(state, path, config, env, logdir, device, threads)
         optimisers = {
             name: m
@@ -229,11 +226,10 @@ class OffPolicyAgent(Agent):
         for name, opt in optimisers.items():
             for group, lr in zip(opt.param_groups, rates[name], strict=True):
                 group["lr"] = lr
-        before, after = saved.to_dict(), config.to_dict()
         agent.continued_from = {
             "checkpoint": str(path),
             "step": agent.num_steps,
-            "changed": {k: [before[k], after[k]] for k in overrides if before[k] != after[k]},
+            "changed": continued_changes(saved, config),
             "source": state.get("continued_from"),
         }
         return agent
@@ -475,7 +471,7 @@ def continued_run(
             f"{logdir} holds a run that continues {started or 'no checkpoint'}, not {source}; "
             "use another folder"
         )
-    wanted = agent.config.replace(**dict(overrides or {}))
+    wanted = continued_config(agent.config, dict(overrides or {}))
     differs = settings_differences(agent.config.to_dict(), wanted.to_dict())
     if differs:
         raise ConfigError(

@@ -5,6 +5,7 @@ it reads."""
 
 from __future__ import annotations
 
+import json
 import os
 from collections.abc import Mapping
 from typing import Any, Protocol
@@ -42,6 +43,60 @@ TUNABLE_ON_CONTINUE = (
     *("actor_lr", "critic_lr", "alpha_lr", "noise_sigma", "policy_noise", "noise_clip", "tau"),
     *("batch_size", "updates_per_step", "eval_episodes", "log_every"),
 )
+#: Env settings (``env.NAME`` overrides) a continued run may change: the domain-randomisation
+#: ranges of the bundled envs, so that a fine-tuning phase can train on harder draws (a
+#: curriculum). What the actions, observations and rewards mean stays the checkpoint's.
+ENV_TUNABLE_ON_CONTINUE = ("com_offset", "mass_scale", "kp_scale", "friction_range")
+ENV_PREFIX = "env."
+
+
+def continued_config(saved: BaseConfig, overrides: Mapping[str, Any]) -> BaseConfig:
+    """``saved`` with the ``overrides`` a continued run asks for: keys of
+    :data:`TUNABLE_ON_CONTINUE`, and ``env.NAME`` keys of :data:`ENV_TUNABLE_ON_CONTINUE` that
+    set ``env_kwargs[NAME]`` (a string value is read as JSON: ``0.025``, ``[0.9, 1.1]``).
+    Anything else is refused, naming what may change."""
+    env = {k[len(ENV_PREFIX) :]: v for k, v in overrides.items() if k.startswith(ENV_PREFIX)}
+    rest = {k: v for k, v in overrides.items() if not k.startswith(ENV_PREFIX)}
+    name = type(saved).__name__
+    unknown = sorted(k for k in rest if not hasattr(saved, k))
+    if unknown:
+        raise ConfigError(f"{name} has no settings {unknown}")
+    fixed = sorted(k for k in rest if k not in TUNABLE_ON_CONTINUE)
+    fixed += sorted(ENV_PREFIX + k for k in env if k not in ENV_TUNABLE_ON_CONTINUE)
+    if fixed:
+        tunable = [k for k in TUNABLE_ON_CONTINUE if hasattr(saved, k)]
+        tunable += [ENV_PREFIX + k for k in ENV_TUNABLE_ON_CONTINUE]
+        raise ConfigError(
+            f"a continued run keeps what it learns with; it cannot change {fixed}. It may "
+            f"change {tunable}"
+        )
+    if env:
+        rest["env_kwargs"] = {**saved.env_kwargs, **{k: _json_value(k, v) for k, v in env.items()}}
+    return saved.replace(**rest)
+
+
+def continued_changes(before: BaseConfig, after: BaseConfig) -> dict[str, list[Any]]:
+    """``key -> [before, after]`` for each setting (``env.NAME`` for an env setting) that a
+    continued run changed."""
+    old, new = before.to_dict(), after.to_dict()
+    changed = {k: [old[k], new[k]] for k in new if k != "env_kwargs" and old[k] != new[k]}
+    old_env, new_env = before.env_kwargs, after.env_kwargs
+    for k in sorted(set(old_env) | set(new_env)):
+        if old_env.get(k) != new_env.get(k):
+            changed[ENV_PREFIX + k] = [old_env.get(k), new_env.get(k)]
+    return changed
+
+
+def _json_value(key: str, value: Any) -> Any:
+    if not isinstance(value, str):
+        return value
+    try:
+        return json.loads(value)
+    except json.JSONDecodeError as exc:
+        raise ConfigError(
+            f"{ENV_PREFIX}{key}={value!r} is not a JSON value (a number, or a list such as "
+            "[0.9, 1.1])"
+        ) from exc
 
 
 def settings_differences(saved: Mapping[str, Any], wanted: Mapping[str, Any]) -> dict[str, Any]:
