@@ -187,12 +187,18 @@ def test_committed_hdsac_policy_walks_from_scratch():
 
 
 @pytest.mark.parametrize(
-    ("name", "steps"), [("aida_hdpg_clip_v1", 300_000), ("aida_hdpg_clip_v1_selected", 325_000)]
+    ("name", "steps"),
+    [
+        ("aida_hdpg_clip_v1", 300_000),
+        ("aida_hdpg_clip_v1_selected", 325_000),
+        ("aida_hdpg_clip_v1_wide", 775_000),
+    ],
 )
 def test_committed_hdpg_policy_with_clamped_targets_walks_from_scratch(name, steps):
     """examples/checkpoints/aida_hdpg_clip_v1.pt, HDPG with target_clip trained from scratch on
-    AidaWalk-v1 for 300k steps, and ``_selected``, the same run's policy at 325k steps that
-    examples/select_policy.py chose (docs/results/aida/README.md): each walks a flat-ground
+    AidaWalk-v1 for 300k steps, ``_selected``, the same run's policy at 325k steps that
+    examples/select_policy.py chose, and ``_wide``, the same seed continued at lower rates and
+    then on wider CoM offsets to 775k (docs/results/aida/README.md): each walks a flat-ground
     trial."""
     from helpers import ROOT
 
