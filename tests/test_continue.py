@@ -137,6 +137,12 @@ def test_train_aida_continue_from(tmp_path, capsys):
     bad[-3] = "env.com_offset=wide"
     assert train_aida.main(bad) == 2
     assert "env.com_offset='wide' is not a JSON value" in capsys.readouterr().err
+    bad[-3] = "env.mass_scale=[1.1, 0.9]"
+    assert train_aida.main(bad) == 2
+    assert "env.mass_scale=[1.1, 0.9]: expected null or a range" in capsys.readouterr().err
+    bad[-3] = "env.com_offset=-0.01"
+    assert train_aida.main(bad) == 2
+    assert "env.com_offset=-0.01: expected a distance" in capsys.readouterr().err
 
 
 def test_train_aida_continues_another_algorithm_without_algo(tmp_path):

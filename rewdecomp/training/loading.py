@@ -88,15 +88,31 @@ def continued_changes(before: BaseConfig, after: BaseConfig) -> dict[str, list[A
 
 
 def _json_value(key: str, value: Any) -> Any:
-    if not isinstance(value, str):
-        return value
-    try:
-        return json.loads(value)
-    except json.JSONDecodeError as exc:
-        raise ConfigError(
-            f"{ENV_PREFIX}{key}={value!r} is not a JSON value (a number, or a list such as "
-            "[0.9, 1.1])"
-        ) from exc
+    """An ``env.NAME`` value, read as JSON if a string, and checked: ``com_offset`` a distance
+    of at least 0 (m), the others null or a ``[low, high]`` range with 0 <= low <= high."""
+    if isinstance(value, str):
+        try:
+            value = json.loads(value)
+        except json.JSONDecodeError as exc:
+            raise ConfigError(
+                f"{ENV_PREFIX}{key}={value!r} is not a JSON value (a number, or a list such as "
+                "[0.9, 1.1])"
+            ) from exc
+    number = (int, float)
+    if key == "com_offset":
+        ok = isinstance(value, number) and not isinstance(value, bool) and value >= 0
+        expected = "a distance of at least 0 (m)"
+    else:
+        ok = value is None or (
+            isinstance(value, (list, tuple))
+            and len(value) == 2
+            and all(isinstance(v, number) and not isinstance(v, bool) for v in value)
+            and 0 <= value[0] <= value[1]
+        )
+        expected = "null or a range [low, high] with 0 <= low <= high"
+    if not ok:
+        raise ConfigError(f"{ENV_PREFIX}{key}={value!r}: expected {expected}")
+    return list(value) if isinstance(value, tuple) else value
 
 
 def settings_differences(saved: Mapping[str, Any], wanted: Mapping[str, Any]) -> dict[str, Any]:
