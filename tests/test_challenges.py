@@ -249,6 +249,7 @@ COM_OFFSET_CONTROLLERS = [
         "hdpg_clip_s0_325k_selected",
         "hdpg_clip_s0_fine_460k_selected",
         "hdpg_clip_s0_wide_775k_selected",
+        "hdpg_clip_s0_long_670k_selected",
         "hdpg_clip_s0_dense_280k_round1",
         "mhddpg_clip_s0_250k_selected",
     )
