@@ -130,19 +130,17 @@ def test_train_aida_continue_from(tmp_path, capsys):
     bad = [*fine, "--set", "actor_hidden=[8]", "--out", str(tmp_path / "bad")]
     assert train_aida.main(bad) == 2
     assert "cannot change ['actor_hidden']" in capsys.readouterr().err
-    # what actions, observations and rewards mean stays the source's; values are JSON
-    bad[-3] = "env.action_scale=0.3"
-    assert train_aida.main(bad) == 2
-    assert "cannot change ['env.action_scale']" in capsys.readouterr().err
-    bad[-3] = "env.com_offset=wide"
-    assert train_aida.main(bad) == 2
-    assert "env.com_offset='wide' is not a JSON value" in capsys.readouterr().err
-    bad[-3] = "env.mass_scale=[1.1, 0.9]"
-    assert train_aida.main(bad) == 2
-    assert "env.mass_scale=[1.1, 0.9]: expected null or a range" in capsys.readouterr().err
-    bad[-3] = "env.com_offset=-0.01"
-    assert train_aida.main(bad) == 2
-    assert "env.com_offset=-0.01: expected a distance" in capsys.readouterr().err
+    # what actions, observations and rewards mean stays the source's; values are checked JSON
+    refusals = {
+        "env.action_scale=0.3": "cannot change ['env.action_scale']",
+        "env.com_offset=wide": "env.com_offset='wide' is not a JSON value",
+        "env.mass_scale=[1.1, 0.9]": "env.mass_scale=[1.1, 0.9]: expected null or a range",
+        "env.com_offset=-0.01": "env.com_offset=-0.01: expected a distance",
+    }
+    for setting, message in refusals.items():
+        bad[-3] = setting
+        assert train_aida.main(bad) == 2
+        assert message in capsys.readouterr().err
 
 
 def test_train_aida_continues_another_algorithm_without_algo(tmp_path):

@@ -43,11 +43,22 @@ TUNABLE_ON_CONTINUE = (
     *("actor_lr", "critic_lr", "alpha_lr", "noise_sigma", "policy_noise", "noise_clip", "tau"),
     *("batch_size", "updates_per_step", "eval_episodes", "log_every"),
 )
-#: Env settings (``env.NAME`` overrides) a continued run may change: the domain-randomisation
-#: ranges of the bundled envs, so that a fine-tuning phase can train on harder draws (a
-#: curriculum). What the actions, observations and rewards mean stays the checkpoint's.
-ENV_TUNABLE_ON_CONTINUE = ("com_offset", "mass_scale", "kp_scale", "friction_range")
+#: Env settings (``env.NAME`` overrides) a continued run may change, each with the kind of value
+#: it takes: the domain-randomisation ranges of the bundled envs, so that a fine-tuning phase can
+#: train on harder draws (a curriculum). What the actions, observations and rewards mean stays
+#: the checkpoint's.
+ENV_TUNABLE_ON_CONTINUE = {
+    "com_offset": "distance",
+    "mass_scale": "range",
+    "kp_scale": "range",
+    "friction_range": "range",
+}
 ENV_PREFIX = "env."
+#: What each kind of :data:`ENV_TUNABLE_ON_CONTINUE` value must be, as the error says it.
+_ENV_EXPECTED = {
+    "distance": "a distance of at least 0 (m)",
+    "range": "null or a range [low, high] with 0 <= low <= high",
+}
 
 
 def continued_config(saved: BaseConfig, overrides: Mapping[str, Any]) -> BaseConfig:
@@ -71,7 +82,7 @@ def continued_config(saved: BaseConfig, overrides: Mapping[str, Any]) -> BaseCon
             f"change {tunable}"
         )
     if env:
-        rest["env_kwargs"] = {**saved.env_kwargs, **{k: _json_value(k, v) for k, v in env.items()}}
+        rest["env_kwargs"] = {**saved.env_kwargs, **{k: _env_value(k, v) for k, v in env.items()}}
     return saved.replace(**rest)
 
 
@@ -87,9 +98,9 @@ def continued_changes(before: BaseConfig, after: BaseConfig) -> dict[str, list[A
     return changed
 
 
-def _json_value(key: str, value: Any) -> Any:
-    """An ``env.NAME`` value, read as JSON if a string, and checked: ``com_offset`` a distance
-    of at least 0 (m), the others null or a ``[low, high]`` range with 0 <= low <= high."""
+def _env_value(key: str, value: Any) -> Any:
+    """An ``env.NAME`` value, read as JSON if a string, and checked against its kind in
+    :data:`ENV_TUNABLE_ON_CONTINUE` (:data:`_ENV_EXPECTED`)."""
     if isinstance(value, str):
         try:
             value = json.loads(value)
@@ -98,21 +109,23 @@ def _json_value(key: str, value: Any) -> Any:
                 f"{ENV_PREFIX}{key}={value!r} is not a JSON value (a number, or a list such as "
                 "[0.9, 1.1])"
             ) from exc
-    number = (int, float)
-    if key == "com_offset":
-        ok = isinstance(value, number) and not isinstance(value, bool) and value >= 0
-        expected = "a distance of at least 0 (m)"
+    kind = ENV_TUNABLE_ON_CONTINUE[key]
+    if kind == "distance":
+        ok = _is_number(value) and value >= 0
     else:
         ok = value is None or (
             isinstance(value, (list, tuple))
             and len(value) == 2
-            and all(isinstance(v, number) and not isinstance(v, bool) for v in value)
+            and all(_is_number(v) for v in value)
             and 0 <= value[0] <= value[1]
         )
-        expected = "null or a range [low, high] with 0 <= low <= high"
     if not ok:
-        raise ConfigError(f"{ENV_PREFIX}{key}={value!r}: expected {expected}")
+        raise ConfigError(f"{ENV_PREFIX}{key}={value!r}: expected {_ENV_EXPECTED[kind]}")
     return list(value) if isinstance(value, tuple) else value
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
 
 
 def settings_differences(saved: Mapping[str, Any], wanted: Mapping[str, Any]) -> dict[str, Any]:
