@@ -32,11 +32,16 @@ aten = torch.ops.aten
 
 @dataclasses.dataclass(frozen=True)
 class Dense:
-    """One linear layer, y = x W^T + b, and whether a ReLU follows it."""
+    """One linear layer, y = x W^T + b, and whether a ReLU follows it. ``weight_t`` is a view
+    of W^T taken once: the optimisers update W in place, so the view stays current."""
 
     weight: torch.Tensor
     bias: torch.Tensor
     relu: bool
+    weight_t: torch.Tensor = dataclasses.field(init=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "weight_t", self.weight.t())
 
 
 Layers = tuple[Dense, ...]
@@ -67,7 +72,7 @@ def forward(layers: Layers, x: torch.Tensor) -> tuple[torch.Tensor, Trace]:
     inputs, outputs = [], []
     for layer in layers:
         inputs.append(x)
-        x = torch.addmm(layer.bias, x, layer.weight.t())
+        x = torch.addmm(layer.bias, x, layer.weight_t)
         if layer.relu:
             x.relu_()
         outputs.append(x)
@@ -88,7 +93,7 @@ def backward(
         if layer.relu:
             grad = aten.threshold_backward(grad, outputs[i], 0)
         if need_params:
-            pairs.append((torch.mm(inputs[i].t(), grad).t().contiguous(), grad.sum(0)))
+            pairs.append((torch.mm(grad.t(), inputs[i]), grad.sum(0)))
         if i > 0 or need_input:
             grad = torch.mm(grad, layer.weight)
     grads = [g for pair in reversed(pairs) for g in pair]
