@@ -219,3 +219,35 @@ def test_batched_seeds_in_the_grid_equal_runs_alone(tmp_path):
         assert r["status"] == "done" and r["batch_seeds"] == [0, 1]
         assert r["best_return"] == pytest.approx(by_key[r["key"]]["best_return"], rel=1e-3)
     assert run_grid(specs, tmp_path / "b", echo=lambda _: None, batch_seeds=2) == []
+
+
+@pytest.mark.parametrize("algo", ["hdtd3", "hdsac"])
+def test_the_grid_batches_td3_and_sac_seeds(tmp_path, algo):
+    """--batch-seeds stacks the TD3 and SAC families too (with their own seed batches), with
+    each seed's result that of the seed trained alone."""
+    small = (
+        "start_steps=200",
+        "batch_size=32",
+        "actor_hidden=[32,32]",
+        "critic_shared_hidden=[32,32]",
+        "buffer_size=5000",
+        "eval_every=300",
+        "eval_episodes=1",
+    )
+    specs = [RunSpec(algo, "Hopper-v5", s, 400, small) for s in (0, 1)]
+    batched = run_grid(specs, tmp_path / "b", workers=1, echo=lambda _: None, batch_seeds=2)
+    alone = {r["key"]: r for r in run_grid(specs, tmp_path / "a", workers=1, echo=lambda _: None)}
+    for r in batched:
+        assert r["status"] == "done" and r["batch_seeds"] == [0, 1] and "unbatched" not in r
+        assert r["best_return"] == pytest.approx(alone[r["key"]]["best_return"], rel=1e-3)
+
+
+def test_a_group_that_cannot_batch_says_why(tmp_path):
+    """Runs of a group resumed at different points train one by one, and their results say so."""
+    small = ("start_steps=100", "batch_size=16", "eval_every=200", "eval_episodes=1")
+    specs = [RunSpec("ddpg", "Hopper-v5", s, 300, small) for s in (0, 1)]
+    run_grid(specs[:1], tmp_path, workers=1, echo=lambda _: None)
+    longer = [dataclasses.replace(s, steps=400) for s in specs]
+    records = run_grid(longer, tmp_path, workers=1, echo=lambda _: None, batch_seeds=2)
+    assert [r["status"] for r in records] == ["done", "done"]
+    assert all("only some runs of the group have checkpoints" in r["unbatched"] for r in records)

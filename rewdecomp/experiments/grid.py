@@ -267,7 +267,7 @@ def run_group(specs: Sequence[RunSpec], out: str, threads: int = 1) -> list[dict
     different steps) runs one by one. Never raises, like :func:`run_one`."""
     import torch
 
-    from rewdecomp.algos.batched import SeedBatch
+    from rewdecomp.algos.batched import batch_class
     from rewdecomp.algos.batched_ppo import PPOSeedBatch
     from rewdecomp.algos.on_policy import OnPolicyAgent
     from rewdecomp.training.agent import CHECKPOINT_NAME
@@ -282,7 +282,7 @@ def run_group(specs: Sequence[RunSpec], out: str, threads: int = 1) -> list[dict
     started = time.time()
     records = [_record(s) for s in specs]
     cls = algorithm_class(specs[0].algo)
-    batch_cls = PPOSeedBatch if issubclass(cls, OnPolicyAgent) else SeedBatch
+    batch_cls = PPOSeedBatch if issubclass(cls, OnPolicyAgent) else batch_class(cls)
     try:
         if all(have):
             batch = batch_cls.resume(folders)
@@ -297,8 +297,12 @@ def run_group(specs: Sequence[RunSpec], out: str, threads: int = 1) -> list[dict
             batch = batch_cls(agents)
         else:
             raise ConfigError("only some runs of the group have checkpoints")
-    except ConfigError:
-        return [run_one(s, out, threads) for s in specs]
+    except ConfigError as exc:
+        alone = [run_one(s, out, threads) for s in specs]
+        for r, f in zip(alone, folders):
+            r["unbatched"] = f"trained one by one: {exc}"
+            write_result(f, r)
+        return alone
     try:
         if batch.agents[0].num_steps < specs[0].steps:
             batch.learn(specs[0].steps, progress=False)
