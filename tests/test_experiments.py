@@ -168,6 +168,19 @@ def test_tables_from_hand_made_results():
     assert "40.0 $\\pm$ 10.0" in latex_table(results)
 
 
+def test_td3_and_sac_rows_carry_tianshous_published_figures():
+    results = [
+        {"algo": a, "env": "Hopper-v5", "seed": 0, "status": "done", "best_return": 1.0}
+        for a in ("td3", "hdtd3", "sac", "sb3-sac")
+    ]
+    md = markdown_table(results)
+    assert "| TD3 | 1.0 ± 0.0 (n=1) | 3472.2 ± 116.8 (tianshou) |" in md
+    assert "| SAC | 1.0 ± 0.0 (n=1) | 3542.2 ± 51.5 (tianshou) |" in md
+    assert "| HDTD3 | 1.0 ± 0.0 (n=1) | — |" in md
+    assert "| SB3 SAC | 1.0 ± 0.0 (n=1) | — |" in md
+    assert "3472.2 $\\pm$ 116.8$^\\dagger$" in latex_table(results)
+
+
 def test_smoke_grid_on_a_local_ray_instance(tmp_path):
     pytest.importorskip("ray")
     specs = make_grid(SMOKE, algos=["hdpg", "hdppo"], envs=["Hopper-v5"])

@@ -24,4 +24,4 @@ def test_sb3_runs_are_grid_records_in_the_report(tmp_path, monkeypatch):
         assert [e["step"] for e in record["evaluations"]] == [300, 600]
         assert set(record["final_components"]) == {"forward", "ctrl", "healthy"}
     table = write_report(tmp_path)["markdown"].read_text()
-    assert "| sb3-td3 |" in table and "| sb3-sac |" in table
+    assert "| SB3 TD3 |" in table and "| SB3 SAC |" in table

@@ -46,6 +46,20 @@ PAPER = {
         "HalfCheetah": (6165.2, 150.4),
     },
 }
+#: Tianshou's published figures (same metric and envs, 1M steps, 10 seeds; ../shared/ANCHORS.md)
+#: for the algorithms the paper's table has no row for; tables mark them "(tianshou)".
+PUBLISHED = {
+    "td3": {
+        "Hopper": (3472.2, 116.8),
+        "Walker2d": (3982.4, 274.5),
+        "HalfCheetah": (10201.2, 772.8),
+    },
+    "sac": {
+        "Hopper": (3542.2, 51.5),
+        "Walker2d": (5007.0, 251.5),
+        "HalfCheetah": (12138.8, 1049.3),
+    },
+}
 METRICS = {"best_return": "best average test return", "final_return": "final test return"}
 
 
@@ -118,8 +132,7 @@ def markdown_table(results: list[dict[str, Any]], metric: str = "best_return") -
         for env in envs:
             x = groups.get((algo, env))
             ours = f"{x.mean():.1f} ± {x.std():.1f} (n={len(x)})" if x is not None else "—"
-            paper = PAPER.get(algo, {}).get(_family(env))
-            cells += [ours, f"{paper[0]:.1f} ± {paper[1]:.1f}" if paper else "—"]
+            cells += [ours, _reference(algo, env, "{:.1f} ± {:.1f}", " (tianshou)", "—")]
         rows.append(f"| {algo_label(algo)} | " + " | ".join(cells) + " |")
     return "\n".join(rows)
 
@@ -140,11 +153,20 @@ def latex_table(results: list[dict[str, Any]], metric: str = "best_return") -> s
         for env in envs:
             x = groups.get((algo, env))
             cells.append(f"{x.mean():.1f} $\\pm$ {x.std():.1f}" if x is not None else "--")
-            p = PAPER.get(algo, {}).get(_family(env))
-            cells.append(f"{p[0]:.1f} $\\pm$ {p[1]:.1f}" if p else "--")
+            cells.append(_reference(algo, env, "{:.1f} $\\pm$ {:.1f}", "$^\\dagger$", "--"))
         lines.append(f"{algo_label(algo)} & " + " & ".join(cells) + " \\\\")
     lines += ["\\bottomrule", "\\end{tabular}"]
     return "\n".join(lines)
+
+
+def _reference(algo: str, env: str, fmt: str, published_mark: str, missing: str) -> str:
+    """The paper's figure for ``algo`` on ``env`` in ``fmt``; else tianshou's published one
+    (:data:`PUBLISHED`) followed by ``published_mark``; else ``missing``."""
+    paper = PAPER.get(algo, {}).get(_family(env))
+    if paper:
+        return fmt.format(*paper)
+    published = PUBLISHED.get(algo, {}).get(_family(env))
+    return fmt.format(*published) + published_mark if published else missing
 
 
 def iqm_table(results: list[dict[str, Any]], metric: str = "best_return") -> str:
@@ -290,6 +312,12 @@ def write_report(out: str | os.PathLike[str], title: str = "MuJoCo comparison") 
     if budgets:
         md.append(
             "Env steps per run: " + ", ".join(f"{algo_label(a)} {s:,}" for a, s in budgets) + "."
+        )
+    if any(r["algo"] in PUBLISHED and r["algo"] not in PAPER for r in done):
+        md.append(
+            'The paper has no TD3 or SAC rows: beside those, "(tianshou)" marks tianshou\'s '
+            "published figures (gym v3, 1M steps, 10 seeds, the same metric; $^\\dagger$ in "
+            "the LaTeX tables)."
         )
     for metric, label in METRICS.items():
         md += ["", f"## {label} (mean ± std over seeds)", "", markdown_table(results, metric)]

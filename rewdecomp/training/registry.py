@@ -81,6 +81,9 @@ def algorithm_names(family: Family | None = None, table_only: bool = False) -> t
 
 
 def label(name: str) -> str:
-    """The table label of ``name`` (the name itself if it is not registered)."""
+    """The table label of ``name``: "SB3 TD3" for examples/sb3_baseline.py's ``sb3-td3``, the
+    name itself if it is not registered."""
     info = ALGORITHMS.get(name)
+    if info is None and name.startswith("sb3-"):
+        return "SB3 " + label(name[len("sb3-") :])
     return info.label if info else name
