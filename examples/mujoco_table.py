@@ -66,6 +66,13 @@ def main(argv: list[str] | None = None) -> int:
         metavar="KEY=VALUE",
         help="config overrides for every run, after the budget's (e.g. twin_target=per_head)",
     )
+    parser.add_argument(
+        "--status-every",
+        type=float,
+        default=300.0,
+        metavar="SECONDS",
+        help="between finished runs, print the env steps of the runs this often (0: never)",
+    )
     parser.add_argument("--report-only", action="store_true", help="only rewrite the report")
     args = parser.parse_args(argv)
     if args.steps is not None and args.steps < 1:
@@ -78,7 +85,12 @@ def main(argv: list[str] | None = None) -> int:
     if not args.report_only:
         try:
             run_grid(
-                specs, out, workers=args.workers, ray_address=args.ray, batch_seeds=args.batch_seeds
+                specs,
+                out,
+                workers=args.workers,
+                ray_address=args.ray,
+                batch_seeds=args.batch_seeds,
+                status_every=args.status_every or None,
             )
         except ConfigError as exc:
             print(f"mujoco_table.py: error: {exc}", file=sys.stderr)

@@ -12,7 +12,7 @@ import pytest
 from helpers import ROOT, alive, kill_once_checkpointed, load_example
 
 from rewdecomp.experiments import BUDGETS, RunSpec, iqm, iqm_ci, make_grid, run_grid, write_report
-from rewdecomp.experiments.grid import batch_groups, read_result
+from rewdecomp.experiments.grid import Progress, batch_groups, read_result
 from rewdecomp.experiments.report import latex_table, markdown_table
 
 SMOKE = BUDGETS["smoke"]
@@ -264,3 +264,30 @@ def test_a_group_that_cannot_batch_says_why(tmp_path):
     records = run_grid(longer, tmp_path, workers=1, echo=lambda _: None, batch_seeds=2)
     assert [r["status"] for r in records] == ["done", "done"]
     assert all("only some runs of the group have checkpoints" in r["unbatched"] for r in records)
+
+
+def test_progress_counts_the_steps_the_run_folders_record(tmp_path):
+    specs = [RunSpec("ddpg", "Hopper-v5", s, 1000) for s in (0, 1)]
+    first = specs[0].folder(tmp_path)
+    first.mkdir(parents=True)
+    (first / "metrics.json").write_text(json.dumps({"num_steps": 200}))
+    progress = Progress(2, 0, 2, print, specs, str(tmp_path))
+    assert progress.steps_line().startswith("steps: 200 of 2,000 (10%) at the last checkpoints")
+    (first / "metrics.json").write_text(json.dumps({"num_steps": 600}))
+    line = progress.steps_line()
+    assert "600 of 2,000 (30%)" in line and f"moving: {specs[0].key} 600;" in line
+    assert "left ~? " not in line and "none since" in progress.steps_line()
+
+
+def test_the_grid_reports_steps_between_finished_runs(tmp_path):
+    small = ("start_steps=100", "batch_size=16", "eval_every=500", "checkpoint_every=200")
+    lines = []
+    run_grid(
+        [RunSpec("ddpg", "Hopper-v5", 0, 1500, small)],
+        tmp_path,
+        workers=1,
+        echo=lines.append,
+        status_every=0.2,
+    )
+    steps = [line for line in lines if line.startswith("steps: ")]
+    assert steps and all(" of 1,500 (" in line for line in steps)

@@ -335,13 +335,48 @@ def write_result(folder: Path, record: dict[str, Any]) -> None:
     write_text_atomic(folder / RESULT_NAME, json.dumps(record, indent=2, default=str))
 
 
-class Progress:
-    """Runs done / running / failed and the estimated time left, on one terminal line."""
+def recorded_steps(folder: Path) -> int:
+    """The env steps a run folder records so far (its metrics.json, rewritten at every
+    checkpoint); 0 before the first one."""
+    try:
+        return int(json.loads((folder / "metrics.json").read_text())["num_steps"])
+    except (OSError, ValueError, KeyError, TypeError):
+        return 0
 
-    def __init__(self, total: int, skipped: int, workers: int, echo: Callable[[str], None]):
+
+class Progress:
+    """Runs done / running / failed and the estimated time left, on one terminal line; and,
+    between runs, the env steps the run folders record (:meth:`steps_line`)."""
+
+    def __init__(
+        self,
+        total: int,
+        skipped: int,
+        workers: int,
+        echo: Callable[[str], None],
+        todo: Sequence[RunSpec] = (),
+        out: str = "",
+    ):
         self.total, self.skipped, self.workers, self.echo = total, skipped, workers, echo
         self.done = self.failed = 0
         self.start = time.time()
+        self.folders = {s.key: (s.folder(out), s.steps) for s in todo}
+        self.steps = {key: recorded_steps(f) for key, (f, _) in self.folders.items()}
+        self.first_steps = sum(self.steps.values())
+
+    def steps_line(self) -> str:
+        """Env steps recorded over the unfinished runs, the runs that moved since the last
+        line, and the time left at the rate of this session."""
+        now = {key: recorded_steps(f) for key, (f, _) in self.folders.items()}
+        moved = [f"{key} {n:,}" for key, n in now.items() if n > self.steps[key]]
+        self.steps = now
+        have, want = sum(now.values()), sum(n for _, n in self.folders.values())
+        rate = (have - self.first_steps) / max(time.time() - self.start, 1e-9)
+        eta = f"{(want - have) / rate / 60:.0f} min" if rate > 0 else "?"
+        return (
+            f"steps: {have:,} of {want:,} ({100 * have / max(want, 1):.0f}%) at the last "
+            f"checkpoints; moving: {', '.join(moved) or 'none since the last line'}; left ~{eta}"
+        )
 
     def line(self) -> str:
         finished = self.done + self.failed
@@ -374,11 +409,14 @@ def run_grid(
     ray_address: str | None = None,
     echo: Callable[[str], None] = print,
     batch_seeds: int = 1,
+    status_every: float | None = 300.0,
 ) -> list[dict[str, Any]]:
     """Run every unfinished run of ``specs``: in local worker processes (one per core by
     default), or as Ray tasks on the cluster at ``ray_address`` (``"local"`` starts one here).
     ``batch_seeds`` > 1 trains up to that many seeds of a DDPG-, TD3-, SAC- or PPO-family run as one
-    stacked network per worker or Ray task (:func:`batch_groups`). Returns the records of the
+    stacked network per worker or Ray task (:func:`batch_groups`). Every ``status_every``
+    seconds without a finished run (None: never) it echoes the env steps the run folders
+    record (:meth:`Progress.steps_line`). Returns the records of the
     runs it ran. Raises ConfigError, before anything trains, for overrides that do not fit an
     algorithm or folders that hold runs with other settings (:func:`check_specs`)."""
     out = str(out)
@@ -386,40 +424,55 @@ def run_grid(
     check_specs(specs, out)
     todo = [s for s in specs if not is_done(s, out)]
     workers = workers or os.cpu_count() or 1
-    progress = Progress(len(specs), len(specs) - len(todo), workers, echo)
+    progress = Progress(len(specs), len(specs) - len(todo), workers, echo, todo, out)
     echo(progress.line())
     if not todo:
         return []
     groups = batch_groups(todo, batch_seeds) if batch_seeds > 1 else [[spec] for spec in todo]
     if ray_address is not None:
-        return _run_ray(groups, out, ray_address, workers, progress)
-    return _run_local_groups(groups, out, workers, progress)
+        return _run_ray(groups, out, ray_address, workers, progress, status_every)
+    return _run_local_groups(groups, out, workers, progress, status_every)
 
 
 def _run_local_groups(
-    groups: list[list[RunSpec]], out: str, workers: int, progress: Progress
+    groups: list[list[RunSpec]],
+    out: str,
+    workers: int,
+    progress: Progress,
+    status_every: float | None = None,
 ) -> list[dict]:
     import multiprocessing as mp
-    from concurrent.futures import ProcessPoolExecutor, as_completed
+    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
     records = []
     with ProcessPoolExecutor(
         max_workers=workers, mp_context=mp.get_context("spawn"), initializer=exit_with_parent
     ) as pool:
         futures = {pool.submit(run_group, group, out): group for group in groups}
-        for future in as_completed(futures):
-            try:
-                done = future.result()
-            except Exception as exc:  # the worker process itself died
-                done = []
-                for spec in futures[future]:
-                    record = _failed(spec, f"worker died: {type(exc).__name__}: {exc}")
-                    write_result(spec.folder(out), record)
-                    done.append(record)
-            for record in done:
-                records.append(record)
-                progress.finish(record)
+        pending = set(futures)
+        while pending:
+            finished, pending = wait(pending, timeout=status_every, return_when=FIRST_COMPLETED)
+            if not finished:
+                progress.echo(progress.steps_line())
+            for future in finished:
+                records += _local_records(future, futures[future], out, progress)
     return records
+
+
+def _local_records(future: Any, group: list[RunSpec], out: str, progress: Progress) -> list[dict]:
+    """The records of a finished local ``future`` running ``group``; failures for each run of
+    it if its worker process died."""
+    try:
+        done = future.result()
+    except Exception as exc:  # the worker process itself died
+        done = []
+        for spec in group:
+            record = _failed(spec, f"worker died: {type(exc).__name__}: {exc}")
+            write_result(spec.folder(out), record)
+            done.append(record)
+    for record in done:
+        progress.finish(record)
+    return done
 
 
 def exit_with_parent() -> None:
@@ -443,7 +496,12 @@ def exit_with_parent() -> None:
 
 
 def _run_ray(
-    groups: list[list[RunSpec]], out: str, address: str, workers: int, progress: Progress
+    groups: list[list[RunSpec]],
+    out: str,
+    address: str,
+    workers: int,
+    progress: Progress,
+    status_every: float | None = None,
 ) -> list[dict]:
     try:
         import ray
@@ -460,7 +518,10 @@ def _run_ray(
     records = []
     try:
         while pending:
-            ready, _ = ray.wait(list(pending), num_returns=1)
+            ready, _ = ray.wait(list(pending), num_returns=1, timeout=status_every)
+            if not ready:  # run folders on other machines of the cluster count 0 here
+                progress.echo(progress.steps_line())
+                continue
             ref = ready[0]
             group = pending.pop(ref)
             try:
