@@ -204,19 +204,20 @@ def test_batched_seeds_on_a_local_ray_instance(tmp_path):
         assert read_result(spec.folder(tmp_path))["status"] == "done"
 
 
-def test_batched_seeds_in_the_grid_equal_runs_alone(tmp_path):
-    """--batch-seeds: two DDPG seeds as one stacked network give each seed's own result; PPO
-    runs alone beside them."""
-    small = (
-        "start_steps=200",
-        "batch_size=32",
-        "actor_hidden=[32,32]",
-        "critic_shared_hidden=[32,32]",
-        "buffer_size=5000",
-        "eval_every=300",
-        "eval_episodes=1",
-    )
-    specs = [RunSpec("ddpg", "Hopper-v5", s, 400, small) for s in (0, 1)]
+#: Off-policy runs small enough to train in seconds.
+SMALL = (
+    "start_steps=200",
+    "batch_size=32",
+    "actor_hidden=[32,32]",
+    "critic_shared_hidden=[32,32]",
+    "buffer_size=5000",
+    "eval_every=300",
+    "eval_episodes=1",
+)
+
+
+def test_batch_groups_hold_seeds_of_one_run():
+    specs = [RunSpec("ddpg", "Hopper-v5", s, 400, SMALL) for s in (0, 1)]
     groups = batch_groups([*specs, RunSpec("ppo", "Hopper-v5", 0, 100)], 2)
     assert [[g.algo for g in group] for group in groups] == [["ddpg", "ddpg"], ["ppo"]]
     others = [RunSpec(a, "Hopper-v5", s, 100) for a in ("hdtd3", "sac") for s in (0, 1)]
@@ -224,35 +225,20 @@ def test_batched_seeds_in_the_grid_equal_runs_alone(tmp_path):
         ["hdtd3", "hdtd3"],
         ["sac", "sac"],
     ]
-    batched = run_grid(specs, tmp_path / "b", workers=1, echo=lambda _: None, batch_seeds=2)
-    alone = run_grid(specs, tmp_path / "a", workers=1, echo=lambda _: None)
-    by_key = {r["key"]: r for r in alone}
-    assert len(batched) == 2
-    for r in batched:
-        assert r["status"] == "done" and r["batch_seeds"] == [0, 1]
-        assert r["best_return"] == pytest.approx(by_key[r["key"]]["best_return"], rel=1e-3)
-    assert run_grid(specs, tmp_path / "b", echo=lambda _: None, batch_seeds=2) == []
 
 
-@pytest.mark.parametrize("algo", ["hdtd3", "hdsac"])
-def test_the_grid_batches_td3_and_sac_seeds(tmp_path, algo):
-    """--batch-seeds stacks the TD3 and SAC families too (with their own seed batches), with
-    each seed's result that of the seed trained alone."""
-    small = (
-        "start_steps=200",
-        "batch_size=32",
-        "actor_hidden=[32,32]",
-        "critic_shared_hidden=[32,32]",
-        "buffer_size=5000",
-        "eval_every=300",
-        "eval_episodes=1",
-    )
-    specs = [RunSpec(algo, "Hopper-v5", s, 400, small) for s in (0, 1)]
+@pytest.mark.parametrize("algo", ["ddpg", "hdtd3", "hdsac"])
+def test_batched_seeds_in_the_grid_equal_runs_alone(tmp_path, algo):
+    """--batch-seeds: two seeds as one stacked network (each family with its own seed batch)
+    give each seed's own result, and a rerun skips them."""
+    specs = [RunSpec(algo, "Hopper-v5", s, 400, SMALL) for s in (0, 1)]
     batched = run_grid(specs, tmp_path / "b", workers=1, echo=lambda _: None, batch_seeds=2)
     alone = {r["key"]: r for r in run_grid(specs, tmp_path / "a", workers=1, echo=lambda _: None)}
+    assert len(batched) == 2
     for r in batched:
         assert r["status"] == "done" and r["batch_seeds"] == [0, 1] and "unbatched" not in r
         assert r["best_return"] == pytest.approx(alone[r["key"]]["best_return"], rel=1e-3)
+    assert run_grid(specs, tmp_path / "b", echo=lambda _: None, batch_seeds=2) == []
 
 
 def test_a_group_that_cannot_batch_says_why(tmp_path):
