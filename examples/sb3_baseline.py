@@ -81,6 +81,7 @@ def train(
     names = list(eval_env.get_wrapper_attr("decomposition").names)
     model = make_model(algo, env, seed)
     evaluations: list[dict[str, Any]] = []
+    started = time.time()
 
     def evaluate(step: int) -> None:
         base = seed + 1_000_000 + 1_000 * len(evaluations)
@@ -100,6 +101,12 @@ def train(
                 "length": float(res.lengths.mean()),
             }
         )
+        rate = step / max(time.time() - started, 1e-9)
+        print(
+            f"{env_id}/sb3-{algo}/seed{seed} step {step:,} of {steps:,}: test return "
+            f"{res.mean:.1f} ({rate:.0f} steps/s)",
+            flush=True,
+        )
 
     class Every(BaseCallback):
         def _on_step(self) -> bool:
@@ -107,7 +114,6 @@ def train(
                 evaluate(self.num_timesteps)
             return True
 
-    started = time.time()
     model.learn(steps, callback=Every())
     if not evaluations or evaluations[-1]["step"] != steps:
         evaluate(steps)
