@@ -16,6 +16,10 @@ Rerunning the same command skips finished runs and resumes interrupted ones; a f
 runs with other settings is refused before anything trains; a failed run is recorded with its
 error and does not stop the others. The report (table.md, table_*.tex,
 runs.csv, runs.json, learning_curves.png, components_*.png) is rewritten at the end.
+
+Runs finished elsewhere (another machine, or the committed report of a study) count too:
+``--import-results docs/results/medium-hopper-v5/runs.json`` writes their records into --out
+first, so those runs are skipped and the report holds them beside the new ones.
 """
 
 from __future__ import annotations
@@ -26,6 +30,7 @@ import sys
 
 from rewdecomp.experiments import BUDGETS, make_grid, run_grid, write_report
 from rewdecomp.experiments.grid import ALGOS, ENVS, Budget
+from rewdecomp.experiments.merge import import_results
 from rewdecomp.training.config import ConfigError
 from rewdecomp.training.registry import algorithm_names
 
@@ -73,6 +78,14 @@ def main(argv: list[str] | None = None) -> int:
         metavar="SECONDS",
         help="between finished runs, print the env steps of the runs this often (0: never)",
     )
+    parser.add_argument(
+        "--import-results",
+        nargs="+",
+        default=[],
+        metavar="RUNS_JSON",
+        help="first add the finished runs of these reports (their runs.json: another machine's, "
+        "or a committed one) to --out; what --out holds already is kept",
+    )
     parser.add_argument("--report-only", action="store_true", help="only rewrite the report")
     args = parser.parse_args(argv)
     if args.steps is not None and args.steps < 1:
@@ -82,6 +95,13 @@ def main(argv: list[str] | None = None) -> int:
     envs = args.envs or list(ENVS[args.versions])
     specs = make_grid(budget, args.algos, envs, args.seeds)
     print(f"budget {budget.name}: {budget.description}; {len(specs)} runs into {out}")
+    for source in args.import_results:
+        try:
+            summary = import_results(source, out)
+        except ConfigError as exc:
+            print(f"mujoco_table.py: error: {exc}", file=sys.stderr)
+            return 2
+        print("\n".join(summary.lines(source)))
     if not args.report_only:
         try:
             run_grid(

@@ -3,6 +3,7 @@ import dataclasses
 import io
 import json
 import os
+import re
 import subprocess
 import sys
 import time
@@ -13,6 +14,7 @@ from helpers import ROOT, alive, kill_once_checkpointed, load_example
 
 from rewdecomp.experiments import BUDGETS, RunSpec, iqm, iqm_ci, make_grid, run_grid, write_report
 from rewdecomp.experiments.grid import Progress, batch_groups, read_result
+from rewdecomp.experiments.merge import import_results
 from rewdecomp.experiments.report import latex_table, markdown_table
 
 SMOKE = BUDGETS["smoke"]
@@ -95,6 +97,98 @@ def test_report_files(smoke_out):
     assert len(json.loads(paths["json"].read_text())) == 6
     for key in ("learning_curves", "components_Hopper-v5"):
         assert paths[key].stat().st_size > 10_000
+
+
+def test_imported_results_are_skipped_by_the_grid_and_counted_by_the_report(smoke_out, tmp_path):
+    out, specs, _, _ = smoke_out
+    source = write_report(out)["json"]
+    here = tmp_path / "here"
+    summary = import_results(source, here)
+    assert sorted(summary.imported) == sorted(s.key for s in specs[:-1])
+    assert summary.skipped == [("NoSuchEnv-v0/hdpg/seed0", "its status is 'failed', not 'done'")]
+    assert "traceback" not in read_result(specs[0].folder(here))
+    lines: list[str] = []
+    assert run_grid(specs[:-1], here, workers=1, echo=lines.append) == []
+    assert "5/5 done (5 earlier)" in lines[0]
+    theirs = json.loads(source.read_text())
+    ours = json.loads(write_report(here)["json"].read_text())
+    assert ours == [r for r in theirs if r["status"] == "done"]
+    again = import_results(source, here)
+    assert again.imported == [] and len(again.present) == 5
+
+
+def test_import_keeps_what_the_folder_holds(smoke_out, tmp_path):
+    out, specs, _, _ = smoke_out
+    source = write_report(out)["json"]
+    mine, running, broken = (s.folder(tmp_path) for s in specs[:3])
+    mine.mkdir(parents=True)
+    (mine / "result.json").write_text(json.dumps({"key": specs[0].key, "status": "done"}))
+    running.mkdir(parents=True)
+    (running / "checkpoint.pt").write_bytes(b"partial")
+    broken.mkdir(parents=True)
+    (broken / "result.json").write_text("{")
+    summary = import_results(source, tmp_path)
+    kept = dict(summary.kept)
+    assert "holds another result" in kept[specs[0].key]
+    assert "run in progress" in kept[specs[1].key]
+    assert "not valid JSON" in kept[specs[2].key]
+    assert len(summary.imported) == 2
+    assert json.loads((mine / "result.json").read_text()) == {"key": specs[0].key, "status": "done"}
+    assert (running / "checkpoint.pt").read_bytes() == b"partial"
+    assert (broken / "result.json").read_text() == "{"
+    assert any("kept the local" in line for line in summary.lines(source))
+
+
+@pytest.mark.parametrize(
+    ("content", "message"),
+    [
+        ("{", "not valid JSON"),
+        ('{"runs": []}', "holds a JSON dict; a report's runs.json is a list"),
+        ("[3]", "record 0 is a int, expected an object"),
+        ('[{"algo": "td3"}]', "record 0 has no 'env'"),
+        (
+            '[{"algo": "td3", "env": "Hopper-v5", "seed": "0", "steps": 5, "status": "done", '
+            '"key": "Hopper-v5/td3/seed0"}]',
+            "'seed' is '0', expected a int",
+        ),
+        (
+            '[{"algo": "td3", "env": "Hopper-v5", "seed": 1, "steps": 5, "status": "done", '
+            '"key": "Hopper-v5/td3/seed0"}]',
+            "does not match its env, algo and seed",
+        ),
+        (
+            '[{"algo": "td3", "env": "..", "seed": 0, "steps": 5, "status": "done", '
+            '"key": "../td3/seed0"}]',
+            "not a relative run folder",
+        ),
+    ],
+)
+def test_import_names_what_is_wrong_with_a_file(tmp_path, content, message):
+    from rewdecomp.training.config import ConfigError
+
+    source = tmp_path / "runs.json"
+    source.write_text(content)
+    with pytest.raises(ConfigError, match=re.escape(message)):
+        import_results(source, tmp_path / "out")
+    with pytest.raises(ConfigError, match="no such file"):
+        import_results(tmp_path / "missing.json", tmp_path / "out")
+    assert not (tmp_path / "out").exists()
+
+
+def test_mujoco_table_imports_results_before_it_trains(smoke_out, tmp_path, capsys):
+    out, *_ = smoke_out
+    source = write_report(out)["json"]
+    table = load_example("mujoco_table")
+    args = ["--budget", "smoke", "--envs", "Hopper-v5", "--out", str(tmp_path), "--workers", "1"]
+    assert table.main([*args, "--import-results", str(source)]) == 0
+    printed = capsys.readouterr().out
+    assert f"{source}: 5 run(s) imported, 0 already here" in printed
+    assert "5/5 done (5 earlier)" in printed
+    assert "5 runs done, 0 failed" in (tmp_path / "table.md").read_text()
+    bad = tmp_path / "bad.json"
+    bad.write_text("[]]")
+    assert table.main([*args, "--import-results", str(bad)]) == 2
+    assert "not valid JSON" in capsys.readouterr().err
 
 
 def test_a_folder_holding_runs_with_other_settings_is_refused_before_training(smoke_out):
