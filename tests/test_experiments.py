@@ -144,12 +144,12 @@ def test_import_keeps_what_the_folder_holds(smoke_out, tmp_path):
     [
         ("{", "not valid JSON"),
         ('{"runs": []}', "holds a JSON dict; a report's runs.json is a list"),
-        ("[3]", "record 0 is a int, expected an object"),
+        ("[3]", "record 0 is 3, expected an object"),
         ('[{"algo": "td3"}]', "record 0 has no 'env'"),
         (
             '[{"algo": "td3", "env": "Hopper-v5", "seed": "0", "steps": 5, "status": "done", '
             '"key": "Hopper-v5/td3/seed0"}]',
-            "'seed' is '0', expected a int",
+            "'seed' is '0', expected an integer",
         ),
         (
             '[{"algo": "td3", "env": "Hopper-v5", "seed": 1, "steps": 5, "status": "done", '

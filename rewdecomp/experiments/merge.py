@@ -19,7 +19,7 @@ from rewdecomp.training.agent import CHECKPOINT_NAME
 from rewdecomp.training.config import ConfigError
 
 #: The fields every imported record must have, and their types.
-REQUIRED: dict[str, type | tuple[type, ...]] = {
+REQUIRED: dict[str, type] = {
     "algo": str,
     "env": str,
     "seed": int,
@@ -27,6 +27,7 @@ REQUIRED: dict[str, type | tuple[type, ...]] = {
     "status": str,
     "key": str,
 }
+_KIND = {str: "a string", int: "an integer"}
 #: Fields a record may hold that say nothing about the run (dropped before comparing).
 VOLATILE = ("traceback",)
 
@@ -70,15 +71,13 @@ def read_records(source: str | os.PathLike[str]) -> list[dict[str, Any]]:
     for i, record in enumerate(data):
         where = f"{path}, record {i}"
         if not isinstance(record, dict):
-            raise ConfigError(f"{where} is a {type(record).__name__}, expected an object")
+            raise ConfigError(f"{where} is {record!r}, expected an object")
         for name, kind in REQUIRED.items():
             if name not in record:
                 raise ConfigError(f"{where} has no {name!r} (a run record has {sorted(REQUIRED)})")
             value = record[name]
             if not isinstance(value, kind) or isinstance(value, bool):
-                raise ConfigError(
-                    f"{where}: {name!r} is {value!r}, expected a {getattr(kind, '__name__', kind)}"
-                )
+                raise ConfigError(f"{where}: {name!r} is {value!r}, expected {_KIND[kind]}")
         expected = f"{record['env']}/{record['algo']}/seed{record['seed']}"
         if record["key"] != expected:
             raise ConfigError(
