@@ -14,7 +14,7 @@ import os
 from pathlib import Path
 from typing import Any
 
-from rewdecomp.experiments.grid import RESULT_NAME, read_result, write_result
+from rewdecomp.experiments.grid import RESULT_NAME, RunSpec, read_result, write_result
 from rewdecomp.training.agent import CHECKPOINT_NAME
 from rewdecomp.training.config import ConfigError
 
@@ -78,7 +78,7 @@ def read_records(source: str | os.PathLike[str]) -> list[dict[str, Any]]:
             value = record[name]
             if not isinstance(value, kind) or isinstance(value, bool):
                 raise ConfigError(f"{where}: {name!r} is {value!r}, expected {_KIND[kind]}")
-        expected = f"{record['env']}/{record['algo']}/seed{record['seed']}"
+        expected = _spec(record).key
         if record["key"] != expected:
             raise ConfigError(
                 f"{where}: key {record['key']!r} does not match its env, algo and seed "
@@ -88,6 +88,11 @@ def read_records(source: str | os.PathLike[str]) -> list[dict[str, Any]]:
         if Path(record["key"]).is_absolute() or any(p in ("", ".", "..") for p in parts):
             raise ConfigError(f"{where}: key {record['key']!r} is not a relative run folder")
     return data
+
+
+def _spec(record: dict[str, Any]) -> RunSpec:
+    """The grid's run of ``record`` (its key and folder are the grid's)."""
+    return RunSpec(record["algo"], record["env"], record["seed"], record["steps"])
 
 
 def _comparable(record: dict[str, Any]) -> dict[str, Any]:
@@ -105,7 +110,7 @@ def import_results(source: str | os.PathLike[str], out: str | os.PathLike[str]) 
         if record["status"] != "done":
             summary.skipped.append((key, f"its status is {record['status']!r}, not 'done'"))
             continue
-        folder = Path(out) / "runs" / key
+        folder = _spec(record).folder(out)
         local = read_result(folder)
         if local is not None:
             if _comparable(local) == _comparable(record):
