@@ -15,7 +15,12 @@ from helpers import ROOT, alive, kill_once_checkpointed, load_example
 from rewdecomp.experiments import BUDGETS, RunSpec, iqm, iqm_ci, make_grid, run_grid, write_report
 from rewdecomp.experiments.grid import Progress, batch_groups, read_result
 from rewdecomp.experiments.merge import import_results
-from rewdecomp.experiments.report import latex_table, markdown_table
+from rewdecomp.experiments.report import (
+    latex_table,
+    markdown_table,
+    multihead_algos,
+    plot_components,
+)
 
 SMOKE = BUDGETS["smoke"]
 
@@ -97,6 +102,35 @@ def test_report_files(smoke_out):
     assert len(json.loads(paths["json"].read_text())) == 6
     for key in ("learning_curves", "components_Hopper-v5"):
         assert paths[key].stat().st_size > 10_000
+
+
+def test_component_curves_show_every_multihead_algorithm(tmp_path):
+    def record(algo, heads, seed=0):
+        evals = [{"step": s, "mean": 1.0, "components": [s, -s, 1.0]} for s in (0, 5, 10)]
+        config = {} if heads is None else {"config": {"heads": heads}}
+        return {
+            "algo": algo,
+            "env": "Hopper-v5",
+            "seed": seed,
+            "status": "done",
+            "components": ["forward", "ctrl", "healthy"],
+            "evaluations": evals,
+            **config,
+        }
+
+    records = [
+        record("sb3-td3", None),
+        record("td3", "sum"),
+        record("hdsac", "components"),
+        record("hdtd3", "components"),
+        record("hdtd3", "components", seed=1),
+    ]
+    assert multihead_algos(records, "Hopper-v5") == ["hdtd3", "hdsac"]
+    assert multihead_algos(records, "Walker2d-v5") == []
+    path = plot_components(records, "Hopper-v5", tmp_path / "c.png")
+    assert path is not None and path.stat().st_size > 10_000
+    assert plot_components(records[:2], "Hopper-v5", tmp_path / "none.png") is None
+    assert not (tmp_path / "none.png").exists()
 
 
 def test_imported_results_are_skipped_by_the_grid_and_counted_by_the_report(smoke_out, tmp_path):

@@ -241,16 +241,28 @@ def plot_learning_curves(results: list[dict[str, Any]], path: Path) -> Path:
     return path
 
 
+def multihead_algos(results: list[dict[str, Any]], env: str) -> list[str]:
+    """The algorithms run on ``env`` whose critic or value function has a head per component
+    (``config["heads"] == "components"``: MHDDPG, HDPG, MH/HD-TD3, MH/HD-SAC, MH/HD-PPO), in the
+    report's order. Records without a config (a peer library's runs) have none."""
+    algos, _ = _order([r for r in results if r["env"] == env])
+    heads = {r["algo"]: r.get("config", {}).get("heads") for r in results if r["env"] == env}
+    return [a for a in algos if heads.get(a) == "components"]
+
+
 def plot_components(
-    results: list[dict[str, Any]], env: str, path: Path, algos: Sequence[str] = ("mhddpg", "hdpg")
+    results: list[dict[str, Any]], env: str, path: Path, algos: Sequence[str] | None = None
 ) -> Path | None:
-    """Per-component test returns of MHDDPG and HDPG side by side (the paper's training-curve
-    figure, middle and right panels), mean over seeds."""
+    """Per-component test returns of each multi-head algorithm side by side (the paper's
+    training-curve figure, middle and right panels: MHDDPG and HDPG), mean ± std over seeds;
+    ``algos`` picks others. None when none of them ran on ``env``."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    if algos is None:
+        algos = multihead_algos(results, env)
     present = [a for a in algos if any(r["algo"] == a and r["env"] == env for r in results)]
     if not present:
         return None
