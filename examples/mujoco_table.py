@@ -87,6 +87,9 @@ def main(argv: list[str] | None = None) -> int:
         "or a committed one) to --out; what --out holds already is kept",
     )
     parser.add_argument("--report-only", action="store_true", help="only rewrite the report")
+    parser.add_argument(
+        "--title", help='the report\'s heading (default "MuJoCo comparison, budget BUDGET")'
+    )
     args = parser.parse_args(argv)
     if args.steps is not None and args.steps < 1:
         parser.error(f"--steps must be at least 1, got {args.steps}")
@@ -115,7 +118,7 @@ def main(argv: list[str] | None = None) -> int:
         except ConfigError as exc:
             print(f"mujoco_table.py: error: {exc}", file=sys.stderr)
             return 2
-    paths = write_report(out, title=f"MuJoCo comparison, budget {budget.name}")
+    paths = write_report(out, title=args.title or f"MuJoCo comparison, budget {budget.name}")
     print(f"report: {paths['markdown']}")
     return 0
 

@@ -219,6 +219,8 @@ def test_mujoco_table_imports_results_before_it_trains(smoke_out, tmp_path, caps
     assert f"{source}: 5 run(s) imported, 0 already here" in printed
     assert "5/5 done (5 earlier)" in printed
     assert "5 runs done, 0 failed" in (tmp_path / "table.md").read_text()
+    assert table.main([*args, "--report-only", "--title", "Hopper study"]) == 0
+    assert (tmp_path / "table.md").read_text().startswith("# Hopper study\n")
     bad = tmp_path / "bad.json"
     bad.write_text("[]]")
     assert table.main([*args, "--import-results", str(bad)]) == 2
