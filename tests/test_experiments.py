@@ -395,6 +395,30 @@ def test_progress_counts_the_steps_the_run_folders_record(tmp_path):
     assert "left ~? " not in line and "none since" in progress.steps_line()
 
 
+def test_time_left_follows_the_recent_rate_not_the_fast_start(tmp_path):
+    spec = RunSpec("ddpg", "Hopper-v5", 0, 1_000_000)
+    folder = spec.folder(tmp_path)
+    folder.mkdir(parents=True)
+    now = [0.0]
+    progress = Progress(1, 0, 1, print, [spec], str(tmp_path), clock=lambda: now[0])
+    # 100k steps in the first 10 minutes (random actions), then 10k per 10 minutes.
+    for minute, steps in [
+        (10, 100_000),
+        (20, 110_000),
+        (30, 120_000),
+        (40, 130_000),
+        (50, 140_000),
+        (60, 150_000),
+    ]:
+        now[0] = 60.0 * minute
+        (folder / "metrics.json").write_text(json.dumps({"num_steps": steps}))
+        line = progress.steps_line()
+    # The last half hour ran 30k steps: the 850k left take 850 min (the session's average,
+    # 150k an hour, would say 340).
+    assert line.endswith("left ~850 min"), line
+    assert progress.samples[0] == (1800.0, 120_000)
+
+
 def test_the_grid_reports_steps_between_finished_runs(tmp_path):
     small = ("start_steps=100", "batch_size=16", "eval_every=500", "checkpoint_every=200")
     lines = []

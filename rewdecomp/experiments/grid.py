@@ -13,6 +13,7 @@ import json
 import os
 import time
 import traceback
+from collections import deque
 from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
 from typing import Any
@@ -348,6 +349,10 @@ class Progress:
     """Runs done / running / failed and the estimated time left, on one terminal line; and,
     between runs, the env steps the run folders record (:meth:`steps_line`)."""
 
+    #: The steps line's time left comes from the rate over about this many seconds, so that the
+    #: fast random-action start of off-policy runs stops counting once it is past.
+    RATE_WINDOW_S = 1800.0
+
     def __init__(
         self,
         total: int,
@@ -356,22 +361,33 @@ class Progress:
         echo: Callable[[str], None],
         todo: Sequence[RunSpec] = (),
         out: str = "",
+        clock: Callable[[], float] = time.time,
     ):
         self.total, self.skipped, self.workers, self.echo = total, skipped, workers, echo
         self.done = self.failed = 0
-        self.start = time.time()
+        self.clock = clock
+        self.start = clock()
         self.folders = {s.key: (s.folder(out), s.steps) for s in todo}
         self.steps = {key: recorded_steps(f) for key, (f, _) in self.folders.items()}
-        self.first_steps = sum(self.steps.values())
+        self.samples: deque[tuple[float, int]] = deque([(self.start, sum(self.steps.values()))])
+
+    def recent_rate(self, now: float, have: int) -> float:
+        """Env steps per second since the oldest sample within :attr:`RATE_WINDOW_S` of
+        ``now`` (the session's start until that long has passed); records ``(now, have)``."""
+        self.samples.append((now, have))
+        while len(self.samples) > 2 and now - self.samples[1][0] >= self.RATE_WINDOW_S:
+            self.samples.popleft()
+        then, had = self.samples[0]
+        return (have - had) / max(now - then, 1e-9)
 
     def steps_line(self) -> str:
         """Env steps recorded over the unfinished runs, the runs that moved since the last
-        line, and the time left at the rate of this session."""
+        line, and the time left at the rate of the last half hour (:meth:`recent_rate`)."""
         now = {key: recorded_steps(f) for key, (f, _) in self.folders.items()}
         moved = [f"{key} {n:,}" for key, n in now.items() if n > self.steps[key]]
         self.steps = now
         have, want = sum(now.values()), sum(n for _, n in self.folders.values())
-        rate = (have - self.first_steps) / max(time.time() - self.start, 1e-9)
+        rate = self.recent_rate(self.clock(), have)
         eta = f"{(want - have) / rate / 60:.0f} min" if rate > 0 else "?"
         return (
             f"steps: {have:,} of {want:,} ({100 * have / max(want, 1):.0f}%) at the last "
@@ -382,7 +398,7 @@ class Progress:
         finished = self.done + self.failed
         todo = self.total - self.skipped
         running = min(self.workers, todo - finished)
-        elapsed = time.time() - self.start
+        elapsed = self.clock() - self.start
         eta = "?"
         if finished:
             left = elapsed / finished * (todo - finished)
