@@ -94,6 +94,8 @@ def test_report_files(smoke_out):
     table = paths["markdown"].read_text()
     assert "HD-PPO" in table and "3263.5 ± 367.8" in table  # the paper's figure beside ours
     assert "interquartile mean" in table
+    per_seed = table.split("## Per seed")[1].split("##")[0]
+    assert per_seed.count("| Hopper-v5 |") == 5  # every finished run, not the failed one
     assert "NoSuchEnv-v0/hdpg/seed0" in table  # failed runs are listed
     assert "\\begin{tabular}" in paths["latex_best_return"].read_text()
     rows = list(csv.DictReader(io.StringIO(paths["csv"].read_text())))

@@ -186,6 +186,30 @@ def iqm_table(results: list[dict[str, Any]], metric: str = "best_return") -> str
     return "\n".join(rows)
 
 
+def seed_table(results: list[dict[str, Any]]) -> str:
+    """One row per finished run: its best average test return and the env step of that
+    evaluation, its final test return, and its training time (summed over resumptions)."""
+    algos, envs = _order(results)
+    done = [r for r in results if r.get("status") == "done"]
+    done.sort(key=lambda r: (envs.index(r["env"]), algos.index(r["algo"]), r["seed"]))
+    rows = [
+        "| env | method | seed | best average test return (at step) | final test return "
+        "| training time |",
+        "|---|---|---|---|---|---|",
+    ]
+    for r in done:
+        evals = r.get("evaluations") or []
+        best_step = next((e["step"] for e in evals if e["mean"] == r["best_return"]), None)
+        at = f" ({best_step:,})" if best_step is not None else ""
+        wall = r.get("wall_time_s")
+        minutes = f"{wall / 60:.0f} min" if wall is not None else "—"
+        rows.append(
+            f"| {r['env']} | {algo_label(r['algo'])} | {r['seed']} | {r['best_return']:.1f}{at} "
+            f"| {r['final_return']:.1f} | {minutes} |"
+        )
+    return "\n".join(rows)
+
+
 def runs_csv(results: list[dict[str, Any]]) -> str:
     fields = [
         "algo",
@@ -342,6 +366,8 @@ def write_report(out: str | os.PathLike[str], title: str = "MuJoCo comparison") 
         tex = out / f"table_{metric}.tex"
         write_text_atomic(tex, latex_table(results, metric) + "\n")
         paths[f"latex_{metric}"] = tex
+    if done:
+        md += ["", "## Per seed", "", seed_table(results)]
     if failed:
         md += ["", "## Failed runs", ""] + [f"- {r['key']}: {r.get('error', '?')}" for r in failed]
     if done:
