@@ -132,6 +132,8 @@ def test_component_curves_show_every_multihead_algorithm(tmp_path):
     path = plot_components(records, "Hopper-v5", tmp_path / "c.png")
     assert path is not None and path.stat().st_size > 10_000
     assert plot_components(records[:2], "Hopper-v5", tmp_path / "none.png") is None
+    unevaluated = [{**records[2], "evaluations": []}]
+    assert plot_components(unevaluated, "Hopper-v5", tmp_path / "none.png") is None
     assert not (tmp_path / "none.png").exists()
 
 

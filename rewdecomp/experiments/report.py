@@ -287,7 +287,11 @@ def plot_components(
 
     if algos is None:
         algos = multihead_algos(results, env)
-    present = [a for a in algos if any(r["algo"] == a and r["env"] == env for r in results)]
+    present = [
+        a
+        for a in algos
+        if any(r["algo"] == a and r["env"] == env and r.get("evaluations") for r in results)
+    ]
     if not present:
         return None
     fig, axes = plt.subplots(1, len(present), figsize=(5 * len(present), 3.6), squeeze=False)
