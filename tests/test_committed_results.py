@@ -5,7 +5,13 @@ from pathlib import Path
 
 import pytest
 
-from rewdecomp.experiments.report import METRICS, iqm_table, markdown_table, seed_table
+from rewdecomp.experiments.report import (
+    METRICS,
+    comparison_table,
+    iqm_table,
+    markdown_table,
+    seed_table,
+)
 
 RESULTS = Path(__file__).resolve().parents[1] / "docs" / "results"
 FOLDERS = sorted(p.parent for p in RESULTS.glob("*/runs.json"))
@@ -19,6 +25,7 @@ def test_committed_table_matches_its_runs(folder):
         assert markdown_table(records, metric) in table, metric
         # The IQM's bootstrap is seeded, so it is reproducible from the same records.
         assert iqm_table(records, metric) in table, metric
+        assert comparison_table(records, metric) in table, metric
     assert seed_table(records) in table
 
 

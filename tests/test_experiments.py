@@ -16,10 +16,14 @@ from rewdecomp.experiments import BUDGETS, RunSpec, iqm, iqm_ci, make_grid, run_
 from rewdecomp.experiments.grid import Progress, batch_groups, read_result
 from rewdecomp.experiments.merge import import_results
 from rewdecomp.experiments.report import (
+    comparison_pairs,
+    comparison_table,
     latex_table,
     markdown_table,
     multihead_algos,
+    permutation_p,
     plot_components,
+    welch_t,
 )
 
 SMOKE = BUDGETS["smoke"]
@@ -34,6 +38,38 @@ def test_iqm_on_hand_made_scores():
     assert lo <= m <= hi
     assert lo < hi
     assert iqm_ci(np.array([3.0, 3.0, 3.0])) == (3.0, 3.0, 3.0)
+
+
+def test_differences_between_methods_on_hand_made_scores():
+    # Fully separated groups of three: 2 of the 20 splits are as extreme (this one and its mirror).
+    assert permutation_p([0, 1, 2], [3, 4, 5]) == (pytest.approx(0.1), pytest.approx(0.1))
+    assert permutation_p([0, 1, 2], [0, 1, 2])[0] == pytest.approx(1.0)
+    # The 6 splits of [0, 1, 2, 4] into pairs differ by 2.5, 1.5, 0.5, 0.5, 1.5, 2.5.
+    assert permutation_p([0, 1], [2, 4])[0] == pytest.approx(2 / 6)
+    assert permutation_p([0, 2], [1, 4])[0] == pytest.approx(4 / 6)
+    assert welch_t([0, 1, 2], [3, 4, 5]) == pytest.approx(3 / np.sqrt(2 / 3))
+    assert np.isnan(welch_t([1, 1], [2, 2]))
+    # Beyond max_exact the splits are sampled; the p stays close to the exact one.
+    a, b = np.arange(6.0), np.arange(6.0) + 2.5
+    exact = permutation_p(a, b)[0]
+    assert permutation_p(a, b, max_exact=10, reps=20_000)[0] == pytest.approx(exact, abs=0.02)
+
+    algos = ["ddpg", "hdpg", "ppo", "hdppo", "td3", "hdtd3", "sb3-td3", "sb3-sac"]
+    assert comparison_pairs(algos) == [
+        ("ddpg", "hdpg"),
+        ("ppo", "hdppo"),
+        ("td3", "hdtd3"),
+        ("td3", "sb3-td3"),
+    ]
+    runs = [
+        {"algo": algo, "env": "Hopper-v5", "seed": s, "status": "done", "best_return": v}
+        for algo, vals in (("td3", [0, 1, 2]), ("hdtd3", [3, 4, 5]), ("sac", [9]))
+        for s, v in enumerate(vals)
+    ]
+    table = comparison_table(runs)
+    assert "| Hopper-v5 | HDTD3 − TD3 | 3.0 | 3.67 | 0.10 (0.10) | 3 / 3 |" in table
+    assert "SAC" not in table  # one run has no spread: no row
+    assert comparison_table(runs[:3]) == ""
 
 
 def test_grid_and_budgets():

@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import csv
 import io
+import itertools
 import json
+import math
 import os
 from collections import defaultdict
 from collections.abc import Sequence
@@ -14,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from rewdecomp.experiments.grid import RESULT_NAME
-from rewdecomp.training.registry import algorithm_names
+from rewdecomp.training.registry import ALGORITHMS, algorithm_names
 from rewdecomp.training.registry import label as algo_label
 
 #: The paper's MuJoCo table (gym v3 envs, mean +- std over 10 runs, best average test return
@@ -184,6 +186,87 @@ def iqm_table(results: list[dict[str, Any]], metric: str = "best_return") -> str
             cells.append(f"{m:.1f} [{lo:.1f}, {hi:.1f}]")
         rows.append(f"| {algo_label(algo)} | " + " | ".join(cells) + " |")
     return "\n".join(rows)
+
+
+def welch_t(a: np.ndarray, b: np.ndarray) -> float:
+    """Welch's t of the difference of means, t = (mean(b) − mean(a)) / √(s_a²/n_a + s_b²/n_b),
+    s² the sample variances (ddof 1); NaN when both variances are 0. a: (n_a,), b: (n_b,)."""
+    a, b = np.asarray(a, np.float64), np.asarray(b, np.float64)
+    se = math.sqrt(a.var(ddof=1) / len(a) + b.var(ddof=1) / len(b))
+    return float((b.mean() - a.mean()) / se) if se > 0 else float("nan")
+
+
+def permutation_p(
+    a: np.ndarray, b: np.ndarray, max_exact: int = 200_000, reps: int = 100_000, seed: int = 0
+) -> tuple[float, float]:
+    """Two-sided permutation test of equal means. p = the share of splits of the pooled scores
+    into groups of n_a and n_b whose |mean difference| is at least the observed one: every split
+    when there are at most ``max_exact``, else ``reps`` seeded random ones. Returns (p, the
+    smallest p any data could give with these group sizes: 2 / C(n_a + n_b, n_a) for equal
+    sizes, 0.10 at three seeds each). a: (n_a,), b: (n_b,)."""
+    a, b = np.asarray(a, np.float64), np.asarray(b, np.float64)
+    pooled = np.concatenate([a, b])
+    n, na = len(pooled), len(a)
+    total = math.comb(n, na)
+    if total <= max_exact:
+        in_a = np.zeros((total, n), dtype=bool)
+        for row, idx in enumerate(itertools.combinations(range(n), na)):
+            in_a[row, list(idx)] = True
+    else:
+        rng = np.random.default_rng(seed)
+        order = np.argsort(rng.random((reps, n)), axis=1)[:, :na]
+        in_a = np.zeros((reps, n), dtype=bool)
+        np.put_along_axis(in_a, order, True, axis=1)
+        total = reps
+    sums_a = in_a.astype(np.float64) @ pooled
+    diffs = np.abs((pooled.sum() - sums_a) / (n - na) - sums_a / na)
+    observed = abs(b.mean() - a.mean())
+    tol = 1e-9 * max(1.0, float(np.abs(pooled).max()))
+    smallest = (2 if na == n - na else 1) / math.comb(n, na)
+    return float((diffs >= observed - tol).sum() / total), smallest
+
+
+def comparison_pairs(algos: Sequence[str]) -> list[tuple[str, str]]:
+    """The pairs (A, B) of ``algos`` worth comparing: presets of one implementation (the same
+    module: DDPG, MHDDPG, HDPG; TD3, MHTD3, HDTD3; ...), in registration order, and each
+    algorithm beside its peer-library run (``sb3-X``)."""
+    module = {a: ALGORITHMS[a].entry_point.partition(":")[0] for a in algos if a in ALGORITHMS}
+    pairs = [
+        (x, y)
+        for i, x in enumerate(algos)
+        for y in algos[i + 1 :]
+        if x in module and module.get(y) == module[x]
+    ]
+    return pairs + [(a, f"sb3-{a}") for a in algos if f"sb3-{a}" in algos]
+
+
+def _p_text(p: float) -> str:
+    return f"{p:.2f}" if p >= 0.01 else f"{p:.1e}"
+
+
+def comparison_table(results: list[dict[str, Any]], metric: str = "best_return") -> str:
+    """One row per env and :func:`comparison_pairs` pair with at least two seeds on each side:
+    B − A, Welch's t and the permutation p (with the smallest p the seed counts allow)."""
+    algos, envs = _order(results)
+    groups = _group(results, metric)
+    rows = [
+        "| env | comparison | difference of means | Welch's t | permutation p (smallest "
+        "possible) | seeds |",
+        "|---|---|---|---|---|---|",
+    ]
+    for env in envs:
+        for x, y in comparison_pairs(algos):
+            a, b = groups.get((x, env)), groups.get((y, env))
+            if a is None or b is None or min(len(a), len(b)) < 2:
+                continue
+            t = welch_t(a, b)
+            p, smallest = permutation_p(a, b)
+            rows.append(
+                f"| {env} | {algo_label(y)} − {algo_label(x)} | {b.mean() - a.mean():.1f} "
+                f"| {'—' if math.isnan(t) else f'{t:.2f}'} | {_p_text(p)} ({_p_text(smallest)}) "
+                f"| {len(b)} / {len(a)} |"
+            )
+    return "\n".join(rows) if len(rows) > 2 else ""
 
 
 def seed_table(results: list[dict[str, Any]]) -> str:
@@ -367,6 +450,19 @@ def write_report(out: str | os.PathLike[str], title: str = "MuJoCo comparison") 
             "",
             iqm_table(results, metric),
         ]
+        pairs = comparison_table(results, metric)
+        if pairs:
+            md += [
+                "",
+                f"### {label}: differences between methods",
+                "",
+                "B − A over seeds; Welch's t uses the sample variances; the permutation p is "
+                "two-sided, over every split of the pooled seeds into two groups of those "
+                "sizes. In brackets the smallest p those seed counts allow: a difference "
+                "cannot be significant at 5% below it.",
+                "",
+                pairs,
+            ]
         tex = out / f"table_{metric}.tex"
         write_text_atomic(tex, latex_table(results, metric) + "\n")
         paths[f"latex_{metric}"] = tex
