@@ -191,6 +191,7 @@ def test_the_api_sets_torch_threads():
 
     before = torch.get_num_threads()
     try:
+        torch.set_num_threads(2)  # the suite runs on one thread (conftest): start elsewhere
         HDPG("Hopper-v5", OffPolicyConfig(buffer_size=1000), threads=1)
         assert torch.get_num_threads() == 1
         with pytest.raises(ConfigError, match="threads must be an integer >= 1"):
