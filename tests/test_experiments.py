@@ -16,13 +16,16 @@ from rewdecomp.experiments import BUDGETS, RunSpec, iqm, iqm_ci, make_grid, run_
 from rewdecomp.experiments.grid import Progress, batch_groups, read_result
 from rewdecomp.experiments.merge import import_results
 from rewdecomp.experiments.report import (
+    algorithm_families,
     comparison_pairs,
     comparison_table,
+    curve_panels,
     latex_table,
     markdown_table,
     multihead_algos,
     permutation_p,
     plot_components,
+    plot_learning_curves,
     welch_t,
 )
 
@@ -471,3 +474,25 @@ def test_the_grid_reports_steps_between_finished_runs(tmp_path):
     )
     steps = [line for line in lines if line.startswith("steps: ")]
     assert steps and all(" of 1,500 (" in line for line in steps)
+
+
+def test_learning_curves_split_by_family_when_crowded(tmp_path):
+    algos = ["td3", "hdtd3", "sac", "hdsac", "sb3-sac", "sb3-td3"]
+    assert algorithm_families(algos) == [["td3", "hdtd3", "sb3-td3"], ["sac", "hdsac", "sb3-sac"]]
+    evals = [{"step": s, "mean": float(s), "components": [1.0]} for s in (0, 5)]
+
+    def record(algo, env):
+        return {"algo": algo, "env": env, "seed": 0, "status": "done", "evaluations": evals}
+
+    crowded = [record(a, "Hopper-v5") for a in algos] + [record("td3", "Walker2d-v5")]
+    assert curve_panels(crowded) == [
+        [("Hopper-v5", ["td3", "hdtd3", "sb3-td3"]), ("Hopper-v5", ["sac", "hdsac", "sb3-sac"])],
+        [("Walker2d-v5", ["td3"])],
+    ]
+    few = [record(a, e) for a in ("ddpg", "hdpg", "ppo") for e in ("Hopper-v5", "Walker2d-v5")]
+    assert curve_panels(few) == [
+        [("Hopper-v5", ["ddpg", "hdpg", "ppo"]), ("Walker2d-v5", ["ddpg", "hdpg", "ppo"])]
+    ]
+    for records in (crowded, few):
+        path = plot_learning_curves(records, tmp_path / "curves.png")
+        assert path.stat().st_size > 10_000

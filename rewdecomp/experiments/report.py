@@ -313,32 +313,78 @@ def runs_csv(results: list[dict[str, Any]]) -> str:
     return buf.getvalue()
 
 
+def algorithm_families(algos: Sequence[str]) -> list[list[str]]:
+    """``algos`` grouped by implementation (DDPG, MHDDPG, HDPG; TD3, MHTD3, HDTD3; ...), each
+    peer-library run ``sb3-X`` with X's family, in the order of each family's first member."""
+
+    def family(algo: str) -> str:
+        base = algo.removeprefix("sb3-")
+        return ALGORITHMS[base].entry_point.partition(":")[0] if base in ALGORITHMS else algo
+
+    groups: dict[str, list[str]] = {}
+    for algo in algos:
+        groups.setdefault(family(algo), []).append(algo)
+    return list(groups.values())
+
+
+CURVES_PER_PANEL = 5
+"""Above this many algorithms on one env, the learning curves get one panel per family."""
+
+
+def curve_panels(results: list[dict[str, Any]]) -> list[list[tuple[str, list[str]]]]:
+    """The learning-curve figure's rows of panels (env, algorithms). An env gets one panel for
+    all its algorithms, or one per :func:`algorithm_families` family when it has more than
+    ``CURVES_PER_PANEL`` of them and more than one family. One row of all envs when no env
+    splits; else one row per env."""
+    algos, envs = _order(results)
+    rows = []
+    for env in envs:
+        here = [a for a in algos if any(r["env"] == env and r["algo"] == a for r in results)]
+        families = algorithm_families(here)
+        split = len(here) > CURVES_PER_PANEL and len(families) > 1
+        rows.append([(env, f) for f in families] if split else [(env, here)])
+    return rows if any(len(row) > 1 for row in rows) else [[row[0] for row in rows]]
+
+
 def plot_learning_curves(results: list[dict[str, Any]], path: Path) -> Path:
-    """One panel per env, one line per algorithm: mean test return over seeds, shaded +- std."""
+    """Mean test return over seeds, shaded +- std, one line per algorithm, in the panels of
+    :func:`curve_panels` (the panels of a row share their y axis when they split one env)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    algos, envs = _order(results)
-    fig, axes = plt.subplots(1, len(envs), figsize=(5 * len(envs), 3.6), squeeze=False)
-    for ax, env in zip(axes[0], envs):
-        for algo in algos:
-            curves = [
-                r["evaluations"]
-                for r in results
-                if r["env"] == env and r["algo"] == algo and r.get("evaluations")
-            ]
-            if not curves:
-                continue
-            steps, mean, std = _stack(curves, lambda e: e["mean"])
-            ax.plot(steps, mean, label=algo_label(algo))
-            ax.fill_between(steps, mean - std, mean + std, alpha=0.2)
-        ax.set_title(env)
-        ax.set_xlabel("env steps")
-        ax.set_ylabel("test return")
-        ax.grid(alpha=0.3)
-    axes[0][0].legend(fontsize=8)
+    layout = curve_panels(results)
+    by_family = any(len({env for env, _ in row}) < len(row) for row in layout)
+    cols = max(len(row) for row in layout)
+    fig, axes = plt.subplots(
+        len(layout),
+        cols,
+        figsize=(5 * cols, 3.6 * len(layout)),
+        squeeze=False,
+        sharey="row" if by_family else False,
+    )
+    for row, panels in zip(axes, layout):
+        for ax, (env, algos) in zip(row, panels):
+            for algo in algos:
+                curves = [
+                    r["evaluations"]
+                    for r in results
+                    if r["env"] == env and r["algo"] == algo and r.get("evaluations")
+                ]
+                if not curves:
+                    continue
+                steps, mean, std = _stack(curves, lambda e: e["mean"])
+                ax.plot(steps, mean, label=algo_label(algo))
+                ax.fill_between(steps, mean - std, mean + std, alpha=0.2)
+            ax.set_title(f"{env}: the {algo_label(algos[0])} family" if by_family else env)
+            ax.set_xlabel("env steps")
+            ax.set_ylabel("test return")
+            ax.grid(alpha=0.3)
+            if by_family or ax is axes[0][0]:
+                ax.legend(fontsize=8)
+        for ax in row[len(panels) :]:
+            ax.axis("off")
     fig.tight_layout()
     from rewdecomp.training.checkpoint import atomic_file
 
