@@ -377,7 +377,11 @@ def plot_learning_curves(results: list[dict[str, Any]], path: Path) -> Path:
                 steps, mean, std = _stack(curves, lambda e: e["mean"])
                 ax.plot(steps, mean, label=algo_label(algo))
                 ax.fill_between(steps, mean - std, mean + std, alpha=0.2)
-            ax.set_title(f"{env}: the {algo_label(algos[0])} family" if by_family else env)
+            ax.set_title(
+                f"{env}: the {algo_label(algos[0])} family"
+                if len(panels) > 1 and by_family
+                else env
+            )
             ax.set_xlabel("env steps")
             ax.set_ylabel("test return")
             ax.grid(alpha=0.3)
