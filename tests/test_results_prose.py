@@ -9,8 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rewdecomp.experiments.report import METRICS, comparison_pairs, permutation_p, welch_t
-from rewdecomp.training.registry import algorithm_names
+from rewdecomp.experiments.report import METRICS, comparison_table
 
 ROOT = Path(__file__).resolve().parents[1]
 MEDIUM = ROOT / "docs" / "results" / "medium-hopper-v5"
@@ -55,17 +54,13 @@ def _allowed_mean_stds() -> set[tuple[str, str]]:
 
 
 def _allowed_tests() -> set[tuple[str, str]]:
-    allowed = set()
-    for metric in METRICS:
-        scores = _scores(metric)
-        order = [a for a in algorithm_names() if a in scores] + sorted(
-            a for a in scores if a not in algorithm_names()
-        )
-        for a, b in comparison_pairs(order):
-            if min(len(scores[a]), len(scores[b])) >= 2:
-                p, _ = permutation_p(scores[a], scores[b])
-                allowed.add((f"{welch_t(scores[a], scores[b]):.2f}", f"{p:.2f}"))
-    return allowed
+    """(Welch's t, permutation p) of every row of the report's own comparison tables."""
+    rows = [
+        row.split("|")
+        for metric in METRICS
+        for row in comparison_table(_records(), metric).splitlines()[2:]
+    ]
+    return {(cells[4].strip(), cells[5].split()[0]) for cells in rows}
 
 
 @pytest.mark.parametrize("name", PASSAGES)

@@ -355,7 +355,8 @@ def plot_learning_curves(results: list[dict[str, Any]], path: Path) -> Path:
     import matplotlib.pyplot as plt
 
     layout = curve_panels(results)
-    by_family = any(len({env for env, _ in row}) < len(row) for row in layout)
+    splits = [len({env for env, _ in row}) < len(row) for row in layout]
+    by_family = any(splits)
     cols = max(len(row) for row in layout)
     fig, axes = plt.subplots(
         len(layout),
@@ -364,7 +365,7 @@ def plot_learning_curves(results: list[dict[str, Any]], path: Path) -> Path:
         squeeze=False,
         sharey="row" if by_family else False,
     )
-    for row, panels in zip(axes, layout):
+    for row, panels, split in zip(axes, layout, splits):
         for ax, (env, algos) in zip(row, panels):
             for algo in algos:
                 curves = [
@@ -377,11 +378,7 @@ def plot_learning_curves(results: list[dict[str, Any]], path: Path) -> Path:
                 steps, mean, std = _stack(curves, lambda e: e["mean"])
                 ax.plot(steps, mean, label=algo_label(algo))
                 ax.fill_between(steps, mean - std, mean + std, alpha=0.2)
-            ax.set_title(
-                f"{env}: the {algo_label(algos[0])} family"
-                if len(panels) > 1 and by_family
-                else env
-            )
+            ax.set_title(f"{env}: the {algo_label(algos[0])} family" if split else env)
             ax.set_xlabel("env steps")
             ax.set_ylabel("test return")
             ax.grid(alpha=0.3)
