@@ -94,13 +94,18 @@ def test_agents_learn_the_same_parameters_with_either_update():
     """A whole HDPG run (env steps, replay, weights) through lean_update and through the
     autograd update gives identical networks."""
 
-    class AutogradHDPG(HDPG):
+    class LeanHDPG(HDPG):
+        def _native_step(self):
+            return None
+
+    class AutogradHDPG(LeanHDPG):
         def _update(self, batch):
             return self.autograd_update(batch)
 
     cfg = small_config(start_steps=200, batch_size=32)
     runs = [
-        cls(pendulum_env, cfg, seed=2).learn(600, progress=False) for cls in (HDPG, AutogradHDPG)
+        cls(pendulum_env, cfg, seed=2).learn(600, progress=False)
+        for cls in (LeanHDPG, AutogradHDPG)
     ]
     lean, ref = runs
     assert lean.num_updates == ref.num_updates > 0

@@ -18,6 +18,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from rewdecomp.algos import native
 from rewdecomp.algos.lean import LeanNets, lean_update
 from rewdecomp.algos.noise import GaussianNoise, OUNoise
 from rewdecomp.algos.off_policy import OffPolicyAgent, OffPolicyConfig, module_params
@@ -253,6 +254,47 @@ class DDPGAgent(DeterministicActorAgent):
             self.critic_opt,
         )
         self.lean_nets = LeanNets.of(self.nets)
+        self._native: native.NativeTrainStep | None = None
+
+    def _native_step(self) -> native.NativeTrainStep | None:
+        """The native update bound to this agent, where it applies: no behaviour-cloning
+        loss, the CPU, fused Adam whose state exists (after the first update), and an
+        extension that builds (:mod:`rewdecomp.algos.native`); else None."""
+        if self.config.bc_weight != 0 or self.device.type != "cpu" or not native.enabled():
+            return None
+        if self._native is not None and self._native.current():
+            return self._native
+        self._native = None
+        if not (native.supported(self.actor_opt) and native.supported(self.critic_opt)):
+            return None
+        module = native.load()
+        if module is not None:
+            self._native = native.NativeTrainStep(module, self.lean_nets)
+        return self._native
+
+    def _train_step(self) -> None:
+        """The update in one native call (:mod:`rewdecomp.algos.native`, the same numbers as
+        the Python one), where it applies; else the Python update."""
+        step = self._native_step()
+        if step is None:
+            super()._train_step()
+            return
+        cfg, norm = self.config, self.obs_norm
+        stats = (norm._mean_t, norm._scale_t) if cfg.obs_norm and norm.enabled else None
+        for _ in range(cfg.updates_per_step):
+            self.num_updates += 1
+            metrics, finite = step(
+                self.buffer,
+                cfg.batch_size,
+                self.torch_gen,
+                stats,
+                norm.clip,
+                self._weights_t,
+                cfg.gamma,
+                cfg.tau,
+                self.target_bounds,
+            )
+            self._accept_metrics(metrics, finite)
 
     def _update(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
         """:func:`rewdecomp.algos.lean.lean_update` (the same numbers as :func:`update`, in

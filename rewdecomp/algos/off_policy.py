@@ -310,13 +310,17 @@ class OffPolicyAgent(Agent):
             self.num_updates += 1
             metrics = self._update(batch)
             losses = torch.stack([metrics["critic_loss"], metrics["actor_loss"]])
-            if not bool(torch.isfinite(losses).all()):
-                raise NonFiniteLossError(
-                    f"non-finite loss at step {self.num_steps} (update {self.num_updates}): "
-                    f"critic loss {metrics['critic_loss'].item()}, actor loss "
-                    f"{metrics['actor_loss'].item()}; the last good checkpoint is kept"
-                )
-            self._last_metrics = metrics
+            self._accept_metrics(metrics, bool(torch.isfinite(losses).all()))
+
+    def _accept_metrics(self, metrics: dict[str, torch.Tensor], finite: bool) -> None:
+        """Keep an update's metrics for logging, or stop training on a non-finite loss."""
+        if not finite:
+            raise NonFiniteLossError(
+                f"non-finite loss at step {self.num_steps} (update {self.num_updates}): "
+                f"critic loss {metrics['critic_loss'].item()}, actor loss "
+                f"{metrics['actor_loss'].item()}; the last good checkpoint is kept"
+            )
+        self._last_metrics = metrics
 
     def learn(
         self, total_steps: int, progress: bool = True, finalize: bool = True

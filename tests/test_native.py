@@ -1,0 +1,115 @@
+"""The native DDPG-family update equals the Python one to the last bit, and falls back cleanly."""
+
+from __future__ import annotations
+
+import copy
+import warnings
+
+import pytest
+import torch
+from helpers import pendulum_env, small_config
+
+from rewdecomp.algos import DDPG, HDPG, MHDDPG, native
+from rewdecomp.algos.ddpg import DDPGAgent
+
+
+@pytest.fixture(scope="module")
+def built():
+    if native.load() is None:
+        pytest.fail(f"the native update did not build: {native.failure()}")
+
+
+def python_path(cls: type[DDPGAgent]) -> type[DDPGAgent]:
+    class Python(cls):
+        def _native_step(self):
+            return None
+
+    return Python
+
+
+def state_tensors(agent: DDPGAgent) -> list[torch.Tensor]:
+    nets = [agent.actor, agent.critic, agent.actor_target, agent.critic_target]
+    tensors = [p for net in nets for p in net.parameters()]
+    for opt in (agent.actor_opt, agent.critic_opt):
+        tensors += [t for p in opt.param_groups[0]["params"] for t in opt.state[p].values()]
+    return [*tensors, torch.as_tensor(agent.weights), agent.torch_gen.get_state()]
+
+
+def assert_same(a: DDPGAgent, b: DDPGAgent) -> None:
+    assert a.num_updates == b.num_updates > 0
+    for p, q in zip(state_tensors(a), state_tensors(b), strict=True):
+        assert torch.equal(p, q)
+    assert a._last_metrics.keys() == b._last_metrics.keys()
+    for key, value in a._last_metrics.items():
+        assert torch.equal(value, b._last_metrics[key]), key
+
+
+@pytest.mark.parametrize(
+    ("cls", "overrides"),
+    [
+        (HDPG, {}),
+        (HDPG, {"obs_norm": True, "target_clip": True, "frame_stack": 2}),
+        (
+            MHDDPG,
+            {
+                "critic_state_hidden": (16,),
+                "critic_action_hidden": (8,),
+                "critic_shared_hidden": (24,),
+                "obs_norm": True,
+                "updates_per_step": 2,
+            },
+        ),
+        (DDPG, {"critic_state_hidden": (16,), "critic_shared_hidden": (24,), "noise": "ou"}),
+    ],
+    ids=["hdpg", "hdpg-norm-clip", "mhddpg-branched", "ddpg-state-branch"],
+)
+def test_native_training_equals_the_python_update_bit_for_bit(built, cls, overrides):
+    cfg = small_config(start_steps=150, **overrides)
+    fast = cls(pendulum_env, cfg, seed=3).learn(450, progress=False)
+    ref = python_path(cls)(pendulum_env, cfg, seed=3).learn(450, progress=False)
+    assert fast._native is not None and ref._native is None
+    assert_same(fast, ref)
+
+
+def test_native_update_is_rebuilt_when_a_checkpoint_replaces_the_optimiser_state(built):
+    """Train, keep a state, train on, load the state back (new Adam moment tensors; the
+    parameters are copied in place) and train again: the same as the Python update doing so."""
+    cfg = small_config(start_steps=100, checkpoint_every=0)
+    runs = []
+    for cls in (HDPG, python_path(HDPG)):
+        agent = cls(pendulum_env, cfg, seed=1).learn(250, progress=False, finalize=False)
+        saved = copy.deepcopy(agent.state_dict())
+        agent.learn(400, progress=False, finalize=False)
+        bound = agent._native
+        agent.load_state_dict(saved)
+        if bound is not None:
+            assert not bound.current()
+        agent.learn(400, progress=False)
+        assert agent._native is None or agent._native is not bound
+        runs.append(agent)
+    assert_same(*runs)
+
+
+def test_behaviour_cloning_and_the_switch_keep_the_python_update(built, monkeypatch):
+    cfg = small_config(start_steps=40, batch_size=16)
+    assert DDPG(pendulum_env, cfg).learn(60, progress=False)._native is not None
+    monkeypatch.setenv("REWDECOMP_NATIVE", "0")
+    agent = DDPG(pendulum_env, cfg).learn(60, progress=False)
+    assert agent._native is None and agent.num_updates > 0
+
+
+def test_a_failed_build_warns_once_and_training_goes_on(monkeypatch):
+    def no_compiler(*args, **kwargs):
+        raise RuntimeError("Ninja is required to load C++ extensions")
+
+    monkeypatch.setattr(native, "_module", None)
+    monkeypatch.setattr(native, "_failed", None)
+    monkeypatch.setattr("torch.utils.cpp_extension.load", no_compiler)
+    agent = HDPG(pendulum_env, small_config(start_steps=40, batch_size=16))
+    with pytest.warns(RuntimeWarning, match="Ninja is required.*Python update"):
+        agent.learn(80, progress=False)
+    assert agent._native is None and agent.num_updates > 0
+    assert "Ninja" in native.failure()
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert native.load() is None
