@@ -177,8 +177,12 @@ class DeterministicActorAgent(OffPolicyAgent):
         return a.clamp(-1.0, 1.0)
 
     def _explore(self, obs: torch.Tensor) -> np.ndarray:
-        a = self.actor(obs)[0].cpu().numpy().astype(np.float64)
+        a = self._policy_of_one(obs).cpu().numpy().astype(np.float64)
         return np.clip(a + self.noise(), -1.0, 1.0)
+
+    def _policy_of_one(self, obs: torch.Tensor) -> torch.Tensor:
+        """pi(s), (act_dim,), of one normalised observation (1, obs_dim)."""
+        return self.actor(obs)[0]
 
     def _on_reset(self) -> None:
         self.noise.reset()
@@ -261,6 +265,7 @@ class DDPGAgent(DeterministicActorAgent):
         loss, the CPU, fused Adam whose state exists (after the first update), and an
         extension that builds (:mod:`rewdecomp.algos.native`); else None."""
         if self.config.bc_weight != 0 or self.device.type != "cpu" or not native.enabled():
+            self._native = None
             return None
         if self._native is not None and self._native.current():
             return self._native
@@ -272,6 +277,16 @@ class DDPGAgent(DeterministicActorAgent):
             self._native = native.NativeTrainStep(module, self.lean_nets)
         return self._native
 
+    def _norm_stats(self) -> tuple[torch.Tensor, torch.Tensor] | None:
+        norm = self.obs_norm
+        return (norm._mean_t, norm._scale_t) if self.config.obs_norm and norm.enabled else None
+
+    def _policy_of_one(self, obs: torch.Tensor) -> torch.Tensor:
+        """With the native update bound (from the first update on), pi(s) in its module."""
+        if self._native is None:
+            return super()._policy_of_one(obs)
+        return self._native.policy(obs)
+
     def _train_step(self) -> None:
         """The update in one native call (:mod:`rewdecomp.algos.native`, the same numbers as
         the Python one), where it applies; else the Python update."""
@@ -279,8 +294,7 @@ class DDPGAgent(DeterministicActorAgent):
         if step is None:
             super()._train_step()
             return
-        cfg, norm = self.config, self.obs_norm
-        stats = (norm._mean_t, norm._scale_t) if cfg.obs_norm and norm.enabled else None
+        cfg, stats = self.config, self._norm_stats()
         for _ in range(cfg.updates_per_step):
             self.num_updates += 1
             metrics, finite = step(
@@ -288,7 +302,7 @@ class DDPGAgent(DeterministicActorAgent):
                 cfg.batch_size,
                 self.torch_gen,
                 stats,
-                norm.clip,
+                self.obs_norm.clip,
                 self._weights_t,
                 cfg.gamma,
                 cfg.tau,

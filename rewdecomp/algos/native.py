@@ -145,6 +145,10 @@ class NativeTrainStep:
                 return False
         return True
 
+    def policy(self, obs: torch.Tensor) -> torch.Tensor:
+        """pi(s), (act_dim,), of one normalised observation (1, obs_dim)."""
+        return self.native.policy(obs)
+
     def __call__(
         self,
         buffer: Any,

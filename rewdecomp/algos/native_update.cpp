@@ -160,6 +160,13 @@ class NativeUpdate {
     critic_opt_ = {critic_params, critic_state[0], critic_state[1], critic_state[2]};
   }
 
+  // pi(s) of one normalised observation (1, obs_dim) -> (act_dim,), as Actor.forward computes it
+  // (nn.Linear's addmm, ReLU, tanh).
+  Tensor policy(const Tensor& obs) const {
+    at::NoGradGuard no_grad;
+    return at::tanh(forward(actor_, obs, nullptr)).select(0, 0);
+  }
+
   // buffer: obs, actions, rewards, next_obs, terminated (capacity-sized); norm: mean, scale
   // (empty: no normalisation); bounds: low, high (empty: no clamp). Returns the critic loss,
   // the actor loss, the per-head critic losses, the per-head mean Q and whether both losses
@@ -230,5 +237,6 @@ PYBIND11_MODULE(TORCH_EXTENSION_NAME, m) {
                           const std::vector<Tensors>&, const Tensors&, const Tensors&,
                           const Tensors&, const Tensors&, const std::vector<Tensors>&,
                           const std::vector<Tensors>&>())
-      .def("train_step", &NativeUpdate::train_step);
+      .def("train_step", &NativeUpdate::train_step)
+      .def("policy", &NativeUpdate::policy);
 }
