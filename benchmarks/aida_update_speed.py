@@ -1,6 +1,8 @@
 """HDPG training on AIDA through its three update paths, side by side in one run.
 
-    python benchmarks/aida_update_speed.py --json docs/results/aida_update_speed_cpu.json
+    python benchmarks/aida_update_speed.py --rounds 5 --json docs/results/aida_update_speed_cpu.json
+
+(the figures in JSON, and the table docs/aida.md includes beside it, ``.md``)
 
 Three HDPG agents with the train_aida.py settings (``aida-walk`` preset, the committed runs'
 overrides, ``target_clip``) and the same seed, differing only in how an update is computed:
@@ -53,6 +55,23 @@ class AutogradHDPG(LeanHDPG):
 
 
 PATHS = {"autograd": AutogradHDPG, "lean": LeanHDPG, "native": HDPG}
+LABELS = {"autograd": "autograd (before §6)", "lean": "lean (Python)", "native": "native"}
+
+
+def speed_table(result: dict) -> str:
+    """The figures of a run as the markdown table docs/aida.md includes."""
+    median = result["median"]
+    lines = [
+        "| path | training steps/s | vs autograd | update (sample to soft targets) | vs autograd |",
+        "|---|---|---|---|---|",
+    ]
+    for name, label in LABELS.items():
+        steps, upd = median[f"learn_{name}"], median[f"update_us_{name}"]
+        lines.append(
+            f"| {label} | {steps:.0f} | {steps / median['learn_autograd']:.2f}x | "
+            f"{upd:,.0f} us | {median['update_us_autograd'] / upd:.2f}x |"
+        )
+    return "\n".join(lines) + "\n"
 
 
 def main() -> None:
@@ -118,8 +137,10 @@ def main() -> None:
     print(json.dumps({k: result[k] for k in ("median", "ratios", "same_parameters")}, indent=2))
     if not result["same_parameters"]:
         raise SystemExit(f"the update paths diverged from autograd's: {same}")
+    print(speed_table(result))
     if args.json:
         write_text_atomic(args.json, json.dumps(result, indent=2))
+        write_text_atomic(Path(args.json).with_suffix(".md"), speed_table(result))
 
 
 if __name__ == "__main__":

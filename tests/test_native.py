@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import copy
+import json
 import warnings
+from pathlib import Path
 
 import pytest
 import torch
@@ -11,6 +13,7 @@ from helpers import pendulum_env, small_config
 
 from rewdecomp.algos import DDPG, HDPG, MHDDPG, native
 from rewdecomp.algos.ddpg import DDPGAgent
+from rewdecomp.control.challenges import readme_with_tables
 
 
 @pytest.fixture(scope="module")
@@ -113,3 +116,24 @@ def test_a_failed_build_warns_once_and_training_goes_on(monkeypatch):
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         assert native.load() is None
+
+
+def test_docs_quote_the_committed_speed_figures(monkeypatch):
+    """docs/aida.md's update-path table is the committed benchmark run's, and the ratios the
+    docs quote in prose are that run's."""
+    root = Path(__file__).resolve().parents[1]
+    monkeypatch.syspath_prepend(str(root / "benchmarks"))
+    from aida_update_speed import speed_table
+
+    result = json.loads((root / "docs/results/aida_update_speed_cpu.json").read_text())
+    assert result["same_parameters"]
+    table = (root / "docs/results/aida_update_speed_cpu.md").read_text()
+    assert table == speed_table(result)
+    doc = root / "docs/aida.md"
+    assert "<!-- table: results/aida_update_speed_cpu.md -->" in doc.read_text()
+    assert doc.read_text() == readme_with_tables(doc.read_text(), doc.parent)
+    ratio = result["ratios"]["training steps/s, native / autograd"]
+    update = result["ratios"]["update time, autograd / native"]
+    for text in (doc.read_text(), (root / "docs/algorithms.md").read_text()):
+        assert f"{ratio:.2f}x" in text and f"{update:.2f}x" in text
+    assert f"{ratio:.2f}x" in (root / "README.md").read_text()

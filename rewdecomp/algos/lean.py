@@ -4,7 +4,7 @@
 (tests/test_lean.py), for the networks the DDPG family builds (ReLU MLPs, the tanh actor, the
 branched :class:`~rewdecomp.networks.MultiHeadCritic`), without autograd, ``nn.Module`` calls
 or the optimiser's Python wrapper. The matrix products are the same 32 as autograd's on the
-paper's AIDA networks; what goes is the bookkeeping around them (benchmarks/aida_lean_update.py).
+paper's AIDA networks; what goes is the bookkeeping around them (benchmarks/aida_update_speed.py).
 
 Each backward step is the derivative autograd would take, with the kernel it would call:
 
