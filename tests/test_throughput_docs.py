@@ -1,0 +1,73 @@
+"""The README's throughput table and its prose quote the committed benchmark runs."""
+
+from __future__ import annotations
+
+import json
+import re
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+RESULTS = ROOT / "docs" / "results"
+
+#: README row label -> (result file, our run, the run it is compared with).
+ROWS = {
+    "DDPG, 1 thread": ("offpolicy_throughput_1thread", "ddpg", "sb3_ddpg"),
+    "HDPG vs our DDPG, same run": ("offpolicy_throughput_1thread", "hdpg", "ddpg"),
+    "DDPG, 2 threads": ("offpolicy_throughput_2threads", "ddpg", "sb3_ddpg"),
+    "TD3, 1 thread": ("td3_throughput_1thread", "td3", "sb3_td3"),
+    "HDTD3 vs our TD3, same run": ("td3_throughput_1thread", "hdtd3", "td3"),
+    "SAC, 1 thread": ("sac_throughput_1thread", "sac", "sb3_sac"),
+    "HDSAC vs our SAC, same run": ("sac_throughput_1thread", "hdsac", "sac"),
+    "PPO, 1 thread": ("onpolicy_throughput_1thread", "ppo", "sb3_ppo"),
+    "HD-PPO vs our PPO, same run": ("onpolicy_throughput_1thread", "hdppo", "ppo"),
+}
+
+
+def result(name: str) -> dict:
+    return json.loads((RESULTS / f"{name}.json").read_text())
+
+
+def readme_rows() -> dict[str, list[str]]:
+    rows = {}
+    for line in (ROOT / "README.md").read_text().splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        label = re.sub(r" \(`.*`\)$", "", cells[0])
+        if label in ROWS:
+            rows[label] = cells
+    return rows
+
+
+@pytest.mark.parametrize("label", list(ROWS))
+def test_throughput_row_is_the_committed_run(label):
+    name, ours, other = ROWS[label]
+    cells = readme_rows()[label]
+    median = result(name)["median"]
+    digits = 0 if median[ours] >= 1000 else 1
+    assert cells[1] == f"{median[ours]:.{digits}f}"
+    if "same run" not in label:
+        assert cells[2] == f"{median[other]:.{digits}f}"
+    ratio = result(name)["ratios"][f"{ours} / {other}"]
+    assert cells[3].strip("*") == f"{ratio:.2f}x"
+
+
+def per_round(name: str, ours: str, other: str) -> str:
+    runs = result(name)["runs"]
+    ratios = [a / b for a, b in zip(runs[ours], runs[other], strict=True)]
+    return f"{min(ratios):.2f}-{max(ratios):.2f}x"
+
+
+def test_ddpg_prose_quotes_the_committed_runs():
+    text = " ".join((ROOT / "README.md").read_text().split())
+    one, two = "offpolicy_throughput_1thread", "offpolicy_throughput_2threads"
+    r1 = result(one)["ratios"]
+    r2 = result(two)["ratios"]
+    assert (
+        f"1.5x target: {r1['ddpg / sb3_ddpg']:.2f}x at one thread (per round "
+        f"{per_round(one, 'ddpg', 'sb3_ddpg')}), {r2['ddpg / sb3_ddpg']:.2f}x at two" in text
+    )
+    assert (
+        f"{r1['hdpg / ddpg']:.2f}x of DDPG at one thread (per round "
+        f"{per_round(one, 'hdpg', 'ddpg')}), {r2['hdpg / ddpg']:.2f}x at two" in text
+    )
