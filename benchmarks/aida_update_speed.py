@@ -7,11 +7,13 @@
 Three HDPG agents with the train_aida.py settings (``aida-walk`` preset, the committed runs'
 overrides, ``target_clip``) and the same seed, differing only in how an update is computed:
 
-- ``autograd``: :func:`rewdecomp.algos.ddpg.update` through autograd and ``torch.optim`` (the
-  path before issue 11 §6, the baseline);
-- ``lean``: :func:`rewdecomp.algos.lean.lean_update`, the gradients written out in Python;
-- ``native``: :mod:`rewdecomp.algos.native`, replay sample, normalisation and the lean update
-  in one C++ call (DDPGAgent's default where it builds).
+- ``autograd``: :func:`rewdecomp.algos.ddpg.update` through autograd and ``torch.optim``, the
+  physics steps from Python (the path before issue 11 §6, the baseline);
+- ``lean``: :func:`rewdecomp.algos.lean.lean_update`, the gradients written out in Python, the
+  physics steps from Python;
+- ``native``: :mod:`rewdecomp.algos.native` (replay sample, normalisation and the lean update
+  in one C++ call, the exploration action in another) and :mod:`rewdecomp.envs.native_physics`
+  (a control step's 20 physics steps in one call): the defaults where they build.
 
 All take ``--warmup`` steps; then in each round each trains ``--calls`` more steps (the order
 rotates between rounds) and each one's update (``_train_step``: sample, normalise, update) is
@@ -36,6 +38,7 @@ from aida_step_breakdown import per_call_us, timing_config
 from aida_train_speed import factory
 
 from rewdecomp.algos import HDPG, native
+from rewdecomp.envs import native_physics
 from rewdecomp.envs.aida import AidaWalkEnv
 from rewdecomp.training.checkpoint import write_text_atomic
 
@@ -54,8 +57,23 @@ class AutogradHDPG(LeanHDPG):
         return self.autograd_update(batch)
 
 
-PATHS = {"autograd": AutogradHDPG, "lean": LeanHDPG, "native": HDPG}
-LABELS = {"autograd": "autograd (before §6)", "lean": "lean (Python)", "native": "native"}
+class PythonPhysicsEnv(AidaWalkEnv):
+    """AIDA with its physics steps from Python (the loop before rewdecomp.envs.native_physics)."""
+
+    native_physics = False
+
+
+#: Each path's agent class and env class.
+PATHS = {
+    "autograd": (AutogradHDPG, PythonPhysicsEnv),
+    "lean": (LeanHDPG, PythonPhysicsEnv),
+    "native": (HDPG, AidaWalkEnv),
+}
+LABELS = {
+    "autograd": "autograd update, Python physics (before §6)",
+    "lean": "lean update (Python), Python physics",
+    "native": "native update and physics",
+}
 
 
 def speed_table(result: dict) -> str:
@@ -83,11 +101,13 @@ def main() -> None:
     parser.add_argument("--json", help="write the figures here")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
-    if native.load() is None:
-        raise SystemExit(f"the native update did not build: {native.failure()}")
+    if native.load() is None or native_physics.load() is None:
+        raise SystemExit(
+            f"a native extension did not build: {native.failure()}, {native_physics.failure()}"
+        )
 
     cfg = timing_config()
-    agents = {name: cls(factory(AidaWalkEnv), cfg, seed=0) for name, cls in PATHS.items()}
+    agents = {name: cls(factory(env), cfg, seed=0) for name, (cls, env) in PATHS.items()}
     for agent in agents.values():
         agent.learn(args.warmup, progress=False)
     names = list(agents)

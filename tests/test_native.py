@@ -11,6 +11,7 @@ import pytest
 import torch
 from helpers import pendulum_env, small_config
 
+from rewdecomp import native_build
 from rewdecomp.algos import DDPG, HDPG, MHDDPG, native
 from rewdecomp.algos.ddpg import DDPGAgent
 from rewdecomp.control.challenges import readme_with_tables
@@ -105,8 +106,7 @@ def test_a_failed_build_warns_once_and_training_goes_on(monkeypatch):
     def no_compiler(*args, **kwargs):
         raise RuntimeError("Ninja is required to load C++ extensions")
 
-    monkeypatch.setattr(native, "_module", None)
-    monkeypatch.setattr(native, "_failed", None)
+    native_build.forget(native.NAME)
     monkeypatch.setattr("torch.utils.cpp_extension.load", no_compiler)
     agent = HDPG(pendulum_env, small_config(start_steps=40, batch_size=16))
     with pytest.warns(RuntimeWarning, match="Ninja is required.*Python update"):
@@ -116,6 +116,7 @@ def test_a_failed_build_warns_once_and_training_goes_on(monkeypatch):
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         assert native.load() is None
+    native_build.forget(native.NAME)  # the next load builds (or finds) the real one
 
 
 def test_docs_quote_the_committed_speed_figures(monkeypatch):

@@ -11,59 +11,34 @@ once and keeps the Python update. ``REWDECOMP_NATIVE=0`` switches it off.
 
 from __future__ import annotations
 
-import os
-import threading
-import warnings
 from pathlib import Path
 from types import ModuleType
 from typing import Any
 
 import torch
 
+from rewdecomp import native_build
 from rewdecomp.algos.lean import CriticLayers, Layers, LeanNets
 
 SOURCE = Path(__file__).with_name("native_update.cpp")
-_lock = threading.Lock()
-_module: ModuleType | None = None
-_failed: str | None = None
-
-
-def enabled() -> bool:
-    """Whether the native update may be used (``REWDECOMP_NATIVE`` is not 0)."""
-    return os.environ.get("REWDECOMP_NATIVE", "1").strip().lower() not in ("0", "false", "no")
+NAME = "rewdecomp_native_update"
+enabled = native_build.enabled
 
 
 def load() -> ModuleType | None:
     """The compiled extension, built on the first call; None where it cannot be built (the
     reason is in :func:`failure`, and a warning says it once)."""
-    global _module, _failed
-    with _lock:
-        if _module is not None or _failed is not None:
-            return _module
-        try:
-            from torch.utils.cpp_extension import load as build
-
-            _module = build(
-                name="rewdecomp_native_update",
-                sources=[str(SOURCE)],
-                extra_cflags=["-O2"],
-                verbose=False,
-            )
-        except Exception as err:  # a missing compiler or ninja, a failed build
-            _failed = f"{type(err).__name__}: {err}".strip()
-            warnings.warn(
-                f"rewdecomp: the native DDPG-family update could not be built ({_failed}); "
-                f"training goes on with the Python update, the same numbers a little slower "
-                f"(set REWDECOMP_NATIVE=0 to skip the attempt)",
-                RuntimeWarning,
-                stacklevel=2,
-            )
-        return _module
+    return native_build.build(
+        NAME,
+        "DDPG-family update",
+        "training goes on with the Python update, the same numbers a little slower",
+        lambda: {"sources": [str(SOURCE)], "extra_cflags": ["-O2"]},
+    )
 
 
 def failure() -> str | None:
     """Why the extension could not be built, or None."""
-    return _failed
+    return native_build.failure(NAME)
 
 
 def _params(layers: Layers) -> list[torch.Tensor]:
@@ -101,6 +76,9 @@ def supported(opt: torch.optim.Optimizer) -> bool:
     if not group.get("fused") or group["amsgrad"] or group.get("decoupled_weight_decay", False):
         return False
     if isinstance(group["lr"], torch.Tensor):
+        return False
+    steps = [opt.state[p]["step"] for p in group["params"] if opt.state.get(p)]
+    if any(s.dtype != torch.float32 or s.device.type != "cpu" or s.numel() != 1 for s in steps):
         return False
     return all(opt.state.get(p) for p in group["params"])
 

@@ -119,7 +119,12 @@ struct Adam {
 
   void step(const Tensors& grads, double lr, double beta1, double beta2, double weight_decay,
             double eps, bool maximize) {
-    at::_foreach_add_(steps, 1);
+    // Adam.step's _foreach_add_(steps, 1): on the CPU one add_ per counter, each wrapping 1 in
+    // a tensor; the float32 sum step + 1.0f written directly is the same number.
+    for (auto& s : steps) {
+      float* p = s.data_ptr<float>();
+      *p = *p + 1.0f;
+    }
     at::_fused_adam_(params, grads, exp_avgs, exp_avg_sqs, {}, steps, lr, beta1, beta2,
                      weight_decay, eps, false, maximize);
   }

@@ -19,6 +19,7 @@ import numpy as np
 
 from rewdecomp.decomposition import Component, Decomposition
 from rewdecomp.envs import aida_model as am
+from rewdecomp.envs import native_physics
 
 G = 9.81
 #: Paper, "Reward normalization": w1 (gait) = 1, w2 (step) = 1, w3 (torque) = 0.001, w4 = w5 = 1.
@@ -122,6 +123,9 @@ class AidaWalkEnv(gym.Env):
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["human", "rgb_array"], "render_fps": 25}
+    #: Step the physics of a control period in one native call where it builds (a subclass
+    #: sets False to keep the Python loop; ``REWDECOMP_NATIVE=0`` turns it off for all).
+    native_physics: ClassVar[bool] = True
 
     def __init__(
         self,
@@ -164,6 +168,7 @@ class AidaWalkEnv(gym.Env):
         self.action_scale = action_scale
         self.mass_scale, self.kp_scale, self.friction_range = mass_scale, kp_scale, friction_range
         self.model = mujoco.MjModel.from_xml_string(am.build_xml(slope_deg, slope_start, obstacles))
+        self._forces = np.zeros((self.substeps, self.model.nu))
         self.data = mujoco.MjData(self.model)
         m = self.model
         self.pelvis = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "pelvis")
@@ -322,8 +327,7 @@ class AidaWalkEnv(gym.Env):
         d.ctrl[:] = self.stand
         mujoco.mj_forward(self.model, self.data)
         if self.settle_steps:
-            for _ in range(self.settle_steps):
-                mujoco.mj_step(self.model, self.data)
+            mujoco.mj_step(self.model, self.data, self.settle_steps)
             mujoco.mj_forward(self.model, self.data)
         self._plan = min_jerk_coeffs(self.stand, np.zeros(10), np.zeros(10), self.stand, self.dt)
         self._plan_state = (self.stand.copy(), np.zeros(10), np.zeros(10))
@@ -368,10 +372,23 @@ class AidaWalkEnv(gym.Env):
 
     def _integrate(self) -> float:
         """The physics steps of one control period, tracking ``self._plan`` (all its controls
-        evaluated in one product); returns the mean of sum_i |tau_i| over them."""
+        evaluated in one product); returns the mean of sum_i |tau_i| over them. Without pushes
+        the steps run in one native call (:mod:`rewdecomp.envs.native_physics`) where it
+        builds, the same trajectory as the Python loop."""
+        controls = self._powers @ self._plan
+        physics = None if self.pushes or not self.native_physics else native_physics.load()
+        if physics is None:
+            return self._integrate_python(controls)
+        physics.integrate(self.model._address, self.data._address, controls, self._forces)
+        torque = 0.0
+        for per_step in np.abs(self._forces).sum(axis=1).tolist():
+            torque += per_step
+        return torque / self.substeps
+
+    def _integrate_python(self, controls: np.ndarray) -> float:
+        """:meth:`_integrate`'s steps one by one from Python (with the pushes' forces)."""
         d, m = self.data, self.model
         torque = 0.0
-        controls = self._powers @ self._plan
         for k in range(1, self.substeps + 1):
             if self.pushes:
                 d.xfrc_applied[self.pelvis, :3] = self._push_force(

@@ -1,0 +1,114 @@
+"""AIDA's native physics loop gives the Python loop's trajectories to the last bit."""
+
+from __future__ import annotations
+
+import types
+
+import mujoco
+import numpy as np
+import pytest
+
+from rewdecomp import native_build
+from rewdecomp.envs import aida, native_physics
+from rewdecomp.envs.aida import AidaWalkEnv
+
+
+class PythonLoopEnv(AidaWalkEnv):
+    native_physics = False
+
+
+@pytest.fixture(scope="module")
+def built():
+    if native_physics.load() is None:
+        pytest.fail(f"the native physics loop did not build: {native_physics.failure()}")
+
+
+def state(env: AidaWalkEnv) -> list[np.ndarray]:
+    d = env.data
+    return [d.qpos, d.qvel, d.qacc, d.qacc_warmstart, d.ctrl, d.actuator_force, d.sensordata,
+            np.array([d.time])]  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        {"com_offset": 0.015, "action_scale": 0.7, "step_reward": "velocity"},
+        {"carry_velocity": True, "kp_scale": (0.9, 1.1), "slope_deg": 6.0, "frame_stack": 3},
+    ],
+    ids=["v1-like", "slope-carry"],
+)
+def test_native_physics_equals_the_python_loop_bit_for_bit(built, kwargs, monkeypatch):
+    module, calls = native_physics.load(), []
+
+    def counted(*args):
+        calls.append(1)
+        module.integrate(*args)
+
+    monkeypatch.setattr(native_physics, "load", lambda: types.SimpleNamespace(integrate=counted))
+    rng = np.random.default_rng(5)
+    fast, ref = AidaWalkEnv(**kwargs), PythonLoopEnv(**kwargs)
+    for episode in range(3):
+        obs_f, _ = fast.reset(seed=episode)
+        obs_r, _ = ref.reset(seed=episode)
+        np.testing.assert_array_equal(obs_f, obs_r)
+        for _ in range(120):
+            action = rng.uniform(-0.6, 0.6, 10)
+            out_f, out_r = fast.step(action), ref.step(action)
+            np.testing.assert_array_equal(out_f[0], out_r[0])
+            assert out_f[1:4] == out_r[1:4]
+            info_f, info_r = out_f[4], out_r[4]
+            assert info_f.keys() == info_r.keys()
+            for key, value in info_f.items():
+                np.testing.assert_array_equal(value, info_r[key])
+            for a, b in zip(state(fast), state(ref), strict=True):
+                np.testing.assert_array_equal(a, b)
+            if out_f[2] or out_f[3]:
+                break
+    assert len(calls) >= 3
+
+
+def test_pushes_and_the_switch_keep_the_python_loop(built, monkeypatch):
+    calls = []
+    monkeypatch.setattr(AidaWalkEnv, "_integrate_python", lambda self, c: calls.append(1) or 0.0)
+    AidaWalkEnv(pushes=[(0.1, (5.0, 0.0, 0.0), 0.2)]).reset(seed=0)[0]
+    env = AidaWalkEnv(pushes=[(0.1, (5.0, 0.0, 0.0), 0.2)])
+    env.reset(seed=0)
+    env.step(np.zeros(10))
+    assert calls == [1]
+    monkeypatch.setenv("REWDECOMP_NATIVE", "0")
+    env = AidaWalkEnv()
+    env.reset(seed=0)
+    env.step(np.zeros(10))
+    assert calls == [1, 1]
+
+
+def test_settling_in_one_call_equals_the_step_by_step_loop(monkeypatch):
+    env = AidaWalkEnv(com_offset=0.01)
+    env.reset(seed=3)
+    settled = [a.copy() for a in state(env)]
+
+    def one_at_a_time(m, d, nstep=1):
+        for _ in range(nstep):
+            mujoco.mj_step(m, d)
+
+    shim = types.SimpleNamespace(**{k: getattr(mujoco, k) for k in dir(mujoco) if k[0] != "_"})
+    shim.mj_step = one_at_a_time
+    monkeypatch.setattr(aida, "mujoco", shim)
+    env.reset(seed=3)
+    for a, b in zip(settled, state(env), strict=True):
+        np.testing.assert_array_equal(a, b)
+
+
+def test_a_failed_physics_build_warns_and_the_env_steps_on(monkeypatch, request):
+    def no_compiler(*args, **kwargs):
+        raise RuntimeError("no C++ compiler found")
+
+    native_build.forget(native_physics.NAME)
+    request.addfinalizer(lambda: native_build.forget(native_physics.NAME))
+    monkeypatch.setattr("torch.utils.cpp_extension.load", no_compiler)
+    env = AidaWalkEnv()
+    env.reset(seed=0)
+    with pytest.warns(RuntimeWarning, match="no C\\+\\+ compiler.*from Python"):
+        env.step(np.zeros(10))
+    assert "compiler" in native_physics.failure()
+    env.step(np.zeros(10))
