@@ -32,6 +32,9 @@ class ReplayBuffer:
         self.rewards = torch.zeros(self.capacity, num_rewards, dtype=torch.float32)
         self.next_obs = torch.zeros(self.capacity, obs_dim, dtype=torch.float32)
         self.terminated = torch.zeros(self.capacity, dtype=torch.float32)
+        # NumPy views of the same memory: a transition is written without a tensor per field.
+        self._views = [t.numpy() for t in (self.obs, self.actions, self.rewards, self.next_obs)]
+        self._terminated = self.terminated.numpy()
         self.pos = 0
         self.size = 0
 
@@ -47,11 +50,9 @@ class ReplayBuffer:
         terminated: bool,
     ) -> None:
         i = self.pos
-        self.obs[i] = torch.from_numpy(np.asarray(obs, dtype=np.float32))
-        self.actions[i] = torch.from_numpy(np.asarray(action, dtype=np.float32))
-        self.rewards[i] = torch.from_numpy(np.asarray(reward, dtype=np.float32))
-        self.next_obs[i] = torch.from_numpy(np.asarray(next_obs, dtype=np.float32))
-        self.terminated[i] = float(terminated)
+        for view, value in zip(self._views, (obs, action, reward, next_obs)):
+            view[i] = value  # cast to float32 as np.asarray(value, dtype=np.float32) does
+        self._terminated[i] = float(terminated)
         self.pos = (i + 1) % self.capacity
         self.size = min(self.size + 1, self.capacity)
 

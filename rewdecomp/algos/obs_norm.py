@@ -28,12 +28,27 @@ class ObsNormalizer:
         if not self.enabled:
             return
         x = np.asarray(obs, dtype=np.float64).reshape(-1, self.mean.shape[0])
+        if x.shape[0] == 1:
+            self._update_one(x[0])
+            return
         n_b = x.shape[0]
         mean_b, var_b = x.mean(axis=0), x.var(axis=0)
         n = self.count + n_b
         delta = mean_b - self.mean
         m2 = self.var * self.count + var_b * n_b + delta**2 * self.count * n_b / n
         self.mean = self.mean + delta * n_b / n
+        self.var = m2 / n
+        self.count = n
+        self._refresh()
+
+    def _update_one(self, x: np.ndarray) -> None:
+        """:meth:`update` with one observation, the same numbers in fewer operations: its batch
+        mean is x itself and its batch variance 0, so the merge's terms in them drop out
+        exactly (x / 1 = x, v + 0 = v)."""
+        n = self.count + 1
+        delta = x - self.mean
+        m2 = self.var * self.count + delta**2 * self.count / n
+        self.mean = self.mean + delta / n
         self.var = m2 / n
         self.count = n
         self._refresh()
