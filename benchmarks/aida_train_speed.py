@@ -6,8 +6,11 @@ Both variants train HDPG with the paper's networks on ``rewdecomp/AidaWalk-v1`` 
 randomisation, 10 s episodes, action scale 0.7), from the same seed, after ``--warmup`` random
 steps, in alternating rounds in this one process. ``loop`` steps the env with
 ``StepByStepAidaWalkEnv`` (one minimum-jerk evaluation per physics step, the original code),
-``vectorised`` with ``AidaWalkEnv`` (a control period's controls in one product; the same
-trajectories, tests/test_aida.py). The env alone is timed too.
+``vectorised`` with ``AidaWalkEnv`` stepping its physics from Python (a control period's
+controls in one product; the same trajectories, tests/test_aida.py), ``native`` with
+``AidaWalkEnv`` as it is by default (those 20 physics steps in one native call,
+rewdecomp.envs.native_physics; the same trajectories, tests/test_aida_native.py). The env alone
+is timed too.
 """
 
 from __future__ import annotations
@@ -28,6 +31,13 @@ import rewdecomp
 from rewdecomp.algos import HDPG
 from rewdecomp.algos.off_policy import OffPolicyConfig
 from rewdecomp.envs.aida import AidaWalkEnv, StepByStepAidaWalkEnv
+
+
+class VectorisedAidaWalkEnv(AidaWalkEnv):
+    """The vectorised controls with the physics steps from Python (before native_physics)."""
+
+    native_physics = False
+
 
 SETTINGS = {"com_offset": 0.015, "duration": 10.0, "action_scale": 0.7}
 V1 = {**rewdecomp.AIDA_VARIANTS["rewdecomp/AidaWalk-v1"], **SETTINGS}
@@ -75,14 +85,21 @@ def main() -> None:
     torch.set_num_threads(args.threads)
     runs = {
         "env-loop": lambda r: env_speed(StepByStepAidaWalkEnv, args.steps, r),
-        "env-vector": lambda r: env_speed(AidaWalkEnv, args.steps, r),
+        "env-vector": lambda r: env_speed(VectorisedAidaWalkEnv, args.steps, r),
+        "env-native": lambda r: env_speed(AidaWalkEnv, args.steps, r),
         "train-loop": lambda r: train_speed(StepByStepAidaWalkEnv, args.steps, args.warmup, r),
-        "train-vec": lambda r: train_speed(AidaWalkEnv, args.steps, args.warmup, r),
+        "train-vec": lambda r: train_speed(VectorisedAidaWalkEnv, args.steps, args.warmup, r),
+        "train-native": lambda r: train_speed(AidaWalkEnv, args.steps, args.warmup, r),
     }
     run_rounds(
         runs,
         args.rounds,
-        [("env-vector", "env-loop"), ("train-vec", "train-loop")],
+        [
+            ("env-vector", "env-loop"),
+            ("env-native", "env-vector"),
+            ("train-vec", "train-loop"),
+            ("train-native", "train-vec"),
+        ],
         args.threads,
         args.json,
         label="AIDA (v1, HDPG aida-walk preset)",

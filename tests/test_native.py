@@ -102,11 +102,12 @@ def test_behaviour_cloning_and_the_switch_keep_the_python_update(built, monkeypa
     assert agent._native is None and agent.num_updates > 0
 
 
-def test_a_failed_build_warns_once_and_training_goes_on(monkeypatch):
+def test_a_failed_build_warns_once_and_training_goes_on(monkeypatch, request):
     def no_compiler(*args, **kwargs):
         raise RuntimeError("Ninja is required to load C++ extensions")
 
     native_build.forget(native.NAME)
+    request.addfinalizer(lambda: native_build.forget(native.NAME))  # the next load is real
     monkeypatch.setattr("torch.utils.cpp_extension.load", no_compiler)
     agent = HDPG(pendulum_env, small_config(start_steps=40, batch_size=16))
     with pytest.warns(RuntimeWarning, match="Ninja is required.*Python update"):
@@ -116,7 +117,6 @@ def test_a_failed_build_warns_once_and_training_goes_on(monkeypatch):
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         assert native.load() is None
-    native_build.forget(native.NAME)  # the next load builds (or finds) the real one
 
 
 def test_docs_quote_the_committed_speed_figures(monkeypatch):
