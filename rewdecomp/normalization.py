@@ -140,6 +140,15 @@ class MinMaxNormalizer:
         high = np.where(self.declared, self.high, run_max)
         return _scale(r, low, high)
 
+    def observe_one(self, r: np.ndarray) -> np.ndarray:
+        """:meth:`observe` of one reward vector (K,), returned normalised (K,)."""
+        r = self._check(r)
+        self.running_min = np.minimum(self.running_min, r)
+        self.running_max = np.maximum(self.running_max, r)
+        low = np.where(self.declared, self.low, self.running_min)
+        high = np.where(self.declared, self.high, self.running_max)
+        return _scale(r, low, high)
+
     __call__ = normalize
 
     def state_dict(self) -> dict[str, Any]:

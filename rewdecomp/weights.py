@@ -162,9 +162,10 @@ class DynamicWeights:
             dones: episode ended (terminated or truncated) after this step, shape () or
                 (n_envs,); None means no episode ended.
         """
-        r = _check_rewards(rewards, self.num_components, self.names).reshape(
-            -1, self.num_components
-        )
+        r = _check_rewards(rewards, self.num_components, self.names)
+        if r.ndim == 1 and np.ndim(dones) == 0:
+            return self._observe_one(r, bool(dones))
+        r = r.reshape(-1, self.num_components)
         d = np.zeros(r.shape[0], bool) if dones is None else np.asarray(dones, bool).reshape(-1)
         if d.shape[0] != r.shape[0]:
             raise DecompositionError(
@@ -185,6 +186,25 @@ class DynamicWeights:
                 self._accumulate(r[start:stop], len(ends))
             start = stop
         return changed
+
+    def _observe_one(self, r: np.ndarray, done: bool) -> bool:
+        """:meth:`observe` of one env's step, the same numbers in fewer operations: a one-row
+        segment's mean is the row and its M2 is 0, so the merge's terms in them drop out
+        exactly (x / 1 = x, m2 + 0 = m2)."""
+        x = self.normalizer.observe_one(r)
+        n_a = self.window_steps
+        n = n_a + 1
+        delta = x - self._mean
+        self._mean = self._mean + delta / n
+        self._m2 = self._m2 + delta**2 * n_a / n
+        self.window_steps = n
+        if not done:
+            return False
+        self.window_episodes += 1
+        if self.window_episodes < self.period:
+            return False
+        self._recompute()
+        return True
 
     def _accumulate(self, r: np.ndarray, episodes: int) -> None:
         # Each row is normalised with the normaliser's bounds as of that row; the segment's mean

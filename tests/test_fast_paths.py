@@ -3,10 +3,13 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 import torch
 
 from rewdecomp.algos.buffer import ReplayBuffer
 from rewdecomp.algos.obs_norm import ObsNormalizer
+from rewdecomp.normalization import MinMaxNormalizer
+from rewdecomp.weights import DynamicWeights
 
 
 def merge(norm: ObsNormalizer, obs: np.ndarray) -> None:
@@ -56,3 +59,36 @@ def test_buffer_writes_through_numpy_views_as_torch_copies_would():
     other.load_state_dict(state)
     other.add(np.ones(4), np.ones(2), np.ones(3), np.ones(4), True)
     assert torch.equal(other.obs[other.pos - 1], torch.ones(4))
+
+
+@pytest.mark.parametrize("declared", [False, True], ids=["running", "half-declared"])
+def test_one_step_of_the_dynamic_weights_equals_a_one_row_batch(declared):
+    rng = np.random.default_rng(2)
+    k = 4
+
+    def scheduler() -> DynamicWeights:
+        low = [-1.0, None, 0.0, None] if declared else None
+        high = [1.0, None, 2.0, None] if declared else None
+        return DynamicWeights(k, period=3, normalizer=MinMaxNormalizer(k, low, high))
+
+    fast, ref = scheduler(), scheduler()
+    for step in range(400):
+        r = rng.normal(size=k) * rng.choice([0.1, 1.0, 10.0])
+        if step % 9 == 0:
+            r[1] = 5.0  # a repeated value: running ranges that stay flat for a while
+        done = bool(rng.random() < 0.15)
+        args = () if step % 13 == 0 and not done else (done,)
+        changed = fast.observe(r, *args)  # the one-step path
+        assert changed == ref.observe(r[None], np.array([done]))  # the batch path
+        np.testing.assert_array_equal(fast.weights, ref.weights)
+        np.testing.assert_array_equal(fast._mean, ref._mean)
+        np.testing.assert_array_equal(fast._m2, ref._m2)
+        assert (fast.window_steps, fast.window_episodes, fast.num_updates) == (
+            ref.window_steps,
+            ref.window_episodes,
+            ref.num_updates,
+        )
+        for a, b in ((fast.normalizer, ref.normalizer),):
+            np.testing.assert_array_equal(a.running_min, b.running_min)
+            np.testing.assert_array_equal(a.running_max, b.running_max)
+    assert fast.num_updates > 10
