@@ -67,7 +67,5 @@ def test_ddpg_prose_quotes_the_committed_runs():
         f"1.5x target: {r1['ddpg / sb3_ddpg']:.2f}x at one thread (per round "
         f"{per_round(one, 'ddpg', 'sb3_ddpg')}), {r2['ddpg / sb3_ddpg']:.2f}x at two" in text
     )
-    assert (
-        f"{r1['hdpg / ddpg']:.2f}x of DDPG at one thread (per round "
-        f"{per_round(one, 'hdpg', 'ddpg')}), {r2['hdpg / ddpg']:.2f}x at two" in text
-    )
+    assert f"{r1['hdpg / ddpg']:.2f}x of DDPG (per round {per_round(one, 'hdpg', 'ddpg')}," in text
+    assert f"the two-thread row, {r2['hdpg / ddpg']:.2f}x," in text
