@@ -12,19 +12,6 @@ from rewdecomp.normalization import MinMaxNormalizer
 from rewdecomp.weights import DynamicWeights
 
 
-def merge(norm: ObsNormalizer, obs: np.ndarray) -> None:
-    """The batch update (Chan et al.'s parallel variance merge) applied to any batch size."""
-    x = np.asarray(obs, dtype=np.float64).reshape(-1, norm.mean.shape[0])
-    n_b = x.shape[0]
-    mean_b, var_b = x.mean(axis=0), x.var(axis=0)
-    n = norm.count + n_b
-    delta = mean_b - norm.mean
-    m2 = norm.var * norm.count + var_b * n_b + delta**2 * norm.count * n_b / n
-    norm.mean = norm.mean + delta * n_b / n
-    norm.var = m2 / n
-    norm.count = n
-
-
 def test_one_observation_updates_as_the_batch_merge_does():
     rng = np.random.default_rng(0)
     fast, ref = ObsNormalizer(23, True), ObsNormalizer(23, True)
@@ -34,7 +21,7 @@ def test_one_observation_updates_as_the_batch_merge_does():
             obs = obs.astype(np.float32)
         batch = rng.normal(size=(1 + i % 3, 23)) if i % 11 == 0 else obs
         fast.update(batch)
-        merge(ref, batch)
+        ref._merge(np.asarray(batch, dtype=np.float64).reshape(-1, 23))  # the batch path
         np.testing.assert_array_equal(fast.mean, ref.mean)
         np.testing.assert_array_equal(fast.var, ref.var)
     assert fast.count == ref.count

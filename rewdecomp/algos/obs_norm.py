@@ -30,7 +30,11 @@ class ObsNormalizer:
         x = np.asarray(obs, dtype=np.float64).reshape(-1, self.mean.shape[0])
         if x.shape[0] == 1:
             self._update_one(x[0])
-            return
+        else:
+            self._merge(x)
+
+    def _merge(self, x: np.ndarray) -> None:
+        """Merge a batch (N, obs_dim) into the statistics (Chan et al.'s parallel variance)."""
         n_b = x.shape[0]
         mean_b, var_b = x.mean(axis=0), x.var(axis=0)
         n = self.count + n_b
