@@ -6,6 +6,7 @@ one run.
     python benchmarks/batched_seeds.py --env Hopper-v5 --preset tianshou --seeds 3 --device cuda
     python benchmarks/batched_seeds.py --algo hdppo --env Hopper-v5 --preset tianshou --seeds 3 \
         --steps 8192 --warmup 2048
+    python benchmarks/batched_seeds.py --table docs/results  # docs/algorithms.md's table
 
 Each variant trains ``--algo`` (HDPG by default; any of the DDPG, TD3, SAC or PPO family) for
 ``--steps`` timed steps per seed after ``--warmup`` untimed ones (the random start steps and a
@@ -18,6 +19,7 @@ core one after another (and each seed's steps/s is the figure divided by N).
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 import time
 from pathlib import Path
@@ -31,6 +33,7 @@ from rounds import run_rounds
 from rewdecomp.algos.batched import SeedBatch
 from rewdecomp.algos.batched_ppo import PPOSeedBatch
 from rewdecomp.algos.on_policy import OnPolicyAgent
+from rewdecomp.training.checkpoint import write_text_atomic
 from rewdecomp.training.config import AgentConfig
 from rewdecomp.training.registry import algorithm_class
 
@@ -74,6 +77,29 @@ def batched(args: argparse.Namespace, r: int) -> float:
     return args.seeds * (batch.agents[0].num_steps - before) / (time.perf_counter() - t0)
 
 
+#: docs/algorithms.md's table: (row label, result file stem) and the columns' file suffixes.
+TABLE_ROWS = (
+    ("AIDA v1, `aida-walk` (batch 64, 128-256 networks)", "batched_seeds_aida_cpu"),
+    ("Hopper-v5, `tianshou` (batch 256, 256-256 networks)", "batched_seeds_hopper_cpu"),
+)
+TABLE_COLUMNS = (("", "native alone"), ("_lean", "lean alone"), ("_autograd", "autograd alone"))
+
+
+def seeds_table(results: Path) -> str:
+    """The markdown table of the committed runs in ``results`` (today's, and the two earlier
+    ones a seed alone ran with the lean and the autograd update)."""
+    head = "| env, preset | alone | batched | ratio |"
+    head += "".join(f" ratio, {label} |" for suffix, label in TABLE_COLUMNS[1:])
+    lines = [head, "|---" * (4 + len(TABLE_COLUMNS) - 1) + "|"]
+    for label, stem in TABLE_ROWS:
+        runs = [json.loads((results / f"{stem}{sfx}.json").read_text()) for sfx, _ in TABLE_COLUMNS]
+        median, ratios = runs[0]["median"], [r["ratios"]["batched / alone"] for r in runs]
+        cells = [f"{median['alone']:.1f}", f"{median['batched']:.1f}"]
+        cells += [f"{r:.2f}x" for r in ratios]
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--algo", default="hdpg")
@@ -86,7 +112,15 @@ def main() -> None:
     parser.add_argument("--threads", type=int, default=1)
     parser.add_argument("--device", default="cpu")
     parser.add_argument("--json", help="write the figures here")
+    parser.add_argument(
+        "--table", metavar="RESULTS", help="only write RESULTS/batched_seeds_cpu.md from the files"
+    )
     args = parser.parse_args()
+    if args.table:
+        out = Path(args.table) / "batched_seeds_cpu.md"
+        write_text_atomic(out, seeds_table(Path(args.table)))
+        print(out.read_text(), end="")
+        return
     torch.set_num_threads(args.threads)
     run_rounds(
         {"alone": lambda r: alone(args, r), "batched": lambda r: batched(args, r)},

@@ -69,3 +69,19 @@ def test_ddpg_prose_quotes_the_committed_runs():
     )
     assert f"{r1['hdpg / ddpg']:.2f}x of DDPG (per round {per_round(one, 'hdpg', 'ddpg')}," in text
     assert f"the two-thread row, {r2['hdpg / ddpg']:.2f}x," in text
+
+
+def test_batched_seeds_table_is_the_committed_runs(monkeypatch):
+    monkeypatch.syspath_prepend(str(ROOT / "benchmarks"))
+    from batched_seeds import seeds_table
+
+    from rewdecomp.control.challenges import readme_with_tables
+
+    assert (RESULTS / "batched_seeds_cpu.md").read_text() == seeds_table(RESULTS)
+    doc = ROOT / "docs" / "algorithms.md"
+    assert "<!-- table: results/batched_seeds_cpu.md -->" in doc.read_text()
+    assert doc.read_text() == readme_with_tables(doc.read_text(), doc.parent)
+    aida = result("batched_seeds_aida_cpu")["ratios"]["batched / alone"]
+    hopper = result("batched_seeds_hopper_cpu")["ratios"]["batched / alone"]
+    text = " ".join((ROOT / "docs" / "experiments.md").read_text().split())
+    assert f"HDPG on AIDA {aida:.2f}x and on Hopper {hopper:.2f}x" in text
