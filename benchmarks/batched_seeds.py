@@ -89,7 +89,7 @@ def seeds_table(results: Path) -> str:
     """The markdown table of the committed runs in ``results`` (today's, and the two earlier
     ones a seed alone ran with the lean and the autograd update)."""
     head = "| env, preset | alone | batched | ratio |"
-    head += "".join(f" ratio, {label} |" for suffix, label in TABLE_COLUMNS[1:])
+    head += "".join(f" ratio, {label} |" for _, label in TABLE_COLUMNS[1:])
     lines = [head, "|---" * (4 + len(TABLE_COLUMNS) - 1) + "|"]
     for label, stem in TABLE_ROWS:
         runs = [json.loads((results / f"{stem}{sfx}.json").read_text()) for sfx, _ in TABLE_COLUMNS]

@@ -31,8 +31,13 @@ def build(
     name: str, what: str, fallback: str, options: Callable[[], dict[str, Any]]
 ) -> ModuleType | None:
     """Extension ``name``, built on the first call with ``torch.utils.cpp_extension.load(name=
-    name, **options())``; None where it cannot be built. ``what`` and ``fallback`` word the
-    warning ("the native {what} could not be built (...); {fallback}")."""
+    name, **options())``; None where it cannot be built or :func:`enabled` is false. ``what``
+    and ``fallback`` word the warning ("the native {what} could not be built (...);
+    {fallback}"). Called once per env step, so a known answer is returned without the lock."""
+    if not enabled():
+        return None
+    if name in _modules:
+        return _modules[name]
     with _lock:
         if name in _modules:
             return _modules[name]

@@ -136,17 +136,19 @@ class MinMaxNormalizer:
         run_min = np.minimum(self.running_min, np.minimum.accumulate(r, axis=0))
         run_max = np.maximum(self.running_max, np.maximum.accumulate(r, axis=0))
         self.running_min, self.running_max = run_min[-1].copy(), run_max[-1].copy()
-        low = np.where(self.declared, self.low, run_min)
-        high = np.where(self.declared, self.high, run_max)
-        return _scale(r, low, high)
+        return self._scaled(r, run_min, run_max)
 
     def observe_one(self, r: np.ndarray) -> np.ndarray:
         """:meth:`observe` of one reward vector (K,), returned normalised (K,)."""
         r = self._check(r)
         self.running_min = np.minimum(self.running_min, r)
         self.running_max = np.maximum(self.running_max, r)
-        low = np.where(self.declared, self.low, self.running_min)
-        high = np.where(self.declared, self.high, self.running_max)
+        return self._scaled(r, self.running_min, self.running_max)
+
+    def _scaled(self, r: np.ndarray, run_min: np.ndarray, run_max: np.ndarray) -> np.ndarray:
+        """r normalised with the declared bounds, and ``run_min``/``run_max`` elsewhere."""
+        low = np.where(self.declared, self.low, run_min)
+        high = np.where(self.declared, self.high, run_max)
         return _scale(r, low, high)
 
     __call__ = normalize

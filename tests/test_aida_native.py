@@ -70,7 +70,6 @@ def test_native_physics_equals_the_python_loop_bit_for_bit(built, kwargs, monkey
 def test_pushes_and_the_switch_keep_the_python_loop(built, monkeypatch):
     calls = []
     monkeypatch.setattr(AidaWalkEnv, "_integrate_python", lambda self, c: calls.append(1) or 0.0)
-    AidaWalkEnv(pushes=[(0.1, (5.0, 0.0, 0.0), 0.2)]).reset(seed=0)[0]
     env = AidaWalkEnv(pushes=[(0.1, (5.0, 0.0, 0.0), 0.2)])
     env.reset(seed=0)
     env.step(np.zeros(10))

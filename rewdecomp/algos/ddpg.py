@@ -277,38 +277,31 @@ class DDPGAgent(DeterministicActorAgent):
             self._native = native.NativeTrainStep(module, self.lean_nets)
         return self._native
 
-    def _norm_stats(self) -> tuple[torch.Tensor, torch.Tensor] | None:
-        norm = self.obs_norm
-        return (norm._mean_t, norm._scale_t) if self.config.obs_norm and norm.enabled else None
-
     def _policy_of_one(self, obs: torch.Tensor) -> torch.Tensor:
         """With the native update bound (from the first update on), pi(s) in its module."""
         if self._native is None:
             return super()._policy_of_one(obs)
         return self._native.policy(obs)
 
-    def _train_step(self) -> None:
-        """The update in one native call (:mod:`rewdecomp.algos.native`, the same numbers as
-        the Python one), where it applies; else the Python update."""
+    def _sampled_update(self) -> tuple[dict[str, torch.Tensor], bool]:
+        """The sample, normalisation and update in one native call
+        (:mod:`rewdecomp.algos.native`, the same numbers as the Python ones) where it applies;
+        else in Python."""
         step = self._native_step()
         if step is None:
-            super()._train_step()
-            return
-        cfg, stats = self.config, self._norm_stats()
-        for _ in range(cfg.updates_per_step):
-            self.num_updates += 1
-            metrics, finite = step(
-                self.buffer,
-                cfg.batch_size,
-                self.torch_gen,
-                stats,
-                self.obs_norm.clip,
-                self._weights_t,
-                cfg.gamma,
-                cfg.tau,
-                self.target_bounds,
-            )
-            self._accept_metrics(metrics, finite)
+            return super()._sampled_update()
+        cfg = self.config
+        return step(
+            self.buffer,
+            cfg.batch_size,
+            self.torch_gen,
+            self.obs_norm.tensors() if cfg.obs_norm else None,
+            self.obs_norm.clip,
+            self._weights_t,
+            cfg.gamma,
+            cfg.tau,
+            self.target_bounds,
+        )
 
     def _update(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
         """:func:`rewdecomp.algos.lean.lean_update` (the same numbers as :func:`update`, in

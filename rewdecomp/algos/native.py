@@ -1,6 +1,6 @@
 """The DDPG family's training update as one native call (``native_update.cpp``).
 
-:class:`NativeTrainStep` runs one update of :meth:`OffPolicyAgent._train_step` for DDPG, MHDDPG
+:class:`NativeTrainStep` runs :meth:`OffPolicyAgent._sampled_update` for DDPG, MHDDPG
 and HDPG (replay sample, observation normalisation and :func:`rewdecomp.algos.lean.lean_update`)
 in C++, with the same ATen kernels in the same order, so its numbers equal the Python update's
 to the last bit (tests/test_native.py). It is built with ``torch.utils.cpp_extension`` the
@@ -77,10 +77,12 @@ def supported(opt: torch.optim.Optimizer) -> bool:
         return False
     if isinstance(group["lr"], torch.Tensor):
         return False
-    steps = [opt.state[p]["step"] for p in group["params"] if opt.state.get(p)]
-    if any(s.dtype != torch.float32 or s.device.type != "cpu" or s.numel() != 1 for s in steps):
-        return False
-    return all(opt.state.get(p) for p in group["params"])
+    states = [opt.state.get(p) for p in group["params"]]
+    return all(
+        s and s["step"].dtype == torch.float32 and s["step"].device.type == "cpu"
+        and s["step"].numel() == 1
+        for s in states
+    )  # fmt: skip
 
 
 class NativeTrainStep:
@@ -92,7 +94,7 @@ class NativeTrainStep:
 
     def __init__(self, module: ModuleType, nets: LeanNets) -> None:
         self.nets = nets
-        self._states = [self._state(nets.actor_opt), self._state(nets.critic_opt)]
+        states = [self._state(nets.actor_opt), self._state(nets.critic_opt)]
         self.native = module.NativeUpdate(
             _params(nets.actor),
             _relu(nets.actor),
@@ -104,9 +106,9 @@ class NativeTrainStep:
             nets.critic_params,
             nets.actor_target_params,
             nets.critic_target_params,
-            *self._states,
+            *states,
         )
-        self._first = [s[0][0] for s in self._states]
+        self._first = [s[0][0] for s in states]
 
     @staticmethod
     def _state(opt: torch.optim.Optimizer) -> list[list[torch.Tensor]]:

@@ -57,6 +57,11 @@ class ObsNormalizer:
         self.count = n
         self._refresh()
 
+    def tensors(self) -> tuple[torch.Tensor, torch.Tensor] | None:
+        """(mean, 1 / sqrt(var + eps)) as float32 tensors on the CPU, what :meth:`__call__`
+        normalises with; None when disabled."""
+        return (self._mean_t, self._scale_t) if self.enabled else None
+
     def __call__(self, obs: torch.Tensor) -> torch.Tensor:
         if not self.enabled:
             return obs

@@ -301,26 +301,28 @@ class OffPolicyAgent(Agent):
             return self._explore(self.obs_norm(t))
 
     def _train_step(self) -> None:
-        cfg = self.config
-        for _ in range(cfg.updates_per_step):
-            batch = self.buffer.sample(cfg.batch_size, self.torch_gen)
-            if cfg.obs_norm:
-                batch["obs"] = self.obs_norm(batch["obs"])
-                batch["next_obs"] = self.obs_norm(batch["next_obs"])
+        for _ in range(self.config.updates_per_step):
             self.num_updates += 1
-            metrics = self._update(batch)
-            losses = torch.stack([metrics["critic_loss"], metrics["actor_loss"]])
-            self._accept_metrics(metrics, bool(torch.isfinite(losses).all()))
+            metrics, finite = self._sampled_update()
+            if not finite:
+                raise NonFiniteLossError(
+                    f"non-finite loss at step {self.num_steps} (update {self.num_updates}): "
+                    f"critic loss {metrics['critic_loss'].item()}, actor loss "
+                    f"{metrics['actor_loss'].item()}; the last good checkpoint is kept"
+                )
+            self._last_metrics = metrics
 
-    def _accept_metrics(self, metrics: dict[str, torch.Tensor], finite: bool) -> None:
-        """Keep an update's metrics for logging, or stop training on a non-finite loss."""
-        if not finite:
-            raise NonFiniteLossError(
-                f"non-finite loss at step {self.num_steps} (update {self.num_updates}): "
-                f"critic loss {metrics['critic_loss'].item()}, actor loss "
-                f"{metrics['actor_loss'].item()}; the last good checkpoint is kept"
-            )
-        self._last_metrics = metrics
+    def _sampled_update(self) -> tuple[dict[str, torch.Tensor], bool]:
+        """One update on a fresh replay batch (normalised with ``obs_norm``): its metrics and
+        whether both losses are finite."""
+        cfg = self.config
+        batch = self.buffer.sample(cfg.batch_size, self.torch_gen)
+        if cfg.obs_norm:
+            batch["obs"] = self.obs_norm(batch["obs"])
+            batch["next_obs"] = self.obs_norm(batch["next_obs"])
+        metrics = self._update(batch)
+        losses = torch.stack([metrics["critic_loss"], metrics["actor_loss"]])
+        return metrics, bool(torch.isfinite(losses).all())
 
     def learn(
         self, total_steps: int, progress: bool = True, finalize: bool = True

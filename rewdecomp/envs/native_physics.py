@@ -33,9 +33,8 @@ def _options() -> dict[str, Any]:
 
 
 def load() -> ModuleType | None:
-    """The compiled extension, or None where it cannot be built (see :func:`failure`)."""
-    if not native_build.enabled():
-        return None
+    """The compiled extension, or None where it cannot be built (see :func:`failure`) or
+    ``REWDECOMP_NATIVE=0``."""
     return native_build.build(
         NAME,
         "AIDA physics loop",
