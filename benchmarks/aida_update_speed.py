@@ -1,14 +1,21 @@
-"""HDPG training on AIDA through its three update paths, side by side in one run.
+"""HDPG training on AIDA through the code before issue 11 §6 and its three update paths since,
+side by side in one run.
 
     python benchmarks/aida_update_speed.py --rounds 5 --json docs/results/aida_update_speed_cpu.json
 
 (the figures in JSON, and the table docs/aida.md includes beside it, ``.md``)
 
-Three HDPG agents with the train_aida.py settings (``aida-walk`` preset, the committed runs'
-overrides, ``target_clip``) and the same seed, differing only in how an update is computed:
+Four HDPG agents with the train_aida.py settings (``aida-walk`` preset, the committed runs'
+overrides, ``target_clip``) and the same seed:
 
+- ``before``: the training step as it was when §6 was asked for (the baseline): the autograd
+  update, the env's original physics loop (``StepByStepAidaWalkEnv``, one minimum-jerk
+  evaluation per physics step), and the per-step bookkeeping as it was then (the replay add
+  one tensor per field, the observation statistics and the dynamic weights through their
+  batch paths; reconstructed below from the commits that replaced them, d56beaa and 9c8ae86);
 - ``autograd``: :func:`rewdecomp.algos.ddpg.update` through autograd and ``torch.optim``, the
-  physics steps from Python (the path before issue 11 §6, the baseline);
+  physics steps from Python with a control period's controls in one product (§6's first step,
+  9938f4e), today's per-step bookkeeping;
 - ``lean``: :func:`rewdecomp.algos.lean.lean_update`, the gradients written out in Python, the
   physics steps from Python;
 - ``native``: :mod:`rewdecomp.algos.native` (replay sample, normalisation and the lean update
@@ -16,9 +23,12 @@ overrides, ``target_clip``) and the same seed, differing only in how an update i
   (a control step's 20 physics steps in one call): the defaults where they build.
 
 All take ``--warmup`` steps; then in each round each trains ``--calls`` more steps (the order
-rotates between rounds) and each one's update (``_train_step``: sample, normalise, update) is
-timed alone. The three compute the same numbers, so the agents follow one trajectory: the
-script checks at the end that their parameters are equal, and fails if not.
+rotates between rounds) and afterwards each one's update (``_train_step``: sample, normalise,
+update) is timed alone. ``autograd``, ``lean`` and ``native`` compute the same numbers, so those
+agents follow one trajectory: the script checks at the end that their parameters are equal, and
+fails if not. ``before`` evaluates the controls in another order (equal to rounding), so its
+trajectory drifts from theirs; the episodes each agent ends per round are recorded to show the
+phases compare.
 """
 
 from __future__ import annotations
@@ -30,6 +40,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -38,8 +49,10 @@ from aida_step_breakdown import per_call_us, timing_config
 from aida_train_speed import factory
 
 from rewdecomp.algos import HDPG, native
+from rewdecomp.algos.buffer import ReplayBuffer
+from rewdecomp.algos.obs_norm import ObsNormalizer
 from rewdecomp.envs import native_physics
-from rewdecomp.envs.aida import AidaWalkEnv
+from rewdecomp.envs.aida import AidaWalkEnv, StepByStepAidaWalkEnv
 from rewdecomp.training.checkpoint import write_text_atomic
 
 
@@ -57,6 +70,45 @@ class AutogradHDPG(LeanHDPG):
         return self.autograd_update(batch)
 
 
+class BeforeReplayBuffer(ReplayBuffer):
+    """The replay add before d56beaa: a tensor made from each field."""
+
+    def add(self, obs, action, reward, next_obs, terminated) -> None:
+        i = self.pos
+        self.obs[i] = torch.from_numpy(np.asarray(obs, dtype=np.float32))
+        self.actions[i] = torch.from_numpy(np.asarray(action, dtype=np.float32))
+        self.rewards[i] = torch.from_numpy(np.asarray(reward, dtype=np.float32))
+        self.next_obs[i] = torch.from_numpy(np.asarray(next_obs, dtype=np.float32))
+        self.terminated[i] = float(terminated)
+        self.pos = (i + 1) % self.capacity
+        self.size = min(self.size + 1, self.capacity)
+
+
+class BeforeObsNormalizer(ObsNormalizer):
+    """The observation statistics before d56beaa: every observation through the batch merge."""
+
+    def update(self, obs: np.ndarray) -> None:
+        if self.enabled:
+            self._merge(np.asarray(obs, dtype=np.float64).reshape(-1, self.mean.shape[0]))
+
+
+class BeforeHDPG(AutogradHDPG):
+    """HDPG's training step before §6: the autograd update and the per-step bookkeeping of
+    then (the replay add, the observation statistics, and the dynamic weights' batch path,
+    which 9c8ae86's one-step path replaced)."""
+
+    def _build(self) -> None:
+        super()._build()
+        cfg = self.config
+        k = len(self.head_names)
+        self.buffer = BeforeReplayBuffer(cfg.buffer_size, self.obs_dim, self.act_dim, k)
+        self.obs_norm = BeforeObsNormalizer(self.obs_dim, cfg.obs_norm)
+        batch_observe = self.weight_scheduler.observe
+        self.weight_scheduler.observe = lambda r, done: batch_observe(
+            np.reshape(r, (1, -1)), np.array([done])
+        )
+
+
 class PythonPhysicsEnv(AidaWalkEnv):
     """AIDA with its physics steps from Python (the loop before rewdecomp.envs.native_physics)."""
 
@@ -65,29 +117,60 @@ class PythonPhysicsEnv(AidaWalkEnv):
 
 #: Each path's agent class and env class.
 PATHS = {
+    "before": (BeforeHDPG, StepByStepAidaWalkEnv),
     "autograd": (AutogradHDPG, PythonPhysicsEnv),
     "lean": (LeanHDPG, PythonPhysicsEnv),
     "native": (HDPG, AidaWalkEnv),
 }
 LABELS = {
-    "autograd": "autograd update, Python physics (before §6)",
+    "before": "before §6: autograd update, step-by-step physics loop, batch-path statistics",
+    "autograd": "autograd update, vectorised controls, Python physics",
     "lean": "lean update (Python), Python physics",
     "native": "native update and physics",
 }
+
+
+def paired(a: list[float], b: list[float]) -> list[float]:
+    """a / b round by round (the paths of a round ran one after another, at one moment of the
+    machine, so their ratio is steadier than the ratio of the medians)."""
+    return [x / y for x, y in zip(a, b, strict=True)]
+
+
+def summary(learn: dict[str, list[float]], upd: dict[str, list[float]]) -> dict:
+    """Per path the median steps/s and update time; per pair of paths the median of the
+    rounds' ratios (and for native / before the lowest and highest round)."""
+    median = {f"learn_{n}": statistics.median(v) for n, v in learn.items()}
+    median |= {f"update_us_{n}": statistics.median(v) for n, v in upd.items()}
+    ratios = {}
+    pairs = [(n, "before") for n in ("autograd", "lean", "native")]
+    pairs += [("lean", "autograd"), ("native", "autograd"), ("native", "lean")]
+    for a, b in pairs:
+        ratios[f"training steps/s, {a} / {b}"] = statistics.median(paired(learn[a], learn[b]))
+    per_round = paired(learn["native"], learn["before"])
+    ratios["training steps/s, native / before, lowest round"] = min(per_round)
+    ratios["training steps/s, native / before, highest round"] = max(per_round)
+    for name in ("before", "lean", "native"):
+        ratios[f"update time, autograd / {name}"] = statistics.median(
+            paired(upd["autograd"], upd[name])
+        )
+    return {"steps_per_second": learn, "update_us": upd, "median": median, "ratios": ratios}
 
 
 def speed_table(result: dict) -> str:
     """The figures of a run as the markdown table docs/aida.md includes."""
     median = result["median"]
     lines = [
-        "| path | training steps/s | vs autograd | update (sample to soft targets) | vs autograd |",
+        "| path | training steps/s | vs before §6 | update (sample to soft targets) "
+        "| vs autograd |",
         "|---|---|---|---|---|",
     ]
+    ratios = result["ratios"]
     for name, label in LABELS.items():
         steps, upd = median[f"learn_{name}"], median[f"update_us_{name}"]
+        vs_before = ratios.get(f"training steps/s, {name} / before", 1.0)
+        vs_autograd = ratios.get(f"update time, autograd / {name}", 1.0)
         lines.append(
-            f"| {label} | {steps:.0f} | {steps / median['learn_autograd']:.2f}x | "
-            f"{upd:,.0f} us | {median['update_us_autograd'] / upd:.2f}x |"
+            f"| {label} | {steps:.0f} | {vs_before:.2f}x | {upd:,.0f} us | {vs_autograd:.2f}x |"
         )
     return "\n".join(lines) + "\n"
 
@@ -112,13 +195,16 @@ def main() -> None:
         agent.learn(args.warmup, progress=False)
     names = list(agents)
     learn: dict[str, list[float]] = {name: [] for name in names}
+    episodes: dict[str, list[int]] = {name: [] for name in names}
     upd: dict[str, list[float]] = {name: [] for name in names}
     for r in range(args.rounds):
         for name in names[r % len(names) :] + names[: r % len(names)]:
             agent = agents[name]
+            ended = agent.num_episodes
             t0 = time.perf_counter()
             agent.learn(agent.num_steps + args.calls, progress=False)
             learn[name].append(args.calls / (time.perf_counter() - t0))
+            episodes[name].append(agent.num_episodes - ended)
     assert agents["native"]._native is not None
     ref = agents["autograd"]
     same = {
@@ -128,30 +214,18 @@ def main() -> None:
             for p, q in zip(getattr(agent, m).parameters(), getattr(ref, m).parameters())
         )
         for name, agent in agents.items()
+        if name != "before"
     }
     for _ in range(args.rounds):
         for name, agent in agents.items():  # after the check: these updates change the agents
             upd[name].append(per_call_us(agent._train_step, 300))
-    median = {f"learn_{n}": statistics.median(v) for n, v in learn.items()}
-    median |= {f"update_us_{n}": statistics.median(v) for n, v in upd.items()}
-    ratios = {}
-    for name in ("lean", "native"):
-        ratios[f"training steps/s, {name} / autograd"] = (
-            median[f"learn_{name}"] / median["learn_autograd"]
-        )
-        ratios[f"update time, autograd / {name}"] = (
-            median["update_us_autograd"] / median[f"update_us_{name}"]
-        )
-    ratios["training steps/s, native / lean"] = median["learn_native"] / median["learn_lean"]
-    result = {
+    result = summary(learn, upd)
+    result |= {
         "threads": args.threads,
         "torch": torch.__version__,
         "rounds": args.rounds,
         "calls": args.calls,
-        "steps_per_second": learn,
-        "update_us": upd,
-        "median": median,
-        "ratios": ratios,
+        "episodes_ended": episodes,
         "same_parameters": all(same.values()),
     }
     print(json.dumps({k: result[k] for k in ("median", "ratios", "same_parameters")}, indent=2))

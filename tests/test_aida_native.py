@@ -40,11 +40,15 @@ def state(env: AidaWalkEnv) -> list[np.ndarray]:
 def test_native_physics_equals_the_python_loop_bit_for_bit(built, kwargs, monkeypatch):
     module, calls = native_physics.load(), []
 
-    def counted(*args):
-        calls.append(1)
-        module.integrate(*args)
+    def counted(name):
+        def call(*args):
+            calls.append(name)
+            getattr(module, name)(*args)
 
-    monkeypatch.setattr(native_physics, "load", lambda: types.SimpleNamespace(integrate=counted))
+        return call
+
+    native = types.SimpleNamespace(integrate=counted("integrate"), plan=counted("plan"))
+    monkeypatch.setattr(native_physics, "load", lambda: native)
     rng = np.random.default_rng(5)
     fast, ref = AidaWalkEnv(**kwargs), PythonLoopEnv(**kwargs)
     for episode in range(3):
@@ -64,7 +68,25 @@ def test_native_physics_equals_the_python_loop_bit_for_bit(built, kwargs, monkey
                 np.testing.assert_array_equal(a, b)
             if out_f[2] or out_f[3]:
                 break
-    assert len(calls) >= 3
+    assert calls.count("integrate") >= 3 and calls.count("plan") == calls.count("integrate")
+
+
+def test_native_plan_equals_min_jerk_coeffs_and_eval(built):
+    """The native plan against the Python functions over random states, targets and both
+    boundary forms, to the last bit (beyond the trajectories above: extreme values too)."""
+    module, rng = native_physics.load(), np.random.default_rng(0)
+    for carry in (False, True):
+        for scale in (1e-3, 1.0, 30.0):
+            env = AidaWalkEnv(carry_velocity=carry)
+            state, targets = rng.normal(0, scale, (3, 10)), rng.normal(0, scale, 10)
+            plan, end = np.empty((6, 10)), np.empty((3, 10))
+            module.plan(state, targets, env.dt, env._plan_consts, carry, plan, end)
+            vf = (targets - state[0]) / env.dt if carry else 0.0
+            ref = aida.min_jerk_coeffs(*state, targets, env.dt, vf)
+            np.testing.assert_array_equal(plan, ref)
+            np.testing.assert_array_equal(end, np.array(aida.min_jerk_eval(ref, env.dt)))
+    with pytest.raises(ValueError, match="plan takes state"):
+        module.plan(np.zeros((2, 10)), targets, env.dt, env._plan_consts, False, plan, end)
 
 
 def test_pushes_and_the_switch_keep_the_python_loop(built, monkeypatch):

@@ -133,8 +133,18 @@ def test_docs_quote_the_committed_speed_figures(monkeypatch):
     doc = root / "docs/aida.md"
     assert "<!-- table: results/aida_update_speed_cpu.md -->" in doc.read_text()
     assert doc.read_text() == readme_with_tables(doc.read_text(), doc.parent)
-    ratio = result["ratios"]["training steps/s, native / autograd"]
-    update = result["ratios"]["update time, autograd / native"]
+    ratios = result["ratios"]
+    ratio = ratios["training steps/s, native / before"]
+    strict = ratios["training steps/s, native / autograd"]
+    update = ratios["update time, autograd / native"]
+    rounds = (
+        f"{ratios['training steps/s, native / before, lowest round']:.2f}-"
+        f"{ratios['training steps/s, native / before, highest round']:.2f}x"
+    )
+    assert ratio >= 2.0  # issue 11 section 6
+    assert all(n == result["episodes_ended"]["before"] for n in result["episodes_ended"].values())
     for text in (doc.read_text(), (root / "docs/algorithms.md").read_text()):
-        assert f"{ratio:.2f}x" in text and f"{update:.2f}x" in text
-    assert f"{ratio:.2f}x" in (root / "README.md").read_text()
+        assert all(f"{x:.2f}x" in text for x in (ratio, strict, update))
+    readme = (root / "README.md").read_text()
+    assert all(x in readme for x in (f"{ratio:.2f}x", f"{strict:.2f}x", rounds))
+    assert rounds in doc.read_text()

@@ -8,6 +8,9 @@
 // each of the update's ~130 kernel calls. rewdecomp/algos/native.py builds it on first use.
 #include <torch/extension.h>
 
+#include <algorithm>
+#include <cmath>
+#include <cstring>
 #include <optional>
 #include <utility>
 #include <vector>
@@ -64,6 +67,47 @@ std::pair<Tensor, Tensors> backward(const Layers& layers, const Trace& trace, Te
     grads.push_back(it->second);
   }
   return {need_input ? grad : Tensor(), grads};
+}
+
+// Rows idx of a contiguous float32 buffer field (capacity, ...), and with mean and scale
+// ((x - mean) * scale).clamp(-clip, clip) of each: index_select, then the Python path's
+// float32 subtraction, product and clamp per element, in one pass (the same numbers).
+Tensor gather(const Tensor& field, const Tensor& idx, const Tensor* mean, const Tensor* scale,
+              double clip) {
+  TORCH_CHECK(field.scalar_type() == at::kFloat && field.is_contiguous(),
+              "native update: buffer fields must be contiguous float32 tensors");
+  const int64_t rows = idx.size(0);
+  const int64_t width = field.dim() > 1 ? field.numel() / field.size(0) : 1;
+  std::vector<int64_t> shape(field.sizes().begin(), field.sizes().end());
+  shape[0] = rows;
+  Tensor out = at::empty(shape, field.options());
+  const float* src = field.data_ptr<float>();
+  const int64_t* index = idx.data_ptr<int64_t>();
+  float* dst = out.data_ptr<float>();
+  const int64_t capacity = field.size(0);
+  for (const Tensor* stat : {mean, scale}) {
+    TORCH_CHECK(!stat || (stat->numel() == width && stat->is_contiguous() &&
+                          stat->scalar_type() == at::kFloat),
+                "native update: the normaliser's statistics must be contiguous float32 tensors ",
+                "of the observation's width");
+  }
+  const float* m = mean ? mean->data_ptr<float>() : nullptr;
+  const float* s = scale ? scale->data_ptr<float>() : nullptr;
+  const float lo = static_cast<float>(-clip), hi = static_cast<float>(clip);
+  for (int64_t r = 0; r < rows; ++r) {
+    TORCH_CHECK(index[r] >= 0 && index[r] < capacity, "native update: index out of range");
+    const float* row = src + index[r] * width;
+    float* o = dst + r * width;
+    if (!m) {
+      std::memcpy(o, row, sizeof(float) * width);
+      continue;
+    }
+    for (int64_t j = 0; j < width; ++j) {
+      const float x = (row[j] - m[j]) * s[j];
+      o[j] = std::isnan(x) ? x : std::min(std::max(x, lo), hi);
+    }
+  }
+  return out;
 }
 
 struct Critic {
@@ -184,15 +228,13 @@ class NativeUpdate {
     at::NoGradGuard no_grad;
     TORCH_CHECK(buffer.size() == 5, "native update: the buffer is five tensors");
     Tensor idx = at::randint(0, size, {batch_size}, generator, at::kLong);
-    Tensor obs = buffer[0].index_select(0, idx);
-    Tensor actions = buffer[1].index_select(0, idx);
-    Tensor rewards = buffer[2].index_select(0, idx);
-    Tensor next_obs = buffer[3].index_select(0, idx);
-    Tensor terminated = buffer[4].index_select(0, idx);
-    if (!norm.empty()) {
-      obs = ((obs - norm[0]) * norm[1]).clamp(-clip, clip);
-      next_obs = ((next_obs - norm[0]) * norm[1]).clamp(-clip, clip);
-    }
+    const Tensor* mean = norm.empty() ? nullptr : &norm[0];
+    const Tensor* scale = norm.empty() ? nullptr : &norm[1];
+    Tensor obs = gather(buffer[0], idx, mean, scale, clip);
+    Tensor actions = gather(buffer[1], idx, nullptr, nullptr, clip);
+    Tensor rewards = gather(buffer[2], idx, nullptr, nullptr, clip);
+    Tensor next_obs = gather(buffer[3], idx, mean, scale, clip);
+    Tensor terminated = gather(buffer[4], idx, nullptr, nullptr, clip);
     const double inv_batch = 1.0 / static_cast<double>(obs.size(0));
 
     Tensor next_a = at::tanh(forward(actor_target_, next_obs, nullptr));

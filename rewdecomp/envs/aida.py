@@ -123,8 +123,8 @@ class AidaWalkEnv(gym.Env):
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["human", "rgb_array"], "render_fps": 25}
-    #: Step the physics of a control period in one native call where it builds (a subclass
-    #: sets False to keep the Python loop; ``REWDECOMP_NATIVE=0`` turns it off for all).
+    #: Plan a control period and step its physics in native calls where they build (a
+    #: subclass sets False to keep Python's; ``REWDECOMP_NATIVE=0`` turns it off for all).
     native_physics: ClassVar[bool] = True
 
     def __init__(
@@ -155,6 +155,10 @@ class AidaWalkEnv(gym.Env):
         #: t^j at every physics step of a control period, (substeps, 6): the plan's controls in
         #: one product (see min_jerk_samples).
         self._powers = np.vander(np.arange(1, self.substeps + 1) * am.TIMESTEP, 6, increasing=True)
+        #: T^2, 2 T^3, 2 T^4, 2 T^5 of the control period T as min_jerk_coeffs computes them.
+        self._plan_consts = np.array(
+            [self.dt**2, 2 * self.dt**3, 2 * self.dt**4, 2 * self.dt**5], dtype=np.float64
+        )
         self.metadata = {**self.metadata, "render_fps": control_hz}
         self.max_steps = round(duration / self.dt)
         self.frame_stack = frame_stack
@@ -330,7 +334,7 @@ class AidaWalkEnv(gym.Env):
             mujoco.mj_step(self.model, self.data, self.settle_steps)
             mujoco.mj_forward(self.model, self.data)
         self._plan = min_jerk_coeffs(self.stand, np.zeros(10), np.zeros(10), self.stand, self.dt)
-        self._plan_state = (self.stand.copy(), np.zeros(10), np.zeros(10))
+        self._plan_state = np.stack([self.stand, np.zeros(10), np.zeros(10)])
         self.t = 0
         self._contact = self._foot_forces() > self.foot_threshold[0]
         self._phase_since = 0.0
@@ -341,13 +345,10 @@ class AidaWalkEnv(gym.Env):
 
     def step(self, action: np.ndarray):
         d = self.data
-        targets = self.action_to_targets(action)
-        x0, v0, a0 = self._plan_state
-        vf = (targets - x0) / self.dt if self.carry_velocity else 0.0
-        self._plan = min_jerk_coeffs(x0, v0, a0, targets, self.dt, vf)
+        self._plan, plan_end = self._replan(self.action_to_targets(action))
         before = d.xpos[self.pelvis, :2].copy()
         torque = self._integrate()
-        self._plan_state = min_jerk_eval(self._plan, self.dt)
+        self._plan_state = plan_end
         self.t += 1
         moved = d.xpos[self.pelvis, :2] - before
         if self.step_reward == "velocity":
@@ -369,6 +370,21 @@ class AidaWalkEnv(gym.Env):
         if self.render_mode == "human":
             self.render()
         return self._obs(), float(r.sum()), fell, truncated, self._info(r)
+
+    def _replan(self, targets: np.ndarray) -> tuple[np.ndarray, Any]:
+        """The control period's minimum-jerk plan (6, 10) from the planner's state to
+        ``targets``, and the planner's position, velocity and acceleration at its end; in one
+        native call (:mod:`rewdecomp.envs.native_physics`) where it builds, the same numbers."""
+        physics = native_physics.load() if self.native_physics else None
+        if physics is None:
+            x0, v0, a0 = self._plan_state
+            vf = (targets - x0) / self.dt if self.carry_velocity else 0.0
+            plan = min_jerk_coeffs(x0, v0, a0, targets, self.dt, vf)
+            return plan, min_jerk_eval(plan, self.dt)
+        plan, end = np.empty((6, 10)), np.empty((3, 10))
+        state = np.asarray(self._plan_state, dtype=np.float64)
+        physics.plan(state, targets, self.dt, self._plan_consts, self.carry_velocity, plan, end)
+        return plan, end
 
     def _integrate(self) -> float:
         """The physics steps of one control period, tracking ``self._plan`` (all its controls
@@ -461,7 +477,10 @@ class AidaWalkEnv(gym.Env):
 
 class StepByStepAidaWalkEnv(AidaWalkEnv):
     """The original physics loop, one :func:`min_jerk_eval` per physics step: the reference that
-    tests and ``benchmarks/aida_train_speed.py`` compare :class:`AidaWalkEnv` with."""
+    tests and ``benchmarks/aida_train_speed.py`` compare :class:`AidaWalkEnv` with (and the
+    plan from Python, as it was)."""
+
+    native_physics = False
 
     def _integrate(self) -> float:
         d, m = self.data, self.model

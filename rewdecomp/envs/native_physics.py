@@ -26,7 +26,7 @@ def _options() -> dict[str, Any]:
         raise FileNotFoundError(f"no MuJoCo library and headers in {root}")
     return {
         "sources": [str(SOURCE)],
-        "extra_cflags": ["-O2"],
+        "extra_cflags": ["-O2", "-ffp-contract=off"],
         "extra_include_paths": [str(root / "include")],
         "extra_ldflags": [f"-L{root}", f"-l:{libs[0].name}", f"-Wl,-rpath,{root}"],
     }
