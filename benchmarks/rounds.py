@@ -8,6 +8,8 @@ from collections.abc import Callable
 
 import torch
 
+from rewdecomp.training.checkpoint import write_text_atomic
+
 
 def run_rounds(
     runs: dict[str, Callable[[int], float]],
@@ -34,7 +36,6 @@ def run_rounds(
     for k, v in out.items():
         print(f"  {k:<16} {v:5.2f}x")
     if json_path:
-        with open(json_path, "w") as f:
-            payload = {"threads": threads, "runs": results, "median": med, "ratios": out}
-            json.dump(payload, f, indent=2)
+        payload = {"threads": threads, "runs": results, "median": med, "ratios": out}
+        write_text_atomic(json_path, json.dumps(payload, indent=2))
     return out
