@@ -16,6 +16,7 @@ from pathlib import Path
 from rewdecomp.control.challenges import (
     CHALLENGES,
     Trial,
+    display_name,
     merge_trials,
     record_video,
     run_challenges,
@@ -30,7 +31,8 @@ def main(argv: list[str] | None = None) -> int:
         nargs="+",
         default=["zmp"],
         help="zmp (the closed-loop ZMP walker), zmp-step (its first version), zmp-open, stand, "
-        "or checkpoint paths of trained policies",
+        "or checkpoint paths of trained policies; NAME@sole_scale=S runs it on soles S times "
+        "the spec's (docs/zmp.md)",
     )
     parser.add_argument(
         "--challenges",
@@ -63,7 +65,7 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     if args.video:
         for c in args.controllers:
-            path = Path(args.video) / f"{Path(c).stem}.gif"
+            path = Path(args.video) / f"{display_name(c)}.gif"
             trial = Trial(c, "flat", 0.0, "", args.video_seed)
             r = record_video(trial, path, 320, 240, every=2)
             print(f"{path}: {r['distance']:.2f} m in {r['time']:.1f} s, fell: {r['fell']}")

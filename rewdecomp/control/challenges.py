@@ -130,34 +130,79 @@ ZMP_WALKERS = tuple(WALKERS)
 CLASSICAL = (*ZMP_WALKERS, "stand")
 
 
+#: Robot options a controller's name may carry after "@" (``zmp@sole_length=1.5``), the same
+#: for every trial of that controller: the scales of the soles' length and width (the env's
+#: ``sole_scale``; docs/zmp.md, "Sole size").
+ROBOT_OPTIONS = ("sole_length", "sole_width")
+
+
+def parse_controller(spec: str) -> tuple[str, dict[str, float]]:
+    """A harness controller name -> (the controller, its robot options):
+    ``"zmp@sole_length=1.5"`` -> ``("zmp", {"sole_length": 1.5})``; options are ``key=number``
+    pairs joined by commas, keys from :data:`ROBOT_OPTIONS`."""
+    base, _, text = spec.partition("@")
+    options: dict[str, float] = {}
+    for item in filter(None, text.split(",")):
+        key, eq, value = item.partition("=")
+        if key not in ROBOT_OPTIONS or not eq:
+            raise ValueError(
+                f"controller {spec!r}: robot option {item!r} is not key=value with a key in "
+                f"{', '.join(ROBOT_OPTIONS)}"
+            )
+        try:
+            options[key] = float(value)
+        except ValueError:
+            raise ValueError(
+                f"controller {spec!r}: {key} must be a number, got {value!r}"
+            ) from None
+    if not base:
+        raise ValueError(f"controller {spec!r} names no controller before '@'")
+    return base, options
+
+
+def display_name(spec: str) -> str:
+    """The controller's name in tables and plots: a checkpoint's file stem, with its robot
+    options."""
+    base, at, text = spec.partition("@")
+    name = base if base in CLASSICAL else Path(base).stem
+    return f"{name}{at}{text}"
+
+
 class Controller:
     """A controller of the harness by name: one of :data:`CLASSICAL`, or a policy checkpoint's
-    path. ``reset(env)`` at each episode start, then ``act(obs, env)`` for each action."""
+    path, with robot options after "@" (:func:`parse_controller`). ``reset(env)`` at each
+    episode start, then ``act(obs, env)`` for each action."""
 
     def __init__(self, spec: str) -> None:
         self.spec = spec
+        self.name, options = parse_controller(spec)
+        self.robot = {}
+        if options:
+            scale = (options.get("sole_length", 1.0), options.get("sole_width", 1.0))
+            self.robot["sole_scale"] = scale
         self.agent = None
-        if spec not in CLASSICAL:
-            self.agent = _load_policy(spec)
+        if self.name not in CLASSICAL:
+            self.agent = _load_policy(self.name)
 
     def make_env(self, kwargs: dict[str, Any]):
         from rewdecomp.training.agent import build_env
 
         if self.agent is None:
-            return build_env(ENV_ID, {**TRIAL_ENV, **kwargs}, 1)
+            return build_env(ENV_ID, {**TRIAL_ENV, **kwargs, **self.robot}, 1)
         cfg = self.agent.config
         env_id = self.agent.env_id if self.agent.env_id.startswith("rewdecomp/Aida") else ENV_ID
-        return build_env(env_id, {**cfg.env_kwargs, **TRIAL_ENV, **kwargs}, cfg.frame_stack)
+        env_kwargs = {**cfg.env_kwargs, **TRIAL_ENV, **kwargs, **self.robot}
+        return build_env(env_id, env_kwargs, cfg.frame_stack)
 
     def reset(self, env) -> None:
-        if self.spec in ZMP_WALKERS:
-            self.walker = WALKERS[self.spec]()
+        if self.name in ZMP_WALKERS:
+            self.walker = WALKERS[self.name](sole_scale=env.unwrapped.sole_scale)
             self.walker.reset(env.unwrapped.dt)
 
     def act(self, obs: np.ndarray, env) -> np.ndarray:
-        if self.spec in ZMP_WALKERS:
+        if self.name in ZMP_WALKERS:
             return self.walker.action(env, obs)
-        if self.spec == "stand":
+        if self.name == "stand":
             return env.unwrapped.targets_to_action(env.unwrapped.stand)
         return self.agent.predict(obs)
 
@@ -334,7 +379,7 @@ def write_report(records: list[dict[str, Any]], out: str | os.PathLike[str]) -> 
     write_text_atomic(out / "summary.json", json.dumps(rows, indent=2))
     write_text_atomic(out / "summary.md", summary_markdown(rows))
     write_text_atomic(out / "comparison.md", comparison_markdown(rows))
-    zmp_rows = [r for r in rows if r["controller"] in ZMP_WALKERS]
+    zmp_rows = [r for r in rows if parse_controller(r["controller"])[0] in ZMP_WALKERS]
     if zmp_rows:
         write_text_atomic(out / "comparison_zmp.md", comparison_markdown(zmp_rows))
     write_text_atomic(out / "paper.md", paper_markdown())
@@ -397,7 +442,7 @@ def comparison_markdown(rows: list[dict[str, Any]]) -> str:
     walked (m; a controller that stands still survives obstacles and slopes without crossing
     them)."""
     controllers = list(dict.fromkeys(r["controller"] for r in rows))
-    names = [Path(c).stem for c in controllers]
+    names = [display_name(c) for c in controllers]
     cells: dict[tuple, dict[str, str]] = {}
     for r in rows:
         key = (CHALLENGES.index(r["challenge"]), r["challenge"], r["direction"], r["value"])
@@ -502,7 +547,7 @@ def plot_success(rows: list[dict[str, Any]], out: Path) -> list[Path]:
                 if not sel:
                     continue
                 x = [r["value"] for r in sel]
-                ax.plot(x, [r["success_rate"] for r in sel], marker="o", label=Path(c).stem)
+                ax.plot(x, [r["success_rate"] for r in sel], marker="o", label=display_name(c))
                 ax.fill_between(
                     x, [r["ci_low"] for r in sel], [r["ci_high"] for r in sel], alpha=0.2
                 )

@@ -137,10 +137,15 @@ class ZMPWalker:
     does. With :class:`~rewdecomp.control.zmp_feedback.FeedbackGains` the walker measures the
     DCM from the last observation frame (IMU quaternion and joint encoders) and moves each swing
     foot's landing point, and with it the rest of the plan, by the predicted DCM error
-    (docs/zmp.md)."""
+    (docs/zmp.md). ``sole_scale``: the robot's soles (the env's option), for the estimator's
+    lowest sole corners."""
 
     def __init__(
-        self, params: GaitParams | None = None, feedback: fb.FeedbackGains | None = None
+        self,
+        params: GaitParams | None = None,
+        feedback: fb.FeedbackGains | None = None,
+        *,
+        sole_scale: tuple[float, float] = (1.0, 1.0),
     ) -> None:
         self.p = params or GaitParams()
         self.feedback = feedback
@@ -149,21 +154,27 @@ class ZMPWalker:
         self.low = np.array([am.joint_range(j)[0] for j in am.JOINTS])
         self.high = np.array([am.joint_range(j)[1] for j in am.JOINTS])
         self.omega = fb.omega(self.p.zc)
-        self.estimator = fb.KinematicCoM() if feedback is not None else None
+        self.estimator = fb.KinematicCoM(sole_scale) if feedback is not None else None
         self._plan()
 
     @classmethod
     def closed_loop(
-        cls, feedback: fb.FeedbackGains | None = None, params: GaitParams | None = None
+        cls,
+        feedback: fb.FeedbackGains | None = None,
+        params: GaitParams | None = None,
+        *,
+        sole_scale: tuple[float, float] = (1.0, 1.0),
     ) -> ZMPWalker:
         """The baseline: :data:`CLOSED_LOOP_GAIT` with feedback (default gains)."""
-        return cls(params or CLOSED_LOOP_GAIT, feedback or fb.FeedbackGains())
+        return cls(
+            params or CLOSED_LOOP_GAIT, feedback or fb.FeedbackGains(), sole_scale=sole_scale
+        )
 
     @classmethod
-    def first_closed_loop(cls) -> ZMPWalker:
+    def first_closed_loop(cls, *, sole_scale: tuple[float, float] = (1.0, 1.0)) -> ZMPWalker:
         """The first closed-loop walker (results/aida-zmp-feedback): step adjustment only, on
         :data:`CROUCHED_GAIT`."""
-        return cls(CROUCHED_GAIT, fb.FeedbackGains.first())
+        return cls(CROUCHED_GAIT, fb.FeedbackGains.first(), sole_scale=sole_scale)
 
     def _plan(self) -> None:
         """Footsteps, and the ZMP reference (x, y) at every dt: at the stance foot during single

@@ -158,10 +158,11 @@ def tilt(roll: float, pitch: float) -> np.ndarray:
 class KinematicCoM:
     """The whole-body CoM relative to each sole centre, from what the real robot measures: the
     pelvis IMU's orientation and the ten joint encoders, by forward kinematics of the nominal
-    model (the estimator does not know the randomised pelvis CoM offset or masses)."""
+    model (the estimator does not know the randomised pelvis CoM offset or masses). ``sole_scale``:
+    the (length, width) scales of the robot's soles, as the env's."""
 
-    def __init__(self) -> None:
-        self.model = mujoco.MjModel.from_xml_string(am.build_xml())
+    def __init__(self, sole_scale: tuple[float, float] = (1.0, 1.0)) -> None:
+        self.model = mujoco.MjModel.from_xml_string(am.build_xml(sole_scale=sole_scale))
         self.data = mujoco.MjData(self.model)
         m = self.model
         self.qadr = np.array(

@@ -59,6 +59,17 @@ def min_jerk_samples(c: np.ndarray, times: np.ndarray) -> np.ndarray:
     return np.vander(times, 6, increasing=True) @ c
 
 
+def sole_scales(value: float | Sequence[float]) -> tuple[float, float]:
+    """The (length, width) scales of the soles from one number or a pair, each from 0.5 to 3."""
+    pair = (value, value) if np.ndim(value) == 0 else tuple(value)
+    if len(pair) != 2 or not all(math.isfinite(v) and 0.5 <= v <= 3.0 for v in pair):
+        raise ValueError(
+            f"sole_scale must be a number or a (length, width) pair of numbers from 0.5 to 3 "
+            f"(1: the spec's 12 x 7 cm sole), got {value!r}"
+        )
+    return float(pair[0]), float(pair[1])
+
+
 def quat_to_rpy(q: np.ndarray) -> np.ndarray:
     """(w, x, y, z) -> roll, pitch, yaw."""
     w, x, y, z = q
@@ -119,6 +130,9 @@ class AidaWalkEnv(gym.Env):
         carry_velocity: plan each control step's minimum-jerk trajectory to end at the mean
             velocity of the step, (target - start) / dt, instead of at rest, so that joints do
             not stop at every control step.
+        sole_scale: scales of the soles' (length, width), the spec's 12 x 7 cm, about their
+            centre, or one number for both: the sole-size study of docs/zmp.md (1: the spec's
+            robot; the feet keep their mass and inertia).
         variant: the decomposition's name (set by the registered ids).
     """
 
@@ -145,6 +159,7 @@ class AidaWalkEnv(gym.Env):
         step_reward: Literal["distance", "velocity"] = "distance",
         settle_time: float = 0.0,
         carry_velocity: bool = False,
+        sole_scale: float | tuple[float, float] = 1.0,
         variant: str = "AidaWalk-v0",
         render_mode: str | None = None,
         width: int = 480,
@@ -171,7 +186,10 @@ class AidaWalkEnv(gym.Env):
             )
         self.action_scale = action_scale
         self.mass_scale, self.kp_scale, self.friction_range = mass_scale, kp_scale, friction_range
-        self.model = mujoco.MjModel.from_xml_string(am.build_xml(slope_deg, slope_start, obstacles))
+        self.sole_scale = sole_scales(sole_scale)
+        self.model = mujoco.MjModel.from_xml_string(
+            am.build_xml(slope_deg, slope_start, obstacles, sole_scale=self.sole_scale)
+        )
         self._forces = np.zeros((self.substeps, self.model.nu))
         self.data = mujoco.MjData(self.model)
         m = self.model

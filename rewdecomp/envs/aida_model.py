@@ -26,6 +26,8 @@ STAND_POSE = (0.0, -0.3, 0.6, -0.3, 0.0)
 #: Servo model (XH430-W210 at 12 V): position gain, torque limit, back-EMF damping, armature.
 SERVO = {"kp": 21.0, "torque": 2.5, "damping": 0.48, "armature": 0.003, "frictionloss": 0.08}
 TIMESTEP = 0.002
+#: Half length and half width (m) of a sole: the spec's 12 x 7 cm foot box.
+SOLE_HALF = (0.06, 0.035)
 
 
 def joint_range(name: str) -> tuple[float, float]:
@@ -34,7 +36,7 @@ def joint_range(name: str) -> tuple[float, float]:
     return RANGES[name.split("_", 1)[1]]
 
 
-def _leg(side: str, y: float) -> str:
+def _leg(side: str, y: float, sole_scale: tuple[float, float] = (1.0, 1.0)) -> str:
     r = {
         j: joint_range(f"{side}_{j}")
         for j in ("hip_roll", "hip_pitch", "knee", "ankle_pitch", "ankle_roll")
@@ -62,7 +64,7 @@ def _leg(side: str, y: float) -> str:
               <body name="{side}_foot">
                 <inertial pos="0.01 0 -0.025" mass="0.07" diaginertia="3e-5 8e-5 1e-4"/>
                 <joint name="{side}_ankle_roll" axis="1 0 0" range="{rng("ankle_roll")}"/>
-                <geom name="{side}_foot_geom" type="box" pos="0.01 0 -0.025" size="0.06 0.035 0.005" rgba=".8 .3 .2 1"/>
+                <geom name="{side}_foot_geom" type="box" pos="0.01 0 -0.025" size="{SOLE_HALF[0] * sole_scale[0]:g} {SOLE_HALF[1] * sole_scale[1]:g} 0.005" rgba=".8 .3 .2 1"/>
               </body>
             </body>
           </body>
@@ -84,9 +86,11 @@ def build_xml(
     friction: float = 1.0,
     init_z: float = 0.31,
     init_x: float = 0.0,
+    sole_scale: tuple[float, float] = (1.0, 1.0),
 ) -> str:
     """The MJCF of the robot and its terrain. ``obstacles``: (x position, height in m) of thin
-    boxes across the path."""
+    boxes across the path. ``sole_scale``: (length, width) scales of the soles (12 x 7 cm) about
+    their centre; the feet keep their mass and inertia."""
     s = SERVO
     terrain = ""
     if slope_deg:
@@ -133,8 +137,8 @@ def build_xml(
       <inertial pos="0 0 0" mass="1.6" diaginertia="3.9e-3 2.6e-3 4.0e-3"/>
       <geom name="pelvis_geom" type="box" size="0.05 0.07 0.05" rgba=".9 .9 .9 1"/>
       <site name="imu" pos="0 0 0" size="0.01"/>
-      {_leg("left", 0.04)}
-      {_leg("right", -0.04)}
+      {_leg("left", 0.04, sole_scale)}
+      {_leg("right", -0.04, sole_scale)}
     </body>
   </worldbody>
   <actuator>
