@@ -231,3 +231,19 @@ def test_vectorised_controls_equal_the_step_by_step_plan():
         np.testing.assert_allclose(fast.data.qvel, ref.data.qvel, atol=1e-6)
         np.testing.assert_allclose(obs_f, obs_r, atol=1e-6)
         assert r_f == pytest.approx(r_r, abs=1e-6)
+
+
+def test_sole_scale_scales_the_soles_and_is_checked():
+    from rewdecomp.envs.aida import AidaWalkEnv
+
+    default = AidaWalkEnv(duration=1.0)
+    assert default.sole_scale == (1.0, 1.0)
+    assert default.model.geom("right_foot_geom").size == pytest.approx([0.06, 0.035, 0.005])
+    both = AidaWalkEnv(duration=1.0, sole_scale=1.5)
+    assert both.model.geom("right_foot_geom").size == pytest.approx([0.09, 0.0525, 0.005])
+    longer = AidaWalkEnv(duration=1.0, sole_scale=(2.0, 1.0))
+    assert longer.model.geom("left_foot_geom").size == pytest.approx([0.12, 0.035, 0.005])
+    assert longer.model.body("left_foot").mass == default.model.body("left_foot").mass
+    for bad in (0.1, float("nan"), (1.0, 1.0, 1.0), (1.0, 5.0)):
+        with pytest.raises(ValueError, match="sole_scale must be"):
+            AidaWalkEnv(duration=1.0, sole_scale=bad)

@@ -301,3 +301,55 @@ def test_committed_com_offset_table_matches_its_trials():
     records = read_trials_csv(folder / "trials.csv")
     table = com_offset_markdown(success_by_com_offset(records, COM_OFFSET_CONTROLLERS))
     assert (folder / "com_offsets.md").read_text() == table
+
+
+def test_robot_options_in_a_controller_name():
+    """``NAME@sole_length=L,sole_width=W``: the env's soles and the walker's estimator are
+    scaled; the table names keep the options; bad options say what is wrong."""
+    from rewdecomp.control.challenges import Controller, display_name, parse_controller
+
+    assert parse_controller("zmp") == ("zmp", {})
+    assert parse_controller("zmp@sole_length=1.5,sole_width=1.2") == (
+        "zmp",
+        {"sole_length": 1.5, "sole_width": 1.2},
+    )
+    assert display_name("runs/x/final.pt@sole_length=2") == "final@sole_length=2"
+    assert display_name("zmp@sole_length=1.5") == "zmp@sole_length=1.5"
+    with pytest.raises(ValueError, match="sole_length, sole_width"):
+        parse_controller("zmp@mass=2")
+    with pytest.raises(ValueError, match="must be a number"):
+        parse_controller("zmp@sole_length=long")
+    with pytest.raises(ValueError, match="names no controller"):
+        parse_controller("@sole_length=2")
+    ctrl = Controller("zmp@sole_length=2")
+    env = ctrl.make_env({"duration": 1.0})
+    env.reset(seed=0)
+    ctrl.reset(env)
+    u = env.unwrapped
+    assert u.sole_scale == (2.0, 1.0)
+    est = ctrl.walker.estimator.model
+    for model in (u.model, est):
+        assert model.geom("left_foot_geom").size[:2] == pytest.approx([0.12, 0.035])
+    env.close()
+    record = run_trial(Trial("zmp@sole_length=2", "flat", 0.0, "", 0))
+    assert record["controller"] == "zmp@sole_length=2" and record["time"] > 1.0
+
+
+def test_committed_sole_size_study_matches_its_trials():
+    """docs/results/aida/sole_size: the ZMP walker on the spec's soles and on longer ones (one
+    run); its tables are what the trials give, and docs/zmp.md includes them."""
+    root = Path(__file__).resolve().parents[1] / "docs"
+    folder = root / "results" / "aida" / "sole_size"
+    records = read_trials_csv(folder / "trials.csv")
+    assert {r["controller"] for r in records} == {
+        "zmp",
+        "zmp@sole_length=1.5",
+        "zmp@sole_length=2",
+    }
+    rows = summarise(records)
+    assert (folder / "comparison.md").read_text() == comparison_markdown(rows)
+    assert (folder / "comparison_zmp.md").read_text() == comparison_markdown(rows)
+    zmp_md = (root / "zmp.md").read_text()
+    assert "<!-- table: results/aida/sole_size/comparison.md -->" in zmp_md
+    assert zmp_md == readme_with_tables(zmp_md, root)
+    assert {r["trials"] for r in rows if r["direction"] != "sideward"} == {100}

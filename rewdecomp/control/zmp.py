@@ -14,7 +14,7 @@ loop (step adjustment only), ``ZMPWalker()`` the open-loop walker.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -165,10 +165,16 @@ class ZMPWalker:
         *,
         sole_scale: tuple[float, float] = (1.0, 1.0),
     ) -> ZMPWalker:
-        """The baseline: :data:`CLOSED_LOOP_GAIT` with feedback (default gains)."""
-        return cls(
-            params or CLOSED_LOOP_GAIT, feedback or fb.FeedbackGains(), sole_scale=sole_scale
-        )
+        """The baseline: :data:`CLOSED_LOOP_GAIT` with feedback (default gains). On soles wider
+        than the spec's (``sole_scale[1]`` > 1) the default step width and ``min_width`` grow by
+        the extra width, so that the feet keep the spec robot's clearance."""
+        extra = (sole_scale[1] - 1.0) * 2 * am.SOLE_HALF[1]
+        if params is None:
+            params = replace(CLOSED_LOOP_GAIT, step_width=CLOSED_LOOP_GAIT.step_width + extra)
+        if feedback is None:
+            feedback = fb.FeedbackGains()
+            feedback = replace(feedback, min_width=feedback.min_width + extra)
+        return cls(params, feedback, sole_scale=sole_scale)
 
     @classmethod
     def first_closed_loop(cls, *, sole_scale: tuple[float, float] = (1.0, 1.0)) -> ZMPWalker:
