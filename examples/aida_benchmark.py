@@ -18,10 +18,12 @@ from rewdecomp.control.challenges import (
     Trial,
     display_name,
     merge_trials,
+    readme_with_tables,
     record_video,
     run_challenges,
     write_report,
 )
+from rewdecomp.training.checkpoint import write_text_atomic
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -58,10 +60,19 @@ def main(argv: list[str] | None = None) -> int:
         metavar="DIR",
         help="run nothing: combine the trials.json of earlier --out folders into one at --out",
     )
+    parser.add_argument(
+        "--docs",
+        nargs="+",
+        metavar="MD",
+        default=[],
+        help="after the run or merge, refresh the generated tables these Markdown files include "
+        "(<!-- table: PATH --> markers, PATH relative to the file's folder), e.g. docs/zmp.md",
+    )
     args = parser.parse_args(argv)
     if args.merge:
         write_report(merge_trials(args.merge), args.out)
         print((Path(args.out) / "comparison.md").read_text())
+        refresh_docs(args.docs)
         return 0
     if args.video:
         for c in args.controllers:
@@ -79,7 +90,15 @@ def main(argv: list[str] | None = None) -> int:
             first_seed=args.first_seed,
         )
         print((Path(args.out) / "summary.md").read_text())
+    refresh_docs(args.docs)
     return 0
+
+
+def refresh_docs(paths: list[str]) -> None:
+    """Fill the generated-table blocks of each Markdown file from the files they name."""
+    for path in map(Path, paths):
+        write_text_atomic(path, readme_with_tables(path.read_text(), path.parent))
+        print(f"{path}: tables refreshed")
 
 
 if __name__ == "__main__":

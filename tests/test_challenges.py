@@ -335,21 +335,78 @@ def test_robot_options_in_a_controller_name():
     assert record["controller"] == "zmp@sole_length=2" and record["time"] > 1.0
 
 
+def test_robots_table_has_one_line_per_controller_and_robot(tmp_path):
+    from rewdecomp.control.challenges import robots_markdown
+
+    def record(controller, challenge, value, direction, success):
+        return {
+            "controller": controller,
+            "challenge": challenge,
+            "value": value,
+            "direction": direction,
+            "seed": 0,
+            "fell": not success,
+            "distance": 1.2 if success else 0.1,
+            "speed_before": 0.12,
+            "speed_after": 0.12 if success else 0.0,
+        }
+
+    records = [
+        record("zmp", "push", 10.0, "forward", False),
+        record("zmp", "push", 10.0, "left", True),
+        record("zmp", "push", 10.0, "right", False),
+        record("zmp@sole_length=1.5,sole_width=1.5", "push", 10.0, "backward", True),
+        record("zmp@sole_length=1.5,sole_width=1.5", "flat", 0.0, "", True),
+    ]
+    lines = robots_markdown(summarise(records)).splitlines()
+    assert lines[0].startswith("| soles (cm) | controller | flat | 10 N fwd / bwd / side |")
+    assert lines[2] == "| 12 x 7 | zmp | - | 0.00 / - / 0.50 |"
+    assert lines[3] == "| 18 x 10.5 | zmp | 1.00 | - / 1.00 / - |"
+    write_report(records, tmp_path)
+    assert (tmp_path / "robots.md").read_text() == "\n".join(lines) + "\n"
+    write_report(records[:3], tmp_path / "plain")
+    assert not (tmp_path / "plain" / "robots.md").exists()
+
+
 def test_committed_sole_size_study_matches_its_trials():
-    """docs/results/aida/sole_size: the ZMP walker on the spec's soles and on longer ones (one
-    run); its tables are what the trials give, and docs/zmp.md includes them."""
+    """docs/results/aida/sole_size: the ZMP walker and two policies on the spec's soles and on
+    larger ones; its tables are what the trials give, and docs/zmp.md includes them."""
+    from rewdecomp.control.challenges import robots_markdown
+
     root = Path(__file__).resolve().parents[1] / "docs"
     folder = root / "results" / "aida" / "sole_size"
     records = read_trials_csv(folder / "trials.csv")
+    wide = "@sole_length=1.5,sole_width=1.5"
+    checkpoints = "examples/checkpoints/"
     assert {r["controller"] for r in records} == {
         "zmp",
         "zmp@sole_length=1.5",
         "zmp@sole_length=2",
+        "zmp" + wide,
+        "zmp@sole_length=2,sole_width=1.5",
+        checkpoints + "aida_hdsac_v1.pt",
+        checkpoints + "aida_hdsac_v1.pt" + wide,
+        checkpoints + "aida_hdpg_clip_v1_selected.pt",
+        checkpoints + "aida_hdpg_clip_v1_selected.pt" + wide,
     }
+    # The ZMP walker on the spec's robot: the committed benchmark's outcomes, trial for trial
+    # (the policies' are not: their forward passes round differently on another CPU).
+    committed = read_trials_csv(folder.parent / "trials.csv")
+    key = ("controller", "challenge", "value", "direction", "seed")
+    spec = {tuple(r[k] for k in key): r["success"] for r in records if r["controller"] == "zmp"}
+    old = {
+        tuple(r[k] for k in key): r["success"]
+        for r in committed
+        if tuple(r[k] for k in key) in spec
+    }
+    assert len(old) == len(spec) and old == spec
     rows = summarise(records)
     assert (folder / "comparison.md").read_text() == comparison_markdown(rows)
-    assert (folder / "comparison_zmp.md").read_text() == comparison_markdown(rows)
+    zmp_rows = [r for r in rows if r["controller"].startswith("zmp")]
+    assert (folder / "comparison_zmp.md").read_text() == comparison_markdown(zmp_rows)
+    assert (folder / "robots.md").read_text() == robots_markdown(rows)
+    assert (folder / "summary.md").read_text() == summary_markdown(rows)
     zmp_md = (root / "zmp.md").read_text()
-    assert "<!-- table: results/aida/sole_size/comparison.md -->" in zmp_md
+    assert "<!-- table: results/aida/sole_size/robots.md -->" in zmp_md
     assert zmp_md == readme_with_tables(zmp_md, root)
     assert {r["trials"] for r in rows if r["direction"] != "sideward"} == {100}

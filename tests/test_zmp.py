@@ -214,3 +214,18 @@ def test_closed_loop_walker_survives_a_push_the_open_loop_one_does_not():
     trial = Trial("zmp", "push", 6.0, "backward", 0)
     assert run_trial(trial)["success"]
     assert not run_trial(Trial("zmp-open", "push", 6.0, "backward", 0))["success"]
+
+
+def test_closed_loop_on_wider_soles_keeps_the_clearance_between_the_feet():
+    from rewdecomp.control.zmp import CLOSED_LOOP_GAIT, ZMPWalker
+    from rewdecomp.control.zmp_feedback import FeedbackGains
+
+    spec = ZMPWalker.closed_loop()
+    assert spec.p.step_width == CLOSED_LOOP_GAIT.step_width
+    assert spec.feedback.min_width == FeedbackGains().min_width
+    wide = ZMPWalker.closed_loop(sole_scale=(2.0, 1.5))
+    assert wide.p.step_width == pytest.approx(CLOSED_LOOP_GAIT.step_width + 0.035)
+    assert wide.feedback.min_width == pytest.approx(FeedbackGains().min_width + 0.035)
+    assert wide.estimator.model.geom("right_foot_geom").size[:2] == pytest.approx([0.12, 0.0525])
+    longer = ZMPWalker.closed_loop(sole_scale=(2.0, 1.0))
+    assert longer.p.step_width == CLOSED_LOOP_GAIT.step_width

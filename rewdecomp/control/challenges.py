@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 
 from rewdecomp.control.zmp import WALKERS
+from rewdecomp.envs.aida_model import SOLE_HALF
 
 PUSH_FORCES = (6.0, 8.0, 10.0, 12.0, 14.0)
 PUSH_DIRECTIONS = {
@@ -382,6 +383,8 @@ def write_report(records: list[dict[str, Any]], out: str | os.PathLike[str]) -> 
     zmp_rows = [r for r in rows if parse_controller(r["controller"])[0] in ZMP_WALKERS]
     if zmp_rows:
         write_text_atomic(out / "comparison_zmp.md", comparison_markdown(zmp_rows))
+    if any(parse_controller(r["controller"])[1] for r in rows):
+        write_text_atomic(out / "robots.md", robots_markdown(rows))
     write_text_atomic(out / "paper.md", paper_markdown())
     readme = out / "README.md"
     if readme.exists():
@@ -459,6 +462,42 @@ def comparison_markdown(rows: list[dict[str, Any]]) -> str:
         setting = "-" if ch == "flat" else f"{d + ' ' if d else ''}{v:g} {UNITS[ch]}"
         lines.append(
             f"| {ch} | {setting} | " + " | ".join(by.get(c, "") for c in controllers) + " |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def robots_markdown(rows: list[dict[str, Any]]) -> str:
+    """One line per controller and robot (:func:`parse_controller`'s options): the soles (cm),
+    the flat-ground success rate, and the push success rates forward / backward / sideward at
+    each force, from :func:`summarise`'s rows."""
+    rate = {
+        (r["controller"], r["challenge"], r["direction"], r["value"]): r["success_rate"]
+        for r in rows
+    }
+    forces = sorted({r["value"] for r in rows if r["challenge"] == "push"})
+    lines = [
+        "| soles (cm) | controller | flat | "
+        + " | ".join(f"{f:g} N fwd / bwd / side" for f in forces)
+        + " |",
+        "|---|---|---|" + "---|" * len(forces),
+    ]
+    for c in dict.fromkeys(r["controller"] for r in rows):
+        base, options = parse_controller(c)
+        length = 2 * SOLE_HALF[0] * options.get("sole_length", 1.0) * 100
+        width = 2 * SOLE_HALF[1] * options.get("sole_width", 1.0) * 100
+
+        def cell(*key: Any, c: str = c) -> str:
+            value = rate.get((c, *key))
+            return "-" if value is None else f"{value:.2f}"
+
+        pushes = [
+            " / ".join(cell("push", d, f) for d in ("forward", "backward", "sideward"))
+            for f in forces
+        ]
+        lines.append(
+            f"| {length:g} x {width:g} | {display_name(base)} | {cell('flat', '', 0.0)} | "
+            + " | ".join(pushes)
+            + " |"
         )
     return "\n".join(lines) + "\n"
 
