@@ -573,9 +573,13 @@ def plot_success(rows: list[dict[str, Any]], out: Path) -> list[Path]:
         subs = [p for p in panels if p[0] == challenge]
         if not any(r["challenge"] == challenge for r in rows):
             continue
-        fig, axes = plt.subplots(1, len(subs), figsize=(4 * len(subs), 3.2), squeeze=False)
+        controllers = list(dict.fromkeys(r["controller"] for r in rows))
+        ncol = min(len(controllers), 3)
+        legend_h = 0.25 * math.ceil(len(controllers) / ncol)  # inches under the panels
+        height = 3.2 + legend_h
+        fig, axes = plt.subplots(1, len(subs), figsize=(4 * len(subs), height), squeeze=False)
         for ax, (_, direction) in zip(axes[0], subs):
-            for c in dict.fromkeys(r["controller"] for r in rows):
+            for c in controllers:
                 sel = [
                     r
                     for r in rows
@@ -595,8 +599,9 @@ def plot_success(rows: list[dict[str, Any]], out: Path) -> list[Path]:
             ax.set_title(f"{challenge} {direction}".strip())
             ax.grid(alpha=0.3)
         axes[0][0].set_ylabel("success rate")
-        axes[0][0].legend(fontsize=8)
-        fig.tight_layout()
+        handles, labels = axes[0][0].get_legend_handles_labels()
+        fig.legend(handles, labels, loc="lower center", ncol=ncol, fontsize=8, frameon=False)
+        fig.tight_layout(rect=(0, legend_h / height, 1, 1))
         path = out / f"success_{challenge}.png"
         with atomic_file(path) as tmp:
             fig.savefig(tmp, dpi=120)
