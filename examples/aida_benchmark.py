@@ -33,8 +33,8 @@ def main(argv: list[str] | None = None) -> int:
         nargs="+",
         default=["zmp"],
         help="zmp (the closed-loop ZMP walker), zmp-step (its first version), zmp-open, stand, "
-        "or checkpoint paths of trained policies; NAME@sole_scale=S runs it on soles S times "
-        "the spec's (docs/zmp.md)",
+        "or checkpoint paths of trained policies; NAME@sole_length=L,sole_width=W runs it on "
+        "soles L times as long and W times as wide as the spec's (docs/zmp.md)",
     )
     parser.add_argument(
         "--challenges",

@@ -244,6 +244,6 @@ def test_sole_scale_scales_the_soles_and_is_checked():
     longer = AidaWalkEnv(duration=1.0, sole_scale=(2.0, 1.0))
     assert longer.model.geom("left_foot_geom").size == pytest.approx([0.12, 0.035, 0.005])
     assert longer.model.body("left_foot").mass == default.model.body("left_foot").mass
-    for bad in (0.1, float("nan"), (1.0, 1.0, 1.0), (1.0, 5.0)):
+    for bad in (0.1, float("nan"), (1.0, 1.0, 1.0), (1.0, 5.0), "long", [1.0, None]):
         with pytest.raises(ValueError, match="sole_scale must be"):
             AidaWalkEnv(duration=1.0, sole_scale=bad)

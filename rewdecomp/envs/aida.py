@@ -61,13 +61,16 @@ def min_jerk_samples(c: np.ndarray, times: np.ndarray) -> np.ndarray:
 
 def sole_scales(value: float | Sequence[float]) -> tuple[float, float]:
     """The (length, width) scales of the soles from one number or a pair, each from 0.5 to 3."""
-    pair = (value, value) if np.ndim(value) == 0 else tuple(value)
+    try:
+        pair = tuple(float(v) for v in ((value, value) if np.ndim(value) == 0 else value))
+    except (TypeError, ValueError):
+        pair = ()
     if len(pair) != 2 or not all(math.isfinite(v) and 0.5 <= v <= 3.0 for v in pair):
         raise ValueError(
             f"sole_scale must be a number or a (length, width) pair of numbers from 0.5 to 3 "
             f"(1: the spec's 12 x 7 cm sole), got {value!r}"
         )
-    return float(pair[0]), float(pair[1])
+    return pair[0], pair[1]
 
 
 def quat_to_rpy(q: np.ndarray) -> np.ndarray:
