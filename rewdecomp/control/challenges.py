@@ -574,10 +574,13 @@ def plot_success(rows: list[dict[str, Any]], out: Path) -> list[Path]:
         if not any(r["challenge"] == challenge for r in rows):
             continue
         controllers = list(dict.fromkeys(r["controller"] for r in rows))
-        ncol = min(len(controllers), 3)
-        legend_h = 0.25 * math.ceil(len(controllers) / ncol)  # inches under the panels
+        width = 4.0 * len(subs) if len(subs) > 1 else 6.4
+        # The legend under the panels, in as many columns as its longest label allows.
+        label_w = 0.5 + 0.065 * max(len(display_name(c)) for c in controllers)  # inches
+        ncol = max(1, min(len(controllers), int(width // label_w)))
+        legend_h = 0.25 * math.ceil(len(controllers) / ncol)
         height = 3.2 + legend_h
-        fig, axes = plt.subplots(1, len(subs), figsize=(4 * len(subs), height), squeeze=False)
+        fig, axes = plt.subplots(1, len(subs), figsize=(width, height), squeeze=False)
         for ax, (_, direction) in zip(axes[0], subs):
             for c in controllers:
                 sel = [
