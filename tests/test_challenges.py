@@ -201,7 +201,7 @@ def test_committed_aida_report_matches_its_trials():
     folder = Path(__file__).resolve().parents[1] / "docs" / "results" / "aida"
     rows = summarise(read_trials_csv(folder / "trials.csv"))
     assert (folder / "comparison.md").read_text() == comparison_markdown(rows)
-    zmp_rows = [r for r in rows if r["controller"] in ("zmp", "zmp-step", "zmp-open")]
+    zmp_rows = [r for r in rows if r["controller"] in ("zmp", "zmp-tall", "zmp-step", "zmp-open")]
     assert (folder / "comparison_zmp.md").read_text() == comparison_markdown(zmp_rows)
     zmp_md = folder.parents[1] / "zmp.md"
     assert "<!-- table: results/aida/comparison_zmp.md -->" in zmp_md.read_text()
@@ -225,7 +225,10 @@ def test_committed_aida_report_matches_its_trials():
     assert readme == readme_with_tables(readme, folder)
 
 
-def test_zmp_walker_names_and_the_first_closed_loop_reproduces_its_committed_trials():
+@pytest.mark.parametrize("walker", ["zmp-step", "zmp-tall"])
+def test_zmp_walker_names_and_the_earlier_closed_loops_reproduce_their_committed_trials(walker):
+    """The first and second closed loops, renamed when the baseline changed, give their
+    committed trials (three checked each)."""
     from rewdecomp.control.challenges import CLASSICAL, ZMP_WALKERS
     from rewdecomp.control.zmp import WALKERS
 
@@ -234,10 +237,10 @@ def test_zmp_walker_names_and_the_first_closed_loop_reproduces_its_committed_tri
     old = {
         (r["challenge"], r["value"], r["direction"]): r
         for r in committed
-        if r["controller"] == "zmp-step" and r["seed"] == 0
+        if r["controller"] == walker and r["seed"] == 0
     }
     for key in (("push", 6.0, "backward"), ("flat", 0.0, ""), ("slope", 6.0, "")):
-        record = run_trial(Trial("zmp-step", key[0], key[1], key[2], 0))
+        record = run_trial(Trial(walker, key[0], key[1], key[2], 0))
         assert record["fell"] == old[key]["fell"]
         assert record["distance"] == pytest.approx(old[key]["distance"], abs=1e-9)
 
@@ -379,11 +382,11 @@ def test_committed_sole_size_study_matches_its_trials():
     wide = "@sole_length=1.5,sole_width=1.5"
     checkpoints = "examples/checkpoints/"
     assert {r["controller"] for r in records} == {
-        "zmp",
-        "zmp@sole_length=1.5",
-        "zmp@sole_length=2",
-        "zmp" + wide,
-        "zmp@sole_length=2,sole_width=1.5",
+        "zmp-tall",
+        "zmp-tall@sole_length=1.5",
+        "zmp-tall@sole_length=2",
+        "zmp-tall" + wide,
+        "zmp-tall@sole_length=2,sole_width=1.5",
         checkpoints + "aida_hdsac_v1.pt",
         checkpoints + "aida_hdsac_v1.pt" + wide,
         checkpoints + "aida_hdpg_clip_v1_selected.pt",
@@ -393,7 +396,9 @@ def test_committed_sole_size_study_matches_its_trials():
     # (the policies' are not: their forward passes round differently on another CPU).
     committed = read_trials_csv(folder.parent / "trials.csv")
     key = ("controller", "challenge", "value", "direction", "seed")
-    spec = {tuple(r[k] for k in key): r["success"] for r in records if r["controller"] == "zmp"}
+    spec = {
+        tuple(r[k] for k in key): r["success"] for r in records if r["controller"] == "zmp-tall"
+    }
     old = {
         tuple(r[k] for k in key): r["success"]
         for r in committed

@@ -18,7 +18,7 @@ RESULTS = Path(__file__).resolve().parents[1] / "docs" / "results" / "aida"
 
 def test_without_noise_the_references_stand_and_walk():
     stand = noisy_rollout("stand", "gaussian", 0.0, seed=0)
-    walk = noisy_rollout("zmp", "ou", 0.0, seed=0)
+    walk = noisy_rollout("zmp-tall", "ou", 0.0, seed=0)
     assert not stand["fell"] and stand["steps"] == 250 and abs(stand["x"]) < 0.02
     assert not walk["fell"] and walk["x"] > 1.0 and walk["return"] > stand["return"]
 

@@ -118,7 +118,8 @@ def test_first_closed_loop_gains():
     assert (g.touchdown, g.bias_time, g.max_rate) == (0.0, 0.0, 1.0)
     walker = ZMPWalker.first_closed_loop()
     assert walker.p.step_width == 0.08 and walker.feedback == g
-    assert ZMPWalker.closed_loop().p.step_width == 0.11
+    assert ZMPWalker.closed_loop().p.step_width == 0.13
+    assert ZMPWalker.second_closed_loop().p.step_width == 0.11
 
 
 def test_lowest_sole_points_of_the_stand_pose():

@@ -22,8 +22,10 @@ import numpy as np
 from rewdecomp.algos.noise import GaussianNoise, OUNoise
 
 #: The behaviours, the harness's classical controllers (rewdecomp.control.challenges.Controller):
-#: the stand pose (action 0), the closed-loop ZMP walker (the baseline) and the open-loop one.
-BEHAVIOURS = ("stand", "zmp", "zmp-open")
+#: the stand pose (action 0), the closed-loop ZMP walker at its 0.27 m pelvis (``zmp-tall``, the
+#: baseline until 2026-12-18) and the open-loop one. The baseline's deep crouch needs knee angles
+#: beyond the learners' stand pose ± 0.7 rad (``TRAIN_ENV``) and falls there at once.
+BEHAVIOURS = ("stand", "zmp-tall", "zmp-open")
 #: The learners' exploration noises: i.i.d. Gaussian (TD3, tianshou's DDPG; PPO's and SAC's
 #: sampling is of this kind) and the paper's Ornstein-Uhlenbeck process (theta 0.15, dt 0.01).
 NOISES = ("gaussian", "ou")

@@ -7,8 +7,9 @@ targets for ``rewdecomp/AidaWalk-v0``.
 ``ZMPWalker(feedback=FeedbackGains())`` closes the loop on the measured state (pelvis IMU and
 joint encoders): capture-point (DCM) step adjustment, early landing of a pushed swing foot and
 a high-passed DCM error, rewdecomp.control.zmp_feedback and docs/zmp.md.
-``ZMPWalker.closed_loop()`` is the baseline, ``ZMPWalker.first_closed_loop()`` the first closed
-loop (step adjustment only), ``ZMPWalker()`` the open-loop walker.
+``ZMPWalker.closed_loop()`` is the baseline (the deep crouch), ``ZMPWalker.second_closed_loop()``
+the baseline until 2026-12-18, ``ZMPWalker.first_closed_loop()`` the first closed loop (step
+adjustment only), ``ZMPWalker()`` the open-loop walker.
 """
 
 from __future__ import annotations
@@ -105,8 +106,13 @@ class GaitParams:
 #: The closed-loop walker's gait: the open-loop one, crouched (pelvis 1.8 cm lower, the CoM
 #: height with it) so that the legs reach an adjusted landing point.
 CROUCHED_GAIT = GaitParams(pelvis_height=0.27, zc=0.21)
-#: The closed-loop walker's gait (docs/zmp.md): crouched, on 11 cm wide steps instead of 8 cm.
-CLOSED_LOOP_GAIT = GaitParams(pelvis_height=0.27, zc=0.21, step_width=0.11)
+#: The second closed loop's gait (the baseline until 2026-12-18, ``"zmp-tall"``): crouched, on
+#: 11 cm wide steps instead of 8 cm.
+SECOND_LOOP_GAIT = GaitParams(pelvis_height=0.27, zc=0.21, step_width=0.11)
+#: The baseline's gait (docs/zmp.md, "The deep crouch"): the pelvis at 0.225 m (a lower CoM, a
+#: smaller moment of a push about the sole's edge, more reach), 6.5 cm steps (the crouched robot
+#: walks a little short of its plan), 13 cm wide.
+CLOSED_LOOP_GAIT = GaitParams(pelvis_height=0.225, zc=0.165, step_length=0.065, step_width=0.13)
 
 
 def leg_ik(foot: np.ndarray, hip: np.ndarray) -> np.ndarray:
@@ -165,16 +171,23 @@ class ZMPWalker:
         *,
         sole_scale: tuple[float, float] = (1.0, 1.0),
     ) -> ZMPWalker:
-        """The baseline: :data:`CLOSED_LOOP_GAIT` with feedback (default gains). On soles wider
-        than the spec's (``sole_scale[1]`` > 1) the default step width and ``min_width`` grow by
-        the extra width, so that the feet keep the spec robot's clearance."""
+        """The baseline: :data:`CLOSED_LOOP_GAIT` (or ``params``) with feedback (default gains).
+        On soles wider than the spec's (``sole_scale[1]`` > 1) the step width and the default
+        ``min_width`` grow by the extra width, so that the feet keep the spec robot's
+        clearance."""
         extra = (sole_scale[1] - 1.0) * 2 * am.SOLE_HALF[1]
-        if params is None:
-            params = replace(CLOSED_LOOP_GAIT, step_width=CLOSED_LOOP_GAIT.step_width + extra)
+        params = params or CLOSED_LOOP_GAIT
+        params = replace(params, step_width=params.step_width + extra)
         if feedback is None:
             feedback = fb.FeedbackGains()
             feedback = replace(feedback, min_width=feedback.min_width + extra)
         return cls(params, feedback, sole_scale=sole_scale)
+
+    @classmethod
+    def second_closed_loop(cls, *, sole_scale: tuple[float, float] = (1.0, 1.0)) -> ZMPWalker:
+        """The baseline until 2026-12-18 (``"zmp-tall"``): the same feedback on
+        :data:`SECOND_LOOP_GAIT`, its pelvis at 0.27 m."""
+        return cls.closed_loop(params=SECOND_LOOP_GAIT, sole_scale=sole_scale)
 
     @classmethod
     def first_closed_loop(cls, *, sole_scale: tuple[float, float] = (1.0, 1.0)) -> ZMPWalker:
@@ -463,6 +476,7 @@ class ZMPWalker:
 #: The walkers by the challenge harness's names (rewdecomp.control.challenges.ZMP_WALKERS).
 WALKERS = {
     "zmp": ZMPWalker.closed_loop,
+    "zmp-tall": ZMPWalker.second_closed_loop,
     "zmp-step": ZMPWalker.first_closed_loop,
     "zmp-open": ZMPWalker,
 }
