@@ -32,7 +32,8 @@ def main(argv: list[str] | None = None) -> int:
         "--controllers",
         nargs="+",
         default=["zmp"],
-        help="zmp (the closed-loop ZMP walker), zmp-step (its first version), zmp-open, stand, "
+        help="zmp (the closed-loop ZMP walker), zmp-tall (the same at a 0.27 m pelvis), "
+        "zmp-step (its first version), zmp-open, stand, "
         "or checkpoint paths of trained policies; NAME@sole_length=L,sole_width=W runs it on "
         "soles L times as long and W times as wide as the spec's (docs/zmp.md)",
     )

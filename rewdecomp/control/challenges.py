@@ -2,9 +2,11 @@
 and ``flat``: 10 s of walking on flat ground.
 
 A controller is ``"zmp"`` (the ZMP walker closed on the measured state: capture-point step
-adjustment, early landing and a high-passed DCM error, docs/zmp.md), ``"zmp-step"`` (the first
-closed loop: step adjustment only), ``"zmp-open"`` (the open-loop ZMP walker), ``"stand"``
-(holds the stand pose) or the path of a trained policy's checkpoint. Each (challenge, setting)
+adjustment, early landing and a high-passed DCM error, in a deep crouch; docs/zmp.md),
+``"zmp-tall"`` (the same at a 0.27 m pelvis, the baseline until 2026-12-18), ``"zmp-step"`` (the
+first closed loop: step adjustment only), ``"zmp-open"`` (the open-loop ZMP walker), ``"stand"``
+(holds the stand pose) or the path of a trained policy's checkpoint, with robot options after
+"@" (:func:`parse_controller`). Each (challenge, setting)
 is run over seeded trials in worker processes; success rates come with Wilson 95% confidence
 intervals. Success is the paper's, made measurable (:func:`trial_success`): standing still
 succeeds in none of them.
