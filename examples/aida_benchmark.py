@@ -18,12 +18,11 @@ from rewdecomp.control.challenges import (
     Trial,
     display_name,
     merge_trials,
-    readme_with_tables,
     record_video,
+    refresh_tables,
     run_challenges,
     write_report,
 )
-from rewdecomp.training.checkpoint import write_text_atomic
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -97,8 +96,8 @@ def main(argv: list[str] | None = None) -> int:
 
 def refresh_docs(paths: list[str]) -> None:
     """Fill the generated-table blocks of each Markdown file from the files they name."""
-    for path in map(Path, paths):
-        write_text_atomic(path, readme_with_tables(path.read_text(), path.parent))
+    for path in paths:
+        refresh_tables(path)
         print(f"{path}: tables refreshed")
 
 

@@ -163,6 +163,11 @@ def parse_controller(spec: str) -> tuple[str, dict[str, float]]:
     return base, options
 
 
+def sole_scale(options: dict[str, float]) -> tuple[float, float]:
+    """The env's ``sole_scale`` (length, width) of :func:`parse_controller`'s options."""
+    return options.get("sole_length", 1.0), options.get("sole_width", 1.0)
+
+
 def display_name(spec: str) -> str:
     """The controller's name in tables and plots: a checkpoint's file stem, with its robot
     options."""
@@ -179,10 +184,7 @@ class Controller:
     def __init__(self, spec: str) -> None:
         self.spec = spec
         self.name, options = parse_controller(spec)
-        self.robot = {}
-        if options:
-            scale = (options.get("sole_length", 1.0), options.get("sole_width", 1.0))
-            self.robot["sole_scale"] = scale
+        self.robot = {"sole_scale": sole_scale(options)} if options else {}
         self.agent = None
         if self.name not in CLASSICAL:
             self.agent = _load_policy(self.name)
@@ -388,9 +390,8 @@ def write_report(records: list[dict[str, Any]], out: str | os.PathLike[str]) -> 
     if any(parse_controller(r["controller"])[1] for r in rows):
         write_text_atomic(out / "robots.md", robots_markdown(rows))
     write_text_atomic(out / "paper.md", paper_markdown())
-    readme = out / "README.md"
-    if readme.exists():
-        write_text_atomic(readme, readme_with_tables(readme.read_text(), out))
+    if (out / "README.md").exists():
+        refresh_tables(out / "README.md")
     plot_success(rows, out)
     return rows
 
@@ -485,8 +486,7 @@ def robots_markdown(rows: list[dict[str, Any]]) -> str:
     ]
     for c in dict.fromkeys(r["controller"] for r in rows):
         base, options = parse_controller(c)
-        length = 2 * SOLE_HALF[0] * options.get("sole_length", 1.0) * 100
-        width = 2 * SOLE_HALF[1] * options.get("sole_width", 1.0) * 100
+        length, width = (200 * half * k for half, k in zip(SOLE_HALF, sole_scale(options)))
 
         def cell(*key: Any, c: str = c) -> str:
             value = rate.get((c, *key))
@@ -541,6 +541,15 @@ def readme_with_tables(text: str, folder: str | os.PathLike[str]) -> str:
     return re.sub(r"<!-- table: (\S+) -->\n.*?<!-- end table -->", fill, text, flags=re.S)
 
 
+def refresh_tables(path: str | os.PathLike[str]) -> None:
+    """Rewrite the Markdown file ``path`` with its generated-table blocks filled from the files
+    they name (:func:`readme_with_tables`, paths relative to the file's folder)."""
+    from rewdecomp.training.checkpoint import write_text_atomic
+
+    path = Path(path)
+    write_text_atomic(path, readme_with_tables(path.read_text(), path.parent))
+
+
 def summary_markdown(rows: list[dict[str, Any]]) -> str:
     lines = [
         "| controller | challenge | direction | setting | trials | success rate [95% CI] "
@@ -571,14 +580,14 @@ def plot_success(rows: list[dict[str, Any]], out: Path) -> list[Path]:
     paths = []
     panels = [("push", d) for d in PUSH_DIRECTIONS] + [("obstacle", ""), ("slope", "")]
     xlabel = {"push": "push force (N)", "obstacle": "obstacle height (cm)", "slope": "slope (deg)"}
+    controllers = list(dict.fromkeys(r["controller"] for r in rows))
+    label_w = 0.5 + 0.065 * max(len(display_name(c)) for c in controllers)  # inches
     for challenge in ("push", "obstacle", "slope"):
         subs = [p for p in panels if p[0] == challenge]
         if not any(r["challenge"] == challenge for r in rows):
             continue
-        controllers = list(dict.fromkeys(r["controller"] for r in rows))
         width = 4.0 * len(subs) if len(subs) > 1 else 6.4
         # The legend under the panels, in as many columns as its longest label allows.
-        label_w = 0.5 + 0.065 * max(len(display_name(c)) for c in controllers)  # inches
         ncol = max(1, min(len(controllers), int(width // label_w)))
         legend_h = 0.25 * math.ceil(len(controllers) / ncol)
         height = 3.2 + legend_h

@@ -289,7 +289,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     per-component curves in one figure."""
     import argparse
 
-    from rewdecomp.control.challenges import readme_with_tables
+    from rewdecomp.control.challenges import refresh_tables
     from rewdecomp.training.checkpoint import write_text_atomic
 
     parser = argparse.ArgumentParser(prog="python -m rewdecomp.control.training_report")
@@ -313,9 +313,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     write_text_atomic(results / "algorithms_v1.md", algorithm_table(v1_runs(results)))
     write_text_atomic(results / "critic_v1.md", critic_table(v1_runs(results)))
     write_text_atomic(results / "selection_v1.md", selection_table(v1_runs(results)))
-    readme = results / "README.md"
-    if readme.exists():
-        write_text_atomic(readme, readme_with_tables(readme.read_text(), results))
+    if (results / "README.md").exists():
+        refresh_tables(results / "README.md")
     return 0
 
 
