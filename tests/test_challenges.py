@@ -371,6 +371,16 @@ def test_robots_table_has_one_line_per_controller_and_robot(tmp_path):
     assert not (tmp_path / "plain" / "robots.md").exists()
 
 
+def test_plot_styles_tell_every_controller_apart():
+    from rewdecomp.control.challenges import line_styles
+
+    styles = line_styles(40)
+    assert len(set(styles)) == 40
+    # Up to ten controllers keep matplotlib's default look (the committed plots').
+    assert styles[:10] == [(f"C{i}", "o", "-") for i in range(10)]
+    assert styles[10] == ("C0", "s", "--")
+
+
 def test_committed_sole_size_study_matches_its_trials():
     """docs/results/aida/sole_size: the ZMP walker and two policies on the spec's soles and on
     larger ones; its tables are what the trials give, and docs/zmp.md includes them."""
@@ -379,11 +389,11 @@ def test_committed_sole_size_study_matches_its_trials():
     root = Path(__file__).resolve().parents[1] / "docs"
     folder = root / "results" / "aida" / "sole_size"
     records = read_trials_csv(folder / "trials.csv")
-    wide = "@sole_length=1.5,sole_width=1.5"
+    wide, long = "@sole_length=1.5,sole_width=1.5", "@sole_length=1.5"
     checkpoints = "examples/checkpoints/"
     assert {r["controller"] for r in records} == {
         "zmp-tall",
-        "zmp-tall@sole_length=1.5",
+        "zmp-tall" + long,
         "zmp-tall@sole_length=2",
         "zmp-tall" + wide,
         "zmp-tall@sole_length=2,sole_width=1.5",
@@ -391,13 +401,19 @@ def test_committed_sole_size_study_matches_its_trials():
         checkpoints + "aida_hdsac_v1.pt" + wide,
         checkpoints + "aida_hdpg_clip_v1_selected.pt",
         checkpoints + "aida_hdpg_clip_v1_selected.pt" + wide,
+        "zmp",
+        "zmp" + long,
+        checkpoints + "aida_hdsac_v1.pt" + long,
+        checkpoints + "aida_hdpg_clip_v1_selected.pt" + long,
     }
-    # The ZMP walker on the spec's robot: the committed benchmark's outcomes, trial for trial
+    # The ZMP walkers on the spec's robot: the committed benchmark's outcomes, trial for trial
     # (the policies' are not: their forward passes round differently on another CPU).
     committed = read_trials_csv(folder.parent / "trials.csv")
     key = ("controller", "challenge", "value", "direction", "seed")
     spec = {
-        tuple(r[k] for k in key): r["success"] for r in records if r["controller"] == "zmp-tall"
+        tuple(r[k] for k in key): r["success"]
+        for r in records
+        if r["controller"] in ("zmp-tall", "zmp")
     }
     old = {
         tuple(r[k] for k in key): r["success"]
@@ -415,3 +431,33 @@ def test_committed_sole_size_study_matches_its_trials():
     assert "<!-- table: results/aida/sole_size/robots.md -->" in zmp_md
     assert zmp_md == readme_with_tables(zmp_md, root)
     assert {r["trials"] for r in rows if r["direction"] != "sideward"} == {100}
+
+
+DIRECTIONS_QUOTED = ("forward", "backward", "sideward")
+
+
+def test_prose_quotes_the_long_sole_figures_of_the_trials():
+    """The 10 N figures on 18 x 7 cm soles that README.md, docs/aida.md, docs/zmp.md and
+    docs/results/aida/README.md quote are the sole study's trials."""
+    root = Path(__file__).resolve().parents[1]
+    folder = root / "docs" / "results" / "aida" / "sole_size"
+    rate = {
+        (r["controller"], r["direction"]): r["success_rate"]
+        for r in summarise(read_trials_csv(folder / "trials.csv"))
+        if r["challenge"] == "push" and r["value"] == 10.0
+    }
+    texts = {
+        name: " ".join((root / name).read_text().split())
+        for name in ("README.md", "docs/aida.md", "docs/zmp.md", "docs/results/aida/README.md")
+    }
+    quoted = {
+        "zmp": ["README.md", "docs/aida.md", "docs/zmp.md", "docs/results/aida/README.md"],
+        "examples/checkpoints/aida_hdsac_v1.pt": ["README.md", "docs/aida.md", "docs/zmp.md"],
+        "examples/checkpoints/aida_hdpg_clip_v1_selected.pt": ["README.md", "docs/zmp.md"],
+    }
+    for controller, names in quoted.items():
+        f, b, s = (rate[controller + "@sole_length=1.5", d] for d in DIRECTIONS_QUOTED)
+        slashes, words = f"{f:.2f} / {b:.2f} / {s:.2f}", f"{f:.2f}, {b:.2f} and {s:.2f}"
+        for name in names:
+            text = texts[name]
+            assert slashes in text or words in text, (name, controller, slashes)

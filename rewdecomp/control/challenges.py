@@ -567,6 +567,16 @@ def summary_markdown(rows: list[dict[str, Any]]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def line_styles(n: int) -> list[tuple[str, str, str]]:
+    """(colour, marker, line style) of ``n`` plotted controllers, no two alike: the ten tab10
+    colours with round markers and solid lines, then again with squares and dashes, and so on."""
+    markers, lines = ("o", "s", "^", "D"), ("-", "--", ":", "-.")
+    return [
+        (f"C{i % 10}", markers[i // 10 % len(markers)], lines[i // 10 % len(lines)])
+        for i in range(n)
+    ]
+
+
 def plot_success(rows: list[dict[str, Any]], out: Path) -> list[Path]:
     """The paper's figures: success rate against force per push direction, against obstacle
     height, against slope angle; one line per controller, with the Wilson interval as a band."""
@@ -581,6 +591,7 @@ def plot_success(rows: list[dict[str, Any]], out: Path) -> list[Path]:
     panels = [("push", d) for d in PUSH_DIRECTIONS] + [("obstacle", ""), ("slope", "")]
     xlabel = {"push": "push force (N)", "obstacle": "obstacle height (cm)", "slope": "slope (deg)"}
     controllers = list(dict.fromkeys(r["controller"] for r in rows))
+    styles = dict(zip(controllers, line_styles(len(controllers))))
     label_w = 0.5 + 0.065 * max(len(display_name(c)) for c in controllers)  # inches
     for challenge in ("push", "obstacle", "slope"):
         subs = [p for p in panels if p[0] == challenge]
@@ -604,9 +615,21 @@ def plot_success(rows: list[dict[str, Any]], out: Path) -> list[Path]:
                 if not sel:
                     continue
                 x = [r["value"] for r in sel]
-                ax.plot(x, [r["success_rate"] for r in sel], marker="o", label=display_name(c))
+                colour, marker, line = styles[c]
+                ax.plot(
+                    x,
+                    [r["success_rate"] for r in sel],
+                    color=colour,
+                    marker=marker,
+                    linestyle=line,
+                    label=display_name(c),
+                )
                 ax.fill_between(
-                    x, [r["ci_low"] for r in sel], [r["ci_high"] for r in sel], alpha=0.2
+                    x,
+                    [r["ci_low"] for r in sel],
+                    [r["ci_high"] for r in sel],
+                    color=colour,
+                    alpha=0.2,
                 )
             ax.set_ylim(-0.05, 1.05)
             ax.set_xlabel(xlabel[challenge])
