@@ -437,13 +437,14 @@ DIRECTIONS_QUOTED = ("forward", "backward", "sideward")
 
 
 def test_prose_quotes_the_long_sole_figures_of_the_trials():
-    """The 10 N figures on 18 x 7 cm soles that README.md, docs/aida.md, docs/zmp.md and
-    docs/results/aida/README.md quote are the sole study's trials."""
+    """The 10 N push and the obstacle figures on 18 x 7 cm soles that README.md, docs/aida.md,
+    docs/zmp.md and docs/results/aida/README.md quote are the sole study's trials."""
     root = Path(__file__).resolve().parents[1]
     folder = root / "docs" / "results" / "aida" / "sole_size"
+    rows = summarise(read_trials_csv(folder / "trials.csv"))
     rate = {
         (r["controller"], r["direction"]): r["success_rate"]
-        for r in summarise(read_trials_csv(folder / "trials.csv"))
+        for r in rows
         if r["challenge"] == "push" and r["value"] == 10.0
     }
     texts = {
@@ -461,3 +462,10 @@ def test_prose_quotes_the_long_sole_figures_of_the_trials():
         for name in names:
             text = texts[name]
             assert slashes in text or words in text, (name, controller, slashes)
+        series = [
+            f"{r['success_rate']:.2f}"
+            for r in rows
+            if r["controller"] == controller + "@sole_length=1.5" and r["challenge"] == "obstacle"
+        ]
+        assert len(series) == 5
+        assert ", ".join(series[:-1]) + " and " + series[-1] in texts["docs/zmp.md"], controller

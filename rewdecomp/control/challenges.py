@@ -591,20 +591,26 @@ def plot_success(rows: list[dict[str, Any]], out: Path) -> list[Path]:
     panels = [("push", d) for d in PUSH_DIRECTIONS] + [("obstacle", ""), ("slope", "")]
     xlabel = {"push": "push force (N)", "obstacle": "obstacle height (cm)", "slope": "slope (deg)"}
     controllers = list(dict.fromkeys(r["controller"] for r in rows))
+    # One style per controller across the figures; each legend lists the figure's own.
     styles = dict(zip(controllers, line_styles(len(controllers))))
-    label_w = 0.5 + 0.065 * max(len(display_name(c)) for c in controllers)  # inches
     for challenge in ("push", "obstacle", "slope"):
         subs = [p for p in panels if p[0] == challenge]
-        if not any(r["challenge"] == challenge for r in rows):
+        shown = [
+            c
+            for c in controllers
+            if any(r["controller"] == c and r["challenge"] == challenge for r in rows)
+        ]
+        if not shown:
             continue
         width = 4.0 * len(subs) if len(subs) > 1 else 6.4
         # The legend under the panels, in as many columns as its longest label allows.
-        ncol = max(1, min(len(controllers), int(width // label_w)))
-        legend_h = 0.25 * math.ceil(len(controllers) / ncol)
+        label_w = 0.5 + 0.065 * max(len(display_name(c)) for c in shown)  # inches
+        ncol = max(1, min(len(shown), int(width // label_w)))
+        legend_h = 0.25 * math.ceil(len(shown) / ncol)
         height = 3.2 + legend_h
         fig, axes = plt.subplots(1, len(subs), figsize=(width, height), squeeze=False)
         for ax, (_, direction) in zip(axes[0], subs):
-            for c in controllers:
+            for c in shown:
                 sel = [
                     r
                     for r in rows
