@@ -433,9 +433,6 @@ def test_committed_sole_size_study_matches_its_trials():
     assert {r["trials"] for r in rows if r["direction"] != "sideward"} == {100}
 
 
-DIRECTIONS_QUOTED = ("forward", "backward", "sideward")
-
-
 def test_prose_quotes_the_long_sole_figures_of_the_trials():
     """The 10 N push and the obstacle figures on 18 x 7 cm soles that README.md, docs/aida.md,
     docs/zmp.md and docs/results/aida/README.md quote are the sole study's trials."""
@@ -457,7 +454,9 @@ def test_prose_quotes_the_long_sole_figures_of_the_trials():
         "examples/checkpoints/aida_hdpg_clip_v1_selected.pt": ["README.md", "docs/zmp.md"],
     }
     for controller, names in quoted.items():
-        f, b, s = (rate[controller + "@sole_length=1.5", d] for d in DIRECTIONS_QUOTED)
+        f, b, s = (
+            rate[controller + "@sole_length=1.5", d] for d in ("forward", "backward", "sideward")
+        )
         slashes, words = f"{f:.2f} / {b:.2f} / {s:.2f}", f"{f:.2f}, {b:.2f} and {s:.2f}"
         for name in names:
             text = texts[name]

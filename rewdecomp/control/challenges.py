@@ -593,13 +593,10 @@ def plot_success(rows: list[dict[str, Any]], out: Path) -> list[Path]:
     controllers = list(dict.fromkeys(r["controller"] for r in rows))
     # One style per controller across the figures; each legend lists the figure's own.
     styles = dict(zip(controllers, line_styles(len(controllers))))
+    present = {(r["controller"], r["challenge"]) for r in rows}
     for challenge in ("push", "obstacle", "slope"):
         subs = [p for p in panels if p[0] == challenge]
-        shown = [
-            c
-            for c in controllers
-            if any(r["controller"] == c and r["challenge"] == challenge for r in rows)
-        ]
+        shown = [c for c in controllers if (c, challenge) in present]
         if not shown:
             continue
         width = 4.0 * len(subs) if len(subs) > 1 else 6.4
