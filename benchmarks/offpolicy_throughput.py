@@ -52,6 +52,8 @@ def sb3(family: str, warmup: int, steps: int, seed: int) -> float:
     from stable_baselines3 import DDPG, SAC, TD3
     from stable_baselines3.common.noise import NormalActionNoise
 
+    from rewdecomp.experiments.sb3_logging import without_log_folder
+
     env = gym.make("Hopper-v5")
     common = {
         "buffer_size": 1_000_000,
@@ -81,7 +83,7 @@ def sb3(family: str, warmup: int, steps: int, seed: int) -> float:
         )
     else:
         model = SAC("MlpPolicy", env, learning_rate=3e-4, ent_coef="auto_0.2", **common)
-    model.learn(warmup + 100)
+    without_log_folder(model).learn(warmup + 100)
     t0 = time.perf_counter()
     model.learn(steps, reset_num_timesteps=False)
     return steps / (time.perf_counter() - t0)

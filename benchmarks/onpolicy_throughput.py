@@ -38,6 +38,8 @@ def sb3(steps: int, seed: int) -> float:
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import VecNormalize
 
+    from rewdecomp.experiments.sb3_logging import without_log_folder
+
     env = VecNormalize(make_vec_env("Hopper-v5", n_envs=8, seed=seed), gamma=0.99)
     model = PPO(
         "MlpPolicy",
@@ -61,7 +63,7 @@ def sb3(steps: int, seed: int) -> float:
         seed=seed,
         device="cpu",
     )
-    model.learn(2048)
+    without_log_folder(model).learn(2048)
     t0 = time.perf_counter()
     model.learn(steps, reset_num_timesteps=False)
     return steps / (time.perf_counter() - t0)

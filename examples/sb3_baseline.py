@@ -37,6 +37,7 @@ import numpy as np
 
 import rewdecomp
 from rewdecomp.experiments.grid import RESULT_NAME, read_result
+from rewdecomp.experiments.sb3_logging import without_log_folder
 from rewdecomp.experiments.sb3_resume import load_sb3_state, sb3_state
 from rewdecomp.training.checkpoint import load_checkpoint, save_checkpoint, write_text_atomic
 from rewdecomp.training.evaluation import run_episodes
@@ -60,7 +61,7 @@ def make_model(algo: str, env: Any, seed: int, learning_starts: int | None = Non
         "device": "cpu",
     }
     if algo == "td3":
-        return TD3(
+        model = TD3(
             "MlpPolicy",
             env,
             learning_starts=25_000 if learning_starts is None else learning_starts,
@@ -70,8 +71,10 @@ def make_model(algo: str, env: Any, seed: int, learning_starts: int | None = Non
             target_noise_clip=0.5,
             **common,
         )
-    start = 10_000 if learning_starts is None else learning_starts
-    return SAC("MlpPolicy", env, learning_starts=start, ent_coef="auto_0.2", **common)
+    else:
+        start = 10_000 if learning_starts is None else learning_starts
+        model = SAC("MlpPolicy", env, learning_starts=start, ent_coef="auto_0.2", **common)
+    return without_log_folder(model)
 
 
 CHECKPOINT_NAME = "sb3_checkpoint.pt"

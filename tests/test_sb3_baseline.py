@@ -1,6 +1,7 @@
 """The Stable-Baselines3 peer runs land in the grid's result format and in its report."""
 
 import json
+import tempfile
 
 import pytest
 import torch
@@ -75,3 +76,14 @@ def test_sb3_checkpoint_of_other_settings_is_refused(tmp_path):
     run.update(steps=300, eval_every=150)
     with pytest.raises(ValueError, match="eval_every"):
         example.train(**run, folder=tmp_path, checkpoint_every=100)
+
+
+def test_sb3_runs_leave_no_log_folders_in_the_temp_directory(tmp_path, monkeypatch):
+    example = load_example("sb3_baseline")
+    temp = tmp_path / "temp"
+    temp.mkdir()
+    monkeypatch.setattr(tempfile, "tempdir", str(temp))
+    monkeypatch.delenv("SB3_LOGDIR", raising=False)
+    run = dict(algo="sac", env_id="Hopper-v5", seed=0, steps=200, eval_every=100, episodes=1)
+    example.train(**run, folder=tmp_path / "run", checkpoint_every=50)  # four learn() calls
+    assert sorted(p.name for p in temp.iterdir()) == []
