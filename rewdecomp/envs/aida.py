@@ -20,6 +20,7 @@ import numpy as np
 from rewdecomp.decomposition import Component, Decomposition
 from rewdecomp.envs import aida_model as am
 from rewdecomp.envs import native_physics
+from rewdecomp.errors import SnapshotUnsupportedError
 
 G = 9.81
 #: Paper, "Reward normalization": w1 (gait) = 1, w2 (step) = 1, w3 (torque) = 0.001, w4 = w5 = 1.
@@ -361,17 +362,19 @@ class AidaWalkEnv(gym.Env):
         self._phase_since = 0.0
         self._lift_pos = [d.geom_xpos[f].copy() for f in self.feet]
         self._gait_origin = d.xpos[self.pelvis, :2].copy()
+        self._pelvis_xy = d.xpos[self.pelvis, :2].copy()
         self._frames = [self._frame()] * self.frame_stack
         return self._obs(), self._info(np.zeros(6))
 
     def step(self, action: np.ndarray):
         d = self.data
         self._plan, plan_end = self._replan(self.action_to_targets(action))
-        before = d.xpos[self.pelvis, :2].copy()
+        before = self._pelvis_xy
         torque = self._integrate()
         self._plan_state = plan_end
         self.t += 1
-        moved = d.xpos[self.pelvis, :2] - before
+        self._pelvis_xy = d.xpos[self.pelvis, :2].copy()
+        moved = self._pelvis_xy - before
         if self.step_reward == "velocity":
             moved = moved / self.dt
         fell = self.fallen()
@@ -391,6 +394,60 @@ class AidaWalkEnv(gym.Env):
         if self.render_mode == "human":
             self.render()
         return self._obs(), float(r.sum()), fell, truncated, self._info(r)
+
+    # ------------------------------------------------------------------ snapshots
+    #: The model's fields that :meth:`reset` randomises.
+    RANDOMISED_FIELDS = (
+        "body_ipos",
+        "body_mass",
+        "actuator_gainprm",
+        "actuator_biasprm",
+        "geom_friction",
+    )
+
+    def episode_state(self) -> dict[str, Any]:
+        """What the running episode keeps beyond MuJoCo's state and the RNG (both stored by
+        :func:`rewdecomp.envs.snapshot.snapshot_env`): this reset's randomised model fields,
+        the planner's state, the step count, the gait detector's state, the pelvis position the
+        next step's distance starts from, and the observation frames. NumPy arrays and numbers."""
+        m = self.model
+        return {
+            "model": {k: getattr(m, k).copy() for k in self.RANDOMISED_FIELDS},
+            "plan_state": self._plan_state.copy(),
+            "t": int(self.t),
+            "contact": self._contact.copy(),
+            "phase_since": float(self._phase_since),
+            "lift_pos": np.stack(self._lift_pos),
+            "gait_origin": self._gait_origin.copy(),
+            "pelvis_xy": self._pelvis_xy.copy(),
+            "frames": np.stack(self._frames),
+        }
+
+    def restore_episode_state(self, state: dict[str, Any]) -> None:
+        """Put :meth:`episode_state`'s values back (arrays may arrive as tensors); the env must
+        be built with the same arguments. MuJoCo's state is the snapshot's to restore."""
+        m = self.model
+        for k in self.RANDOMISED_FIELDS:
+            value = np.asarray(state["model"][k], dtype=np.float64)
+            if value.shape != getattr(m, k).shape:
+                raise SnapshotUnsupportedError(
+                    f"the snapshot's model.{k} has shape {value.shape}, this env's "
+                    f"{getattr(m, k).shape}: it was taken of an AIDA env built otherwise"
+                )
+            getattr(m, k)[:] = value
+        frames = np.asarray(state["frames"], dtype=np.float64)
+        if frames.shape != (self.frame_stack, 23):
+            raise SnapshotUnsupportedError(
+                f"the snapshot holds {frames.shape[0]} frames, this env stacks {self.frame_stack}"
+            )
+        self._plan_state = np.asarray(state["plan_state"], dtype=np.float64).copy()
+        self.t = int(state["t"])
+        self._contact = np.asarray(state["contact"], dtype=bool).copy()
+        self._phase_since = float(state["phase_since"])
+        self._lift_pos = list(np.asarray(state["lift_pos"], dtype=np.float64).copy())
+        self._gait_origin = np.asarray(state["gait_origin"], dtype=np.float64).copy()
+        self._pelvis_xy = np.asarray(state["pelvis_xy"], dtype=np.float64).copy()
+        self._frames = list(frames.copy())
 
     def _replan(self, targets: np.ndarray) -> tuple[np.ndarray, Any]:
         """The control period's minimum-jerk plan (6, 10) from the planner's state to

@@ -3,10 +3,13 @@ bit for bit: the simulator state (MuJoCo's mjSTATE_INTEGRATION: everything a ste
 warm-start included), the env's RNG, and the state of the wrappers above it (time limit,
 frame stack, reward vector). Plain numbers, lists and NumPy arrays only.
 
-Only Gymnasium's MuJoCo envs (and subclasses such as MO-Gymnasium's) are supported: their whole
-state is the simulator's and the RNG's. Another env may keep state of its own (a controller's
-plan, contact history) that no snapshot here would capture, so it raises
-:class:`SnapshotUnsupportedError` with the reason instead of resuming inexactly.
+Supported: Gymnasium's MuJoCo envs (and subclasses such as MO-Gymnasium's), whose whole state
+is the simulator's and the RNG's, and MuJoCo envs that keep more and say so by two methods,
+``episode_state()`` (a dict of arrays and numbers) and ``restore_episode_state(state)``:
+:class:`rewdecomp.envs.aida.AidaWalkEnv` (its planner, gait detector, frames and randomised model
+fields). Another env may keep state of its own (a controller's plan, contact history) that no
+snapshot here would capture, so it raises :class:`SnapshotUnsupportedError` with the reason
+instead of resuming inexactly.
 """
 
 from __future__ import annotations
@@ -37,14 +40,24 @@ def _chain(env: gym.Env) -> list[gym.Env]:
     return out
 
 
+def _keeps_episode_state(base: gym.Env) -> bool:
+    return callable(getattr(base, "episode_state", None)) and callable(
+        getattr(base, "restore_episode_state", None)
+    )
+
+
 def _check_supported(base: gym.Env) -> None:
     from gymnasium.envs.mujoco.mujoco_env import MujocoEnv
 
-    if not isinstance(base, MujocoEnv):
-        raise SnapshotUnsupportedError(
-            f"{type(base).__name__} is not one of Gymnasium's MuJoCo envs, whose whole state is "
-            "the simulator's and the RNG's"
-        )
+    if isinstance(base, MujocoEnv):
+        return
+    if _keeps_episode_state(base) and hasattr(base, "model") and hasattr(base, "data"):
+        return
+    raise SnapshotUnsupportedError(
+        f"{type(base).__name__} is not one of Gymnasium's MuJoCo envs, whose whole state is "
+        "the simulator's and the RNG's, nor a MuJoCo env with episode_state() and "
+        "restore_episode_state() for the rest"
+    )
 
 
 def snapshot_env(env: gym.Env) -> dict[str, Any]:
@@ -69,11 +82,14 @@ def snapshot_env(env: gym.Env) -> dict[str, Any]:
             wrappers.append({})
         else:
             raise SnapshotUnsupportedError(f"cannot snapshot the state of wrapper {name}")
-    return {
+    out = {
         "physics": physics,
         "rng": base.np_random.bit_generator.state,
         "wrappers": wrappers,
     }
+    if _keeps_episode_state(base):
+        out["episode"] = base.episode_state()
+    return out
 
 
 def restore_env(env: gym.Env, state: dict[str, Any]) -> None:
@@ -84,6 +100,12 @@ def restore_env(env: gym.Env, state: dict[str, Any]) -> None:
     base = env.unwrapped
     _check_supported(base)
     spec = mujoco.mjtState.mjSTATE_INTEGRATION
+    if _keeps_episode_state(base):
+        if "episode" not in state:
+            raise SnapshotUnsupportedError(
+                f"the snapshot holds no episode state, which {type(base).__name__} needs"
+            )
+        base.restore_episode_state(state["episode"])  # first: its model fields shape mj_forward
     mujoco.mj_setState(base.model, base.data, np.asarray(state["physics"], np.float64), spec)
     mujoco.mj_forward(base.model, base.data)
     base.np_random.bit_generator.state = state["rng"]
