@@ -182,3 +182,16 @@ HALVES = Decomposition([Component("a", info_key="half"), Component("b", remainde
 
 def one_per_step_env(as_termination: bool) -> rewdecomp.RewardVector:
     return rewdecomp.RewardVector(OnePerStep(as_termination=as_termination), HALVES)
+
+
+def assert_same_next_rollout(agent, loaded) -> None:
+    """A PPO-family agent and its reloaded checkpoint collect the same next rollout (both sample
+    from torch's global generator, set to the same state for each)."""
+    import torch
+
+    rng = torch.get_rng_state()
+    a = agent._collect()
+    torch.set_rng_state(rng)
+    b = loaded._collect()
+    for key in ("rewards", "next_obs", "terminated"):
+        assert torch.equal(a[key], b[key]), key

@@ -5,8 +5,7 @@ import functools
 
 import numpy as np
 import pytest
-import torch
-from helpers import SMALL_PPO
+from helpers import SMALL_PPO, assert_same_next_rollout
 
 import rewdecomp
 from rewdecomp.algos import HDPPO, OnPolicyConfig
@@ -66,12 +65,20 @@ def test_a_snapshot_of_another_aida_build_is_refused():
     env = rewdecomp.make(ENV_ID, frame_stack=3)
     env.reset(seed=0)
     snap = snapshot_env(env)
-    other = rewdecomp.make(ENV_ID, frame_stack=1)
-    other.reset(seed=0)
+    other = rewdecomp.make(ENV_ID, frame_stack=1, com_offset=0.01)
+    other.reset(seed=5)
+    before = other.unwrapped.model.body_ipos.copy()
     with pytest.raises(SnapshotUnsupportedError, match="holds 3 frames, this env stacks 1"):
         restore_env(other, snap)
-    del snap["episode"]
+    np.testing.assert_array_equal(other.unwrapped.model.body_ipos, before)  # left as it was
+    obstacles = rewdecomp.make(ENV_ID, frame_stack=3, obstacles=[(0.5, 0.01)])
+    obstacles.reset(seed=0)
+    with pytest.raises(SnapshotUnsupportedError, match="built otherwise"):
+        restore_env(obstacles, snap)
     with pytest.raises(SnapshotUnsupportedError, match="no episode state"):
+        restore_env(env, {k: v for k, v in snap.items() if k != "episode"})
+    snap["physics"] = snap["physics"][:-1]
+    with pytest.raises(SnapshotUnsupportedError, match="taken of another model"):
         restore_env(env, snap)
 
 
@@ -86,9 +93,4 @@ def test_hdppo_aida_checkpoints_hold_the_episodes_and_resume_them(tmp_path, recw
     loaded = HDPPO.load(path, env=functools.partial(rewdecomp.make, ENV_ID, com_offset=0.01))
     loaded._start_envs()
     np.testing.assert_array_equal(loaded._obs, agent._obs)
-    rng = torch.get_rng_state()  # both agents sample from torch's global generator
-    a = agent._collect()
-    torch.set_rng_state(rng)
-    b = loaded._collect()
-    for key in ("rewards", "next_obs", "terminated"):
-        assert torch.equal(a[key], b[key]), key
+    assert_same_next_rollout(agent, loaded)

@@ -10,6 +10,7 @@ import torch
 from helpers import (
     ROOT,
     SMALL_PPO,
+    assert_same_next_rollout,
     kill_once_checkpointed,
     one_per_step_env,
     pendulum_env,
@@ -147,12 +148,7 @@ def test_frame_stacked_checkpoints_hold_the_frames_and_resume_them(tmp_path):
     for mine, theirs in zip(agent.envs.envs, loaded.envs.envs):
         inner = [np.asarray(f) for f in mine.env.obs_queue]
         np.testing.assert_array_equal(inner, [np.asarray(f) for f in theirs.env.obs_queue])
-    rng = torch.get_rng_state()  # both agents sample from torch's global generator
-    a = agent._collect()
-    torch.set_rng_state(rng)
-    b = loaded._collect()
-    for key in ("rewards", "next_obs", "terminated"):
-        assert torch.equal(a[key], b[key]), key
+    assert_same_next_rollout(agent, loaded)
 
 
 def test_hdppo_learns_pendulum():

@@ -412,6 +412,7 @@ class AidaWalkEnv(gym.Env):
         next step's distance starts from, and the observation frames. NumPy arrays and numbers."""
         m = self.model
         return {
+            "build": self._build_fingerprint(),
             "model": {k: getattr(m, k).copy() for k in self.RANDOMISED_FIELDS},
             "plan_state": self._plan_state.copy(),
             "t": int(self.t),
@@ -423,23 +424,40 @@ class AidaWalkEnv(gym.Env):
             "frames": np.stack(self._frames),
         }
 
+    def _build_fingerprint(self) -> np.ndarray:
+        """The numbers that tell this env's build apart: the control period and the geometry
+        (bodies' and geoms' placements and sizes, which the terrain, obstacles and soles set)."""
+        m = self.model
+        parts = [m.body_pos, m.body_quat, m.geom_pos, m.geom_quat, m.geom_size]
+        return np.concatenate([[self.dt], *(p.ravel() for p in parts)])
+
     def restore_episode_state(self, state: dict[str, Any]) -> None:
         """Put :meth:`episode_state`'s values back (arrays may arrive as tensors); the env must
         be built with the same arguments. MuJoCo's state is the snapshot's to restore."""
         m = self.model
-        for k in self.RANDOMISED_FIELDS:
-            value = np.asarray(state["model"][k], dtype=np.float64)
+        build = np.asarray(state["build"], dtype=np.float64)
+        mine = self._build_fingerprint()
+        if build.shape != mine.shape or not np.array_equal(build, mine):
+            raise SnapshotUnsupportedError(
+                "the snapshot was taken of an AIDA env built otherwise (another control rate, "
+                "terrain, obstacle set or sole size)"
+            )
+        fields = {
+            k: np.asarray(state["model"][k], dtype=np.float64) for k in self.RANDOMISED_FIELDS
+        }
+        for k, value in fields.items():  # every check before anything changes
             if value.shape != getattr(m, k).shape:
                 raise SnapshotUnsupportedError(
                     f"the snapshot's model.{k} has shape {value.shape}, this env's "
                     f"{getattr(m, k).shape}: it was taken of an AIDA env built otherwise"
                 )
-            getattr(m, k)[:] = value
         frames = np.asarray(state["frames"], dtype=np.float64)
         if frames.shape != (self.frame_stack, 23):
             raise SnapshotUnsupportedError(
                 f"the snapshot holds {frames.shape[0]} frames, this env stacks {self.frame_stack}"
             )
+        for k, value in fields.items():
+            getattr(m, k)[:] = value
         self._plan_state = np.asarray(state["plan_state"], dtype=np.float64).copy()
         self.t = int(state["t"])
         self._contact = np.asarray(state["contact"], dtype=bool).copy()

@@ -100,13 +100,20 @@ def restore_env(env: gym.Env, state: dict[str, Any]) -> None:
     base = env.unwrapped
     _check_supported(base)
     spec = mujoco.mjtState.mjSTATE_INTEGRATION
+    physics = np.asarray(state["physics"], np.float64)
+    size = mujoco.mj_stateSize(base.model, spec)
+    if physics.shape != (size,):
+        raise SnapshotUnsupportedError(
+            f"the snapshot's simulator state has {physics.size} numbers, this env's {size}: "
+            "it was taken of another model"
+        )
     if _keeps_episode_state(base):
         if "episode" not in state:
             raise SnapshotUnsupportedError(
                 f"the snapshot holds no episode state, which {type(base).__name__} needs"
             )
         base.restore_episode_state(state["episode"])  # first: its model fields shape mj_forward
-    mujoco.mj_setState(base.model, base.data, np.asarray(state["physics"], np.float64), spec)
+    mujoco.mj_setState(base.model, base.data, physics, spec)
     mujoco.mj_forward(base.model, base.data)
     base.np_random.bit_generator.state = state["rng"]
     chain = _chain(env)[:-1]
