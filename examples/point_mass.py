@@ -67,6 +67,14 @@ class PointMassEnv(gym.Env):
     def _obs(self) -> np.ndarray:
         return np.concatenate([self.pos, self.vel])
 
+    # Optional: with these two, PPO checkpoints hold the running episodes and resume them exactly.
+    def episode_state(self) -> dict[str, Any]:
+        return {"pos": self.pos.copy(), "vel": self.vel.copy()}
+
+    def restore_episode_state(self, state: dict[str, Any]) -> None:
+        self.pos = np.asarray(state["pos"], dtype=np.float64).copy()
+        self.vel = np.asarray(state["vel"], dtype=np.float64).copy()
+
 
 #: Bounds from the env's limits: a step moves at most TOP_SPEED * DT; |force|^2 <= 2.
 DECOMP = Decomposition(

@@ -8,11 +8,11 @@ import sys
 
 import pytest
 import torch
-from helpers import ROOT
+from helpers import ROOT, SMALL_PPO, assert_same_next_rollout
 
 import rewdecomp
 from rewdecomp import cli
-from rewdecomp.algos import DDPG, HDPG, HDPPO, OffPolicyConfig, OnPolicyAgent
+from rewdecomp.algos import DDPG, HDPG, HDPPO, OffPolicyConfig, OnPolicyAgent, OnPolicyConfig
 from rewdecomp.envs.recipe import EnvRecipe
 from rewdecomp.errors import CheckpointError, EnvError
 from rewdecomp.training.agent import Agent
@@ -52,6 +52,18 @@ def test_point_mass_decomposition_sums_and_stays_in_its_bounds(point_mass):
         assert (low <= vec).all() and (vec <= high).all(), vec
         if truncated:
             env.reset()
+
+
+def test_a_user_env_with_episode_state_resumes_its_ppo_episodes_exactly(point_mass, tmp_path):
+    agent = HDPPO(point_mass.make_env, OnPolicyConfig(**SMALL_PPO), seed=4)
+    agent.learn(256, progress=False)  # 64 steps per env: the 50-step episodes are mid-way
+    snaps = load_checkpoint(agent.save(tmp_path / "pm.pt"))["algo_state"]["envs"]
+    assert snaps is not None and "physics" not in snaps["envs"][0]
+    assert set(snaps["envs"][0]["episode"]) == {"pos", "vel"}
+    loaded = HDPPO.load(tmp_path / "pm.pt")
+    loaded._start_envs()
+    assert (loaded._obs == agent._obs).all()
+    assert_same_next_rollout(agent, loaded)
 
 
 def test_an_importable_factory_is_recorded_and_rebuilt(point_mass, tmp_path):

@@ -1,15 +1,17 @@
-"""Exact snapshots of a running MuJoCo env, so that a checkpoint taken mid-episode resumes
-bit for bit: the simulator state (MuJoCo's mjSTATE_INTEGRATION: everything a step depends on,
-warm-start included), the env's RNG, and the state of the wrappers above it (time limit,
-frame stack, reward vector). Plain numbers, lists and NumPy arrays only.
+"""Exact snapshots of a running env, so that a checkpoint taken mid-episode resumes bit for bit:
+the simulator state of a MuJoCo env (MuJoCo's mjSTATE_INTEGRATION: everything a step depends
+on, warm-start included), the env's RNG, what the env itself keeps, and the state of the
+wrappers above it (time limit, frame stack, reward vector). Plain numbers, lists and NumPy
+arrays only.
 
 Supported: Gymnasium's MuJoCo envs (and subclasses such as MO-Gymnasium's), whose whole state
-is the simulator's and the RNG's, and MuJoCo envs that keep more and say so by two methods,
-``episode_state()`` (a dict of arrays and numbers) and ``restore_episode_state(state)``:
-:class:`rewdecomp.envs.aida.AidaWalkEnv` (its planner, gait detector, frames and randomised model
-fields). Another env may keep state of its own (a controller's plan, contact history) that no
-snapshot here would capture, so it raises :class:`SnapshotUnsupportedError` with the reason
-instead of resuming inexactly.
+is the simulator's and the RNG's, and any env that says what else it keeps by two methods,
+``episode_state()`` (a dict of arrays and numbers) and ``restore_episode_state(state)``: the
+bundled :class:`rewdecomp.envs.aida.AidaWalkEnv` (its planner, gait detector, frames and
+randomised model fields; its simulator state is stored here, as it has ``model`` and
+``data``), or a user's pure-Python env (its whole state in those two methods). Another env may
+keep state (a controller's plan, contact history) that no snapshot here would capture, so it
+raises :class:`SnapshotUnsupportedError` with the reason instead of resuming inexactly.
 """
 
 from __future__ import annotations
@@ -49,14 +51,20 @@ def _keeps_episode_state(base: gym.Env) -> bool:
 def _check_supported(base: gym.Env) -> None:
     from gymnasium.envs.mujoco.mujoco_env import MujocoEnv
 
-    if isinstance(base, MujocoEnv):
-        return
-    if _keeps_episode_state(base) and hasattr(base, "model") and hasattr(base, "data"):
+    if isinstance(base, MujocoEnv) or _keeps_episode_state(base):
         return
     raise SnapshotUnsupportedError(
         f"{type(base).__name__} is not one of Gymnasium's MuJoCo envs, whose whole state is "
-        "the simulator's and the RNG's, nor a MuJoCo env with episode_state() and "
-        "restore_episode_state() for the rest"
+        "the simulator's and the RNG's, nor an env with episode_state() and "
+        "restore_episode_state() (docs/extending.md)"
+    )
+
+
+def _mujoco(base: gym.Env) -> bool:
+    import mujoco
+
+    return isinstance(getattr(base, "model", None), mujoco.MjModel) and isinstance(
+        getattr(base, "data", None), mujoco.MjData
     )
 
 
@@ -66,9 +74,11 @@ def snapshot_env(env: gym.Env) -> dict[str, Any]:
 
     base = env.unwrapped
     _check_supported(base)
-    spec = mujoco.mjtState.mjSTATE_INTEGRATION
-    physics = np.empty(mujoco.mj_stateSize(base.model, spec))
-    mujoco.mj_getState(base.model, base.data, physics, spec)
+    physics = None
+    if _mujoco(base):
+        spec = mujoco.mjtState.mjSTATE_INTEGRATION
+        physics = np.empty(mujoco.mj_stateSize(base.model, spec))
+        mujoco.mj_getState(base.model, base.data, physics, spec)
     wrappers: list[dict[str, Any]] = []
     for w in _chain(env)[:-1]:
         name = type(w).__name__
@@ -82,11 +92,9 @@ def snapshot_env(env: gym.Env) -> dict[str, Any]:
             wrappers.append({})
         else:
             raise SnapshotUnsupportedError(f"cannot snapshot the state of wrapper {name}")
-    out = {
-        "physics": physics,
-        "rng": base.np_random.bit_generator.state,
-        "wrappers": wrappers,
-    }
+    out: dict[str, Any] = {"rng": base.np_random.bit_generator.state, "wrappers": wrappers}
+    if physics is not None:
+        out["physics"] = physics
     if _keeps_episode_state(base):
         out["episode"] = base.episode_state()
     return out
@@ -94,33 +102,37 @@ def snapshot_env(env: gym.Env) -> dict[str, Any]:
 
 def restore_env(env: gym.Env, state: dict[str, Any]) -> None:
     """Put ``env`` (built and reset the same way) into the snapshot's state. Arrays may arrive
-    as any array-like (a checkpoint stores them as tensors)."""
+    as any array-like (a checkpoint stores them as tensors). A snapshot that does not fit the
+    env is refused before anything changes."""
     import mujoco
 
     base = env.unwrapped
     _check_supported(base)
-    spec = mujoco.mjtState.mjSTATE_INTEGRATION
-    physics = np.asarray(state["physics"], np.float64)
-    size = mujoco.mj_stateSize(base.model, spec)
-    if physics.shape != (size,):
+    chain = _chain(env)[:-1]
+    if len(chain) != len(state["wrappers"]):
         raise SnapshotUnsupportedError(
-            f"the snapshot's simulator state has {physics.size} numbers, this env's {size}: "
-            "it was taken of another model"
+            f"the env has {len(chain)} wrappers, the snapshot {len(state['wrappers'])}"
         )
+    physics = None
+    if _mujoco(base):
+        spec = mujoco.mjtState.mjSTATE_INTEGRATION
+        size = mujoco.mj_stateSize(base.model, spec)
+        physics = np.asarray(state.get("physics", ()), np.float64)
+        if physics.shape != (size,):
+            raise SnapshotUnsupportedError(
+                f"the snapshot's simulator state has {physics.size} numbers, this env's "
+                f"{size}: it was taken of another model"
+            )
     if _keeps_episode_state(base):
         if "episode" not in state:
             raise SnapshotUnsupportedError(
                 f"the snapshot holds no episode state, which {type(base).__name__} needs"
             )
         base.restore_episode_state(state["episode"])  # first: its model fields shape mj_forward
-    mujoco.mj_setState(base.model, base.data, physics, spec)
-    mujoco.mj_forward(base.model, base.data)
+    if physics is not None:
+        mujoco.mj_setState(base.model, base.data, physics, spec)
+        mujoco.mj_forward(base.model, base.data)
     base.np_random.bit_generator.state = state["rng"]
-    chain = _chain(env)[:-1]
-    if len(chain) != len(state["wrappers"]):
-        raise SnapshotUnsupportedError(
-            f"the env has {len(chain)} wrappers, the snapshot {len(state['wrappers'])}"
-        )
     for w, ws in zip(chain, state["wrappers"]):
         if isinstance(w, RewardVector):
             w.set_state(ws)
