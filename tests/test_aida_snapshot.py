@@ -71,10 +71,11 @@ def test_a_snapshot_of_another_aida_build_is_refused():
     with pytest.raises(SnapshotUnsupportedError, match="holds 3 frames, this env stacks 1"):
         restore_env(other, snap)
     np.testing.assert_array_equal(other.unwrapped.model.body_ipos, before)  # left as it was
-    obstacles = rewdecomp.make(ENV_ID, frame_stack=3, obstacles=[(0.5, 0.01)])
-    obstacles.reset(seed=0)
-    with pytest.raises(SnapshotUnsupportedError, match="built otherwise"):
-        restore_env(obstacles, snap)
+    for build in ({"obstacles": [(0.5, 0.01)]}, {"slope_deg": 6.0}, {"sole_scale": 1.5}):
+        built = rewdecomp.make(ENV_ID, frame_stack=3, **build)
+        built.reset(seed=0)
+        with pytest.raises(SnapshotUnsupportedError, match="built otherwise"):
+            restore_env(built, snap)
     with pytest.raises(SnapshotUnsupportedError, match="no episode state"):
         restore_env(env, {k: v for k, v in snap.items() if k != "episode"})
     snap["physics"] = snap["physics"][:-1]

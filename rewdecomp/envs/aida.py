@@ -425,11 +425,13 @@ class AidaWalkEnv(gym.Env):
         }
 
     def _build_fingerprint(self) -> np.ndarray:
-        """The numbers that tell this env's build apart: the control period and the geometry
-        (bodies' and geoms' placements and sizes, which the terrain, obstacles and soles set)."""
+        """The numbers that tell this env's build apart: the control period, the slope, the
+        pushes and the geometry (bodies' and geoms' placements and sizes: obstacles, soles)."""
         m = self.model
-        parts = [m.body_pos, m.body_quat, m.geom_pos, m.geom_quat, m.geom_size]
-        return np.concatenate([[self.dt], *(p.ravel() for p in parts)])
+        pushes = [[t, *f, d] for t, f, d in self.pushes]
+        head = [self.dt, self.slope_deg, self.slope_start, len(pushes)]
+        parts = [np.ravel(pushes), m.body_pos, m.body_quat, m.geom_pos, m.geom_quat, m.geom_size]
+        return np.concatenate([head, *(np.ravel(p) for p in parts)])
 
     def restore_episode_state(self, state: dict[str, Any]) -> None:
         """Put :meth:`episode_state`'s values back (arrays may arrive as tensors); the env must
@@ -440,7 +442,7 @@ class AidaWalkEnv(gym.Env):
         if build.shape != mine.shape or not np.array_equal(build, mine):
             raise SnapshotUnsupportedError(
                 "the snapshot was taken of an AIDA env built otherwise (another control rate, "
-                "terrain, obstacle set or sole size)"
+                "slope, push schedule, obstacle set or sole size)"
             )
         fields = {
             k: np.asarray(state["model"][k], dtype=np.float64) for k in self.RANDOMISED_FIELDS
