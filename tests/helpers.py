@@ -126,9 +126,16 @@ def kill_once_checkpointed(
 
 
 def train_cmd(
-    algo: str, logdir: Path, steps: int, seed: int, overrides: list[str], resume: bool = False
+    algo: str,
+    logdir: Path,
+    steps: int,
+    seed: int,
+    overrides: list[str],
+    resume: bool = False,
+    env_id: str = "Hopper-v5",
 ) -> list[str]:
-    """``python -m rewdecomp.cli train`` on Hopper-v5 with one torch thread and no progress bar."""
+    """``python -m rewdecomp.cli train`` on ``env_id`` with one torch thread and no progress
+    bar."""
     import sys
 
     cmd = [
@@ -139,7 +146,7 @@ def train_cmd(
         "--algo",
         algo,
         "--env",
-        "Hopper-v5",
+        env_id,
         "--steps",
         str(steps),
         "--seed",

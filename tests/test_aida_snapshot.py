@@ -2,10 +2,14 @@
 their episodes (rewdecomp.envs.snapshot, AidaWalkEnv.episode_state)."""
 
 import functools
+import json
+import os
+import subprocess
 
 import numpy as np
 import pytest
-from helpers import SMALL_PPO, assert_same_next_rollout
+import torch
+from helpers import ROOT, SMALL_PPO, assert_same_next_rollout, kill_once_checkpointed, train_cmd
 
 import rewdecomp
 from rewdecomp.algos import HDPPO, OnPolicyConfig
@@ -95,3 +99,33 @@ def test_hdppo_aida_checkpoints_hold_the_episodes_and_resume_them(tmp_path, recw
     loaded._start_envs()
     np.testing.assert_array_equal(loaded._obs, agent._obs)
     assert_same_next_rollout(agent, loaded)
+
+
+def _aida_cmd(logdir, resume=False):
+    overrides = [
+        "num_envs=4",
+        "steps_per_collect=256",
+        "repeats=2",
+        "eval_every=1024",
+        "eval_episodes=1",
+        "checkpoint_every=256",
+        "actor_hidden=[32,32]",
+        "critic_hidden=[32,32]",
+    ]
+    return train_cmd("hdppo", logdir, 2_048, 2, overrides, resume, env_id=ENV_ID)
+
+
+def test_a_killed_hdppo_aida_run_resumes_to_the_uninterrupted_result(tmp_path):
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    full, killed = tmp_path / "full", tmp_path / "killed"
+    subprocess.run(_aida_cmd(full), check=True, env=env, capture_output=True)
+    at = kill_once_checkpointed(_aida_cmd(killed), killed / "checkpoint.pt", 768, env)
+    assert 768 <= at < 2_048
+    subprocess.run(_aida_cmd(killed, resume=True), check=True, env=env, capture_output=True)
+    a = json.loads((full / "metrics.json").read_text())
+    b = json.loads((killed / "metrics.json").read_text())
+    assert a["evaluations"] == b["evaluations"] and len(a["evaluations"]) >= 2
+    pa = load_checkpoint(full / "checkpoint.pt")["algo_state"]["policy"]
+    pb = load_checkpoint(killed / "checkpoint.pt")["algo_state"]["policy"]
+    for key, tensor in pa.items():
+        assert torch.equal(tensor, pb[key]), key
