@@ -144,6 +144,14 @@ class AidaWalkEnv(gym.Env):
     #: Plan a control period and step its physics in native calls where they build (a
     #: subclass sets False to keep Python's; ``REWDECOMP_NATIVE=0`` turns it off for all).
     native_physics: ClassVar[bool] = True
+    #: The model's fields that :meth:`reset` randomises (from their nominal values).
+    RANDOMISED_FIELDS: ClassVar[tuple[str, ...]] = (
+        "body_ipos",
+        "body_mass",
+        "actuator_gainprm",
+        "actuator_biasprm",
+        "geom_friction",
+    )
 
     def __init__(
         self,
@@ -199,13 +207,7 @@ class AidaWalkEnv(gym.Env):
         m = self.model
         self.pelvis = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "pelvis")
         m.body_sameframe[self.pelvis] = 0  # else body_ipos changes are ignored (spec pitfall)
-        self._nominal = {
-            "body_ipos": m.body_ipos.copy(),
-            "body_mass": m.body_mass.copy(),
-            "actuator_gainprm": m.actuator_gainprm.copy(),
-            "actuator_biasprm": m.actuator_biasprm.copy(),
-            "geom_friction": m.geom_friction.copy(),
-        }
+        self._nominal = {k: getattr(m, k).copy() for k in self.RANDOMISED_FIELDS}
         self.qadr = np.array(
             [m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, j)] for j in am.JOINTS]
         )
@@ -324,11 +326,8 @@ class AidaWalkEnv(gym.Env):
     # ------------------------------------------------------------------ randomisation
     def _randomise(self) -> None:
         m, nom, rng = self.model, self._nominal, self.np_random
-        m.body_ipos[:] = nom["body_ipos"]
-        m.body_mass[:] = nom["body_mass"]
-        m.actuator_gainprm[:] = nom["actuator_gainprm"]
-        m.actuator_biasprm[:] = nom["actuator_biasprm"]
-        m.geom_friction[:] = nom["geom_friction"]
+        for k in self.RANDOMISED_FIELDS:
+            getattr(m, k)[:] = nom[k]
         if self.com_offset:
             m.body_ipos[self.pelvis] = nom["body_ipos"][self.pelvis] + rng.uniform(
                 -self.com_offset, self.com_offset, 3
@@ -396,15 +395,6 @@ class AidaWalkEnv(gym.Env):
         return self._obs(), float(r.sum()), fell, truncated, self._info(r)
 
     # ------------------------------------------------------------------ snapshots
-    #: The model's fields that :meth:`reset` randomises.
-    RANDOMISED_FIELDS = (
-        "body_ipos",
-        "body_mass",
-        "actuator_gainprm",
-        "actuator_biasprm",
-        "geom_friction",
-    )
-
     def episode_state(self) -> dict[str, Any]:
         """What the running episode keeps beyond MuJoCo's state and the RNG (both stored by
         :func:`rewdecomp.envs.snapshot.snapshot_env`): this reset's randomised model fields,
