@@ -20,6 +20,7 @@ from rewdecomp.control.challenges import (
     merge_trials,
     record_video,
     refresh_tables,
+    resolve_controller,
     run_challenges,
     write_report,
 )
@@ -75,7 +76,7 @@ def main(argv: list[str] | None = None) -> int:
         refresh_docs(args.docs)
         return 0
     if args.video:
-        for c in args.controllers:
+        for c in map(resolve_controller, args.controllers):
             path = Path(args.video) / f"{display_name(c)}.gif"
             trial = Trial(c, "flat", 0.0, "", args.video_seed)
             r = record_video(trial, path, 320, 240, every=2)

@@ -67,6 +67,8 @@ def build_config(args: argparse.Namespace) -> ReplayConfig | OnPolicyConfig:
         env_kwargs["step_vmax"] = args.step_vmax
     if args.action_scale > 0:
         env_kwargs["action_scale"] = args.action_scale
+    if (args.sole_length, args.sole_width) != (1.0, 1.0):
+        env_kwargs["sole_scale"] = [args.sole_length, args.sole_width]
     cls = algorithm_class(args.algo)
     schedule = {
         "eval_every": args.eval_every,
@@ -180,6 +182,15 @@ def main(argv: list[str] | None = None) -> int:
         "--step-vmax",
         type=float,
         help="top speed (m/s) in the step component's bounds (default: the env's, 0.5)",
+    )
+    parser.add_argument(
+        "--sole-length",
+        type=float,
+        default=1.0,
+        help="scale of the soles' length (1: the spec's 12 cm; docs/zmp.md, 'Sole size')",
+    )
+    parser.add_argument(
+        "--sole-width", type=float, default=1.0, help="scale of the soles' width (1: 7 cm)"
     )
     parser.add_argument("--duration", type=float, default=10.0, help="episode length (s)")
     parser.add_argument("--start-steps", type=int, default=10_000)

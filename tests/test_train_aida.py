@@ -1,6 +1,7 @@
 """examples/train_aida.py end to end on a tiny budget, and reward_scale='normalized'."""
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -317,3 +318,29 @@ def test_critic_summary_flags_values_outside_the_return_bounds():
     assert out["fall"]["final"] == 8.0 and len(out["fall"]["q"]) == 5
     with pytest.raises(ValueError, match="q/torque"):
         critic_summary(data, ["torque"], ([0.0], [1.0]))
+
+
+def test_train_aida_on_other_soles_and_the_harness_runs_it_there(tmp_path, capsys):
+    """--sole-length / --sole-width train on the sole study's robots (docs/zmp.md); the
+    harness then runs the policy on the soles it was trained on and names them, unless the
+    name asks for others."""
+    from rewdecomp.control.challenges import Controller, display_name, resolve_controller
+
+    export = tmp_path / "sole.pt"
+    args = [*TINY, "--walk-episodes", "0", "--sole-length", "1.5", "--sole-width", "1.2"]
+    assert train_aida.main([*args, "--out", str(tmp_path / "run"), "--export", str(export)]) == 0
+    capsys.readouterr()
+    assert load_checkpoint(export)["config"]["env_kwargs"]["sole_scale"] == [1.5, 1.2]
+    spec = resolve_controller(str(export))
+    assert spec == f"{export}@sole_length=1.5,sole_width=1.2"
+    assert display_name(spec) == "sole@sole_length=1.5,sole_width=1.2"
+    for name, soles in ((str(export), (1.5, 1.2)), (f"{export}@sole_length=1", (1.0, 1.0))):
+        env = Controller(name).make_env({"duration": 1.0})
+        assert env.unwrapped.sole_scale == soles
+        half = env.unwrapped.model.geom("left_foot_geom").size[:2]
+        assert half == pytest.approx([0.06 * soles[0], 0.035 * soles[1]])
+        env.close()
+    assert resolve_controller(f"{export}@sole_length=1") == f"{export}@sole_length=1"
+    assert resolve_controller("zmp") == "zmp"
+    committed = Path(__file__).resolve().parents[1] / "examples/checkpoints/aida_hdsac_v1.pt"
+    assert resolve_controller(str(committed)) == str(committed)  # the spec's soles

@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 
 from rewdecomp.control.zmp import WALKERS
+from rewdecomp.envs.aida import sole_scales
 from rewdecomp.envs.aida_model import SOLE_HALF
 
 PUSH_FORCES = (6.0, 8.0, 10.0, 12.0, 14.0)
@@ -166,6 +167,21 @@ def parse_controller(spec: str) -> tuple[str, dict[str, float]]:
 def sole_scale(options: dict[str, float]) -> tuple[float, float]:
     """The env's ``sole_scale`` (length, width) of :func:`parse_controller`'s options."""
     return options.get("sole_length", 1.0), options.get("sole_width", 1.0)
+
+
+def resolve_controller(spec: str) -> str:
+    """``spec`` with the robot a policy checkpoint was trained on, where the name gives none:
+    ``"run/policy.pt"`` trained with ``sole_scale`` (1.5, 1) -> ``"run/policy.pt@sole_length=1.5,
+    sole_width=1"``, so that tables and plots say which soles its trials ran on. Other names
+    are returned as they are."""
+    base, options = parse_controller(spec)
+    if base in CLASSICAL or options:
+        return spec
+    trained = _load_policy(base).config.env_kwargs.get("sole_scale", 1.0)
+    length, width = sole_scales(trained)
+    if (length, width) == (1.0, 1.0):
+        return spec
+    return f"{base}@sole_length={length:g},sole_width={width:g}"
 
 
 def display_name(spec: str) -> str:
@@ -347,6 +363,7 @@ def run_challenges(
     first_seed: int = 0,
 ) -> list[dict[str, Any]]:
     """Run every trial in worker processes; write the report (:func:`write_report`)."""
+    controllers = [resolve_controller(c) for c in controllers]
     todo = [t for c in controllers for t in trials_for(c, challenges, trials, first_seed)]
     records = run_trials(todo, workers, echo)
     write_report(records, out)
