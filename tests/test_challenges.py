@@ -183,6 +183,10 @@ def test_settings_text_tells_the_families_apart():
     row = {"settings": replay, "continued_from": source}
     assert run_settings(row).endswith("ranges; continued from step 325,951 of aida-a")
     assert run_settings({"settings": replay}) == settings_text(replay)
+    # a run on the sole study's soles (train_aida.py --sole-length) says so
+    row = {"settings": sac, "sole_scale": [1.5, 1.0]}
+    assert run_settings(row) == "actor lr 0.0003, critic lr 0.001, automatic α, 18 x 7 cm soles"
+    assert run_settings({"settings": sac, "sole_scale": 1.0}) == settings_text(sac)
 
 
 def test_the_rise_table_leaves_out_continued_runs(tmp_path):

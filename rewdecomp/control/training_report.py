@@ -12,6 +12,9 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from rewdecomp.envs.aida import sole_scales
+from rewdecomp.envs.aida_model import SOLE_HALF
+
 #: settings shown beside each run
 SHOWN = (
     "actor_lr",
@@ -41,6 +44,7 @@ def run_row(folder: str | os.PathLike[str]) -> dict[str, Any]:
         "env": config["env"],
         "seed": config["seed"],
         "settings": {k: config["config"][k] for k in SHOWN if k in config["config"]},
+        "sole_scale": config["config"].get("env_kwargs", {}).get("sole_scale", 1.0),
         "continued_from": config.get("continued_from"),
         "steps": metrics["num_steps"],
         "episodes": metrics["num_episodes"],
@@ -76,9 +80,13 @@ def settings_text(settings: dict[str, Any]) -> str:
 
 
 def run_settings(row: dict[str, Any]) -> str:
-    """:func:`settings_text` of a :func:`run_row`, and for a run continued from another's
+    """:func:`settings_text` of a :func:`run_row`, the soles where they are not the spec's,
+    and for a run continued from another's
     checkpoint (``train_aida.py --continue-from``) where it started."""
     text = settings_text(row["settings"])
+    length, width = sole_scales(row.get("sole_scale", 1.0))
+    if (length, width) != (1.0, 1.0):
+        text += f", {200 * SOLE_HALF[0] * length:g} x {200 * SOLE_HALF[1] * width:g} cm soles"
     source = row.get("continued_from")
     if source:
         text += (
