@@ -171,9 +171,9 @@ def sole_scale(options: dict[str, float]) -> tuple[float, float]:
 
 def resolve_controller(spec: str) -> str:
     """``spec`` with the robot a policy checkpoint was trained on, where the name gives none:
-    ``"run/policy.pt"`` trained with ``sole_scale`` (1.5, 1) -> ``"run/policy.pt@sole_length=1.5,
-    sole_width=1"``, so that tables and plots say which soles its trials ran on. Other names
-    are returned as they are."""
+    ``"run/policy.pt"`` trained with ``sole_scale`` (1.5, 1) -> ``"run/policy.pt@sole_length=1.5"``
+    (the scales that are not 1), so that tables and plots say which soles its trials ran on.
+    Other names are returned as they are."""
     base, options = parse_controller(spec)
     if base in CLASSICAL or options:
         return spec
@@ -181,7 +181,8 @@ def resolve_controller(spec: str) -> str:
     length, width = sole_scales(trained)
     if (length, width) == (1.0, 1.0):
         return spec
-    return f"{base}@sole_length={length:g},sole_width={width:g}"
+    scales = zip(ROBOT_OPTIONS, (length, width))
+    return base + "@" + ",".join(f"{key}={k:g}" for key, k in scales if k != 1.0)
 
 
 def display_name(spec: str) -> str:
