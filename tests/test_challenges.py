@@ -387,7 +387,8 @@ def test_plot_styles_tell_every_controller_apart():
 
 def test_committed_sole_size_study_matches_its_trials():
     """docs/results/aida/sole_size: the ZMP walker and two policies on the spec's soles and on
-    larger ones; its tables are what the trials give, and docs/zmp.md includes them."""
+    larger ones, and a policy trained on 18 x 7 cm soles; its tables are what the trials give,
+    and docs/zmp.md includes them."""
     from rewdecomp.control.challenges import robots_markdown
 
     root = Path(__file__).resolve().parents[1] / "docs"
@@ -409,6 +410,7 @@ def test_committed_sole_size_study_matches_its_trials():
         "zmp" + long,
         checkpoints + "aida_hdsac_v1.pt" + long,
         checkpoints + "aida_hdpg_clip_v1_selected.pt" + long,
+        checkpoints + "aida_hdpg_clip_v1_18x7_selected.pt" + long,  # trained there
     }
     # The ZMP walkers on the spec's robot: the committed benchmark's outcomes, trial for trial
     # (the policies' are not: their forward passes round differently on another CPU).
@@ -456,6 +458,11 @@ def test_prose_quotes_the_long_sole_figures_of_the_trials():
         "zmp": ["README.md", "docs/aida.md", "docs/zmp.md", "docs/results/aida/README.md"],
         "examples/checkpoints/aida_hdsac_v1.pt": ["README.md", "docs/aida.md", "docs/zmp.md"],
         "examples/checkpoints/aida_hdpg_clip_v1_selected.pt": ["README.md", "docs/zmp.md"],
+        "examples/checkpoints/aida_hdpg_clip_v1_18x7_selected.pt": [
+            "README.md",
+            "docs/zmp.md",
+            "docs/results/aida/README.md",
+        ],
     }
     for controller, names in quoted.items():
         f, b, s = (

@@ -214,6 +214,34 @@ def test_committed_hdpg_policy_with_clamped_targets_walks_from_scratch(name, ste
     assert record["success"] and not record["fell"] and record["distance"] > 1.5
 
 
+def test_committed_hdpg_policy_trained_on_18_cm_soles_walks_there():
+    """examples/checkpoints/aida_hdpg_clip_v1_18x7_selected.pt: HDPG with target_clip trained
+    from scratch on the sole study's 18 x 7 cm robot (train_aida.py --sole-length 1.5), the
+    policy examples/select_policy.py chose at 775k steps (the committed selection.json names
+    its hash); the harness runs it on its soles, and it walks a flat-ground trial there."""
+    import hashlib
+
+    from helpers import ROOT
+
+    from rewdecomp.control.challenges import Controller, Trial, resolve_controller, run_trial
+
+    path = ROOT / "examples" / "checkpoints" / "aida_hdpg_clip_v1_18x7_selected.pt"
+    policy = load_checkpoint(path)
+    assert policy["counters"]["num_steps"] == 775_000
+    assert policy["config"]["env_kwargs"]["sole_scale"] == [1.5, 1.0]
+    assert policy["config"]["target_clip"] is True and policy["config"]["weights"] == "dynamic"
+    run = ROOT / "docs" / "results" / "aida" / "training" / "v1_hdpg_g05_clip_18x7"
+    selected = json.loads((run / "selection.json").read_text())["selected"]
+    assert selected["step"] == 775_000
+    assert selected["sha256"] == hashlib.sha256(path.read_bytes()).hexdigest()
+    assert resolve_controller(str(path)) == f"{path}@sole_length=1.5"
+    env = Controller(str(path)).make_env({"duration": 1.0})
+    assert env.unwrapped.sole_scale == (1.5, 1.0)
+    env.close()
+    record = run_trial(Trial(str(path), "flat", 0.0, "", 0))
+    assert record["success"] and not record["fell"] and record["distance"] > 1.0
+
+
 def test_curve_summary_samples_the_moving_average():
     ret = np.arange(1000, dtype=np.float64)
     data = {"train/component_return/a": np.stack([ret * 10, ret], axis=1)}
