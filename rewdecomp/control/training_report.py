@@ -81,8 +81,8 @@ def settings_text(settings: dict[str, Any]) -> str:
 
 def run_settings(row: dict[str, Any]) -> str:
     """:func:`settings_text` of a :func:`run_row`, the soles where they are not the spec's,
-    and for a run continued from another's
-    checkpoint (``train_aida.py --continue-from``) where it started."""
+    and for a run continued from another's checkpoint (``train_aida.py --continue-from``)
+    where it started."""
     text = settings_text(row["settings"])
     length, width = sole_scales(row.get("sole_scale", 1.0))
     if (length, width) != (1.0, 1.0):
