@@ -27,7 +27,7 @@ import numpy as np
 
 from rewdecomp.control.zmp import WALKERS
 from rewdecomp.envs.aida import sole_scales
-from rewdecomp.envs.aida_model import SOLE_HALF
+from rewdecomp.envs.aida_model import sole_size_cm
 
 PUSH_FORCES = (6.0, 8.0, 10.0, 12.0, 14.0)
 PUSH_DIRECTIONS = {
@@ -504,7 +504,7 @@ def robots_markdown(rows: list[dict[str, Any]]) -> str:
     ]
     for c in dict.fromkeys(r["controller"] for r in rows):
         base, options = parse_controller(c)
-        length, width = (200 * half * k for half, k in zip(SOLE_HALF, sole_scale(options)))
+        length, width = sole_size_cm(sole_scale(options))
 
         def cell(*key: Any, c: str = c) -> str:
             value = rate.get((c, *key))

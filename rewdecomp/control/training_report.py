@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from rewdecomp.envs.aida import sole_scales
-from rewdecomp.envs.aida_model import SOLE_HALF
+from rewdecomp.envs.aida_model import sole_size_cm
 
 #: settings shown beside each run
 SHOWN = (
@@ -84,9 +84,10 @@ def run_settings(row: dict[str, Any]) -> str:
     and for a run continued from another's checkpoint (``train_aida.py --continue-from``)
     where it started."""
     text = settings_text(row["settings"])
-    length, width = sole_scales(row.get("sole_scale", 1.0))
-    if (length, width) != (1.0, 1.0):
-        text += f", {200 * SOLE_HALF[0] * length:g} x {200 * SOLE_HALF[1] * width:g} cm soles"
+    scale = sole_scales(row.get("sole_scale", 1.0))
+    if scale != (1.0, 1.0):
+        length, width = sole_size_cm(scale)
+        text += f", {length:g} x {width:g} cm soles"
     source = row.get("continued_from")
     if source:
         text += (

@@ -30,6 +30,12 @@ TIMESTEP = 0.002
 SOLE_HALF = (0.06, 0.035)
 
 
+def sole_size_cm(sole_scale: tuple[float, float]) -> tuple[float, float]:
+    """The sole's length and width (cm) at ``sole_scale`` (the env's (length, width) scales)."""
+    length, width = (200 * half * k for half, k in zip(SOLE_HALF, sole_scale))
+    return length, width
+
+
 def joint_range(name: str) -> tuple[float, float]:
     if name in RANGES:
         return RANGES[name]
