@@ -4,10 +4,12 @@
     python examples/aida_reward_analysis.py --out /tmp/ra  # elsewhere
     python examples/aida_reward_analysis.py --noise        # docs/results/aida/noise_tolerance.*
 
-Rolls out the stand pose, the ZMP walker with 4, 6 and 9 cm steps and an early fall for 10 s on
+Rolls out the stand pose, the ZMP walker with 4, 6 and 9 cm steps, the ZMP walker turning and
+sidestepping (beside the straight walk of the same gait) and an early fall for 10 s on
 ``rewdecomp/AidaWalk-v0`` (the paper's reward as written), on the single changes that lead to v1,
-and on ``rewdecomp/AidaWalk-v1`` (the walking variant), and tabulates each component's return, raw
-and min-max normalised (rewdecomp.control.reward_analysis). The Markdown is generated from the
+on ``rewdecomp/AidaWalk-v1`` (the walking variant) and on ``rewdecomp/AidaWalk-v2`` (the
+straight-walking variant), and tabulates each component's return, raw and min-max normalised
+(rewdecomp.control.reward_analysis). The Markdown is generated from the
 JSON; tests/test_reward_analysis.py checks both against fresh rollouts.
 
 ``--noise`` instead counts how often the stand pose and the ZMP walkers fall in 10 s under the
@@ -24,12 +26,13 @@ from pathlib import Path
 from rewdecomp.control.noise_tolerance import noise_tolerance, write_tolerance
 from rewdecomp.control.reward_analysis import write_analysis
 
-#: label -> (env id, env kwargs): v0, each change on its own, v1.
+#: label -> (env id, env kwargs): v0, each change on its own, v1, v2.
 VARIANTS = {
     "v0 (the paper as written)": ("rewdecomp/AidaWalk-v0", {}),
     "v0 + step as a velocity": ("rewdecomp/AidaWalk-v0", {"step_reward": "velocity"}),
     "v0 + plans that carry velocity": ("rewdecomp/AidaWalk-v0", {"carry_velocity": True}),
     "v1 (the walking variant)": ("rewdecomp/AidaWalk-v1", {}),
+    "v2 (the straight-walking variant)": ("rewdecomp/AidaWalk-v2", {}),
 }
 
 

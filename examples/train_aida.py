@@ -35,6 +35,7 @@ from rewdecomp.algos.ddpg import DDPGAgent
 from rewdecomp.algos.off_policy import ReplayConfig, continued_run
 from rewdecomp.algos.on_policy import OnPolicyAgent, OnPolicyConfig
 from rewdecomp.control.challenges import Trial, run_trial
+from rewdecomp.envs.aida_model import BENCHMARK_SOLE_SCALE
 from rewdecomp.errors import CheckpointError
 from rewdecomp.training.agent import CHECKPOINT_NAME, algorithm_class, resume_mismatch
 from rewdecomp.training.checkpoint import atomic_file, write_text_atomic
@@ -55,9 +56,13 @@ ALGOS = (
     *("sac", "mhsac", "hdsac"),
     *("ppo", "mhppo", "hdppo"),
 )
-ENV_IDS = ("rewdecomp/AidaWalk-v1", "rewdecomp/AidaWalk-v0")
+ENV_IDS = ("rewdecomp/AidaWalk-v2", "rewdecomp/AidaWalk-v1", "rewdecomp/AidaWalk-v0")
 #: The preset each id is trained with unless --preset says otherwise.
-DEFAULT_PRESET = {"rewdecomp/AidaWalk-v1": "aida-walk", "rewdecomp/AidaWalk-v0": "aida"}
+DEFAULT_PRESET = {
+    "rewdecomp/AidaWalk-v2": "aida-walk",
+    "rewdecomp/AidaWalk-v1": "aida-walk",
+    "rewdecomp/AidaWalk-v0": "aida",
+}
 
 
 def build_config(args: argparse.Namespace) -> ReplayConfig | OnPolicyConfig:
@@ -67,8 +72,7 @@ def build_config(args: argparse.Namespace) -> ReplayConfig | OnPolicyConfig:
         env_kwargs["step_vmax"] = args.step_vmax
     if args.action_scale > 0:
         env_kwargs["action_scale"] = args.action_scale
-    if (args.sole_length, args.sole_width) != (1.0, 1.0):
-        env_kwargs["sole_scale"] = [args.sole_length, args.sole_width]
+    env_kwargs["sole_scale"] = [args.sole_length, args.sole_width]
     cls = algorithm_class(args.algo)
     schedule = {
         "eval_every": args.eval_every,
@@ -82,7 +86,7 @@ def build_config(args: argparse.Namespace) -> ReplayConfig | OnPolicyConfig:
     if on_policy and preset == "aida":
         raise ConfigError(
             f"{args.algo} has no 'aida' preset (the paper trains DDPG-family learners only on "
-            "AIDA); use --env rewdecomp/AidaWalk-v1 (preset aida-walk) or --preset tianshou"
+            "AIDA); use --env rewdecomp/AidaWalk-v2 (preset aida-walk) or --preset tianshou"
         )
     config = cls.Config.preset(preset, env_kwargs=env_kwargs, **schedule)
     return config.with_overrides(args.set or [])
@@ -126,12 +130,14 @@ def start_from_zmp(agent, args: argparse.Namespace, out: Path) -> None:
 
 
 def walk_report(policy: Path, episodes: int) -> dict:
-    """Seeded 10 s episodes on flat ground: falls and the distance walked."""
+    """Seeded 10 s episodes on flat ground: falls, straight walks (the harness's flat-ground
+    success) and the distance walked."""
     records = [run_trial(Trial(str(policy), "flat", 0.0, "", s)) for s in range(episodes)]
     dist = np.array([r["distance"] for r in records])
     return {
         "episodes": episodes,
         "falls": int(sum(r["fell"] for r in records)),
+        "straight_walks": int(sum(r["success"] for r in records)),
         "distance_mean_m": float(dist.mean()),
         "distance_std_m": float(dist.std()),
         "distance_max_m": float(dist.max()),
@@ -164,12 +170,13 @@ def main(argv: list[str] | None = None) -> int:
         "--env",
         choices=ENV_IDS,
         default=ENV_IDS[0],
-        help="v1: the walking variant of the reward (default); v0: the paper's as written",
+        help="v2: the straight-walking variant of the reward (default); v1: the walking "
+        "variant; v0: the paper's as written",
     )
     parser.add_argument(
         "--preset",
-        help="aida (the paper's), aida-walk (v1's: raw heads, normalised observations) or "
-        "tianshou; default: the env's (aida-walk for v1, aida for v0)",
+        help="aida (the paper's), aida-walk (v1's and v2's: raw heads, normalised observations) "
+        "or tianshou; default: the env's (aida-walk for v1 and v2, aida for v0)",
     )
     parser.add_argument("--com-offset", type=float, default=0.015, help="pelvis CoM +- (m)")
     parser.add_argument(
@@ -186,11 +193,15 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--sole-length",
         type=float,
-        default=1.0,
-        help="scale of the soles' length (1: the spec's 12 cm; docs/zmp.md, 'Sole size')",
+        default=BENCHMARK_SOLE_SCALE[0],
+        help="scale of the soles' length from the 12 cm reference sole (default 1.5: the "
+        "benchmark robot's 18 cm; 1: the 12 x 7 cm sensitivity variant)",
     )
     parser.add_argument(
-        "--sole-width", type=float, default=1.0, help="scale of the soles' width (1: 7 cm)"
+        "--sole-width",
+        type=float,
+        default=BENCHMARK_SOLE_SCALE[1],
+        help="scale of the soles' width (1: 7 cm)",
     )
     parser.add_argument("--duration", type=float, default=10.0, help="episode length (s)")
     parser.add_argument("--start-steps", type=int, default=10_000)

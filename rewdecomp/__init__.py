@@ -13,7 +13,7 @@ from rewdecomp.decomposition import Component, Decomposition, DecompositionError
 from rewdecomp.normalization import MinMaxNormalizer, minmax_normalize
 from rewdecomp.weights import DynamicWeights, StaticWeights, priority_weights
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 
 _LAZY = {
     "RewardVector": "rewdecomp.wrappers",
@@ -47,7 +47,8 @@ __all__ = [
 
 
 #: The registered AIDA ids and their constructor settings: v0 is the paper's reward as written,
-#: v1 the walking variant (docs/aida.md, "The walking variant").
+#: v1 the walking variant (docs/aida.md, "The walking variant"), v2 v1 with the paper's angles
+#: read so that walking straight ahead scores most ("The straight-walking variant").
 AIDA_VARIANTS: dict[str, dict[str, Any]] = {
     "rewdecomp/AidaWalk-v0": {},
     "rewdecomp/AidaWalk-v1": {
@@ -55,6 +56,13 @@ AIDA_VARIANTS: dict[str, dict[str, Any]] = {
         "step_reward": "velocity",
         "settle_time": 0.2,
         "carry_velocity": True,
+    },
+    "rewdecomp/AidaWalk-v2": {
+        "variant": "AidaWalk-v2",
+        "step_reward": "velocity",
+        "settle_time": 0.2,
+        "carry_velocity": True,
+        "straight_terms": True,
     },
 }
 

@@ -126,9 +126,12 @@ def test_merged_report_compares_controllers_side_by_side(tmp_path):
     assert merge_trials([tmp_path / "csv"]) == merged  # the CSV reads back typed
 
 
+STRAIGHT = {"yaw_max_deg": 5.0, "lateral_max_m": 0.05, "airborne": 0.0}
+
+
 def _record(challenge, fell=False, distance=1.0, **extra):
     base = {"controller": "c", "challenge": challenge, "direction": "", "value": 1.0, "seed": 0}
-    return {**base, "fell": fell, "distance": distance, **extra}
+    return {**base, "fell": fell, "distance": distance, **STRAIGHT, **extra}
 
 
 def test_success_is_walking_not_surviving():

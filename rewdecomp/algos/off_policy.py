@@ -38,6 +38,7 @@ from rewdecomp.training.loading import (
     class_for,
     continued_changes,
     continued_config,
+    saved_config_dict,
     settings_differences,
 )
 from rewdecomp.training.ranges import COUNT, NON_NEGATIVE, POSITIVE, STEPS, UNIT, Range
@@ -213,7 +214,7 @@ class OffPolicyAgent(Agent):
             raise ConfigError(
                 f"{path} holds a {state['algo']} run; continue_from takes replay learners"
             )
-        saved = agent_cls.Config.from_dict(state["config"])
+        saved = agent_cls.Config.from_dict(saved_config_dict(state))
         config = continued_config(saved, overrides)
         agent = agent_cls._rebuild(state, path, config, env, logdir, device, threads)
         optimisers = {

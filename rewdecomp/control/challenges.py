@@ -25,9 +25,11 @@ from typing import Any
 
 import numpy as np
 
+from rewdecomp.control.gait_metrics import STRAIGHT_LIMITS as STRAIGHT_LIMITS
+from rewdecomp.control.gait_metrics import GaitTrace, straight_walk
 from rewdecomp.control.zmp import WALKERS
 from rewdecomp.envs.aida import sole_scales
-from rewdecomp.envs.aida_model import sole_size_cm
+from rewdecomp.envs.aida_model import BENCHMARK_SOLE_SCALE, sole_size_cm
 
 PUSH_FORCES = (6.0, 8.0, 10.0, 12.0, 14.0)
 PUSH_DIRECTIONS = {
@@ -134,15 +136,16 @@ ZMP_WALKERS = tuple(WALKERS)
 CLASSICAL = (*ZMP_WALKERS, "stand")
 
 
-#: Robot options a controller's name may carry after "@" (``zmp@sole_length=1.5``), the same
-#: for every trial of that controller: the scales of the soles' length and width (the env's
-#: ``sole_scale``; docs/zmp.md, "Sole size").
+#: Robot options a controller's name may carry after "@" (``zmp@sole_length=1``), the same
+#: for every trial of that controller: the scales of the soles' length and width from the
+#: 12 x 7 cm reference sole (the env's ``sole_scale``). A name without them runs on the benchmark
+#: robot, :data:`~rewdecomp.envs.aida_model.BENCHMARK_SOLE_SCALE` (18 x 7 cm soles).
 ROBOT_OPTIONS = ("sole_length", "sole_width")
 
 
 def parse_controller(spec: str) -> tuple[str, dict[str, float]]:
     """A harness controller name -> (the controller, its robot options):
-    ``"zmp@sole_length=1.5"`` -> ``("zmp", {"sole_length": 1.5})``; options are ``key=number``
+    ``"zmp@sole_length=1"`` -> ``("zmp", {"sole_length": 1.0})``; options are ``key=number``
     pairs joined by commas, keys from :data:`ROBOT_OPTIONS`."""
     base, _, text = spec.partition("@")
     options: dict[str, float] = {}
@@ -165,24 +168,30 @@ def parse_controller(spec: str) -> tuple[str, dict[str, float]]:
 
 
 def sole_scale(options: dict[str, float]) -> tuple[float, float]:
-    """The env's ``sole_scale`` (length, width) of :func:`parse_controller`'s options."""
-    return options.get("sole_length", 1.0), options.get("sole_width", 1.0)
+    """The env's ``sole_scale`` (length, width) of :func:`parse_controller`'s options (the
+    benchmark robot's where they give none)."""
+    length, width = BENCHMARK_SOLE_SCALE
+    return options.get("sole_length", length), options.get("sole_width", width)
+
+
+def robot_suffix(scales: tuple[float, float]) -> str:
+    """The "@" options that name the soles ``scales`` where they differ from the benchmark
+    robot's: (1, 1) -> ``"@sole_length=1"``, the benchmark's -> ``""``."""
+    pairs = zip(ROBOT_OPTIONS, scales, BENCHMARK_SOLE_SCALE)
+    text = ",".join(f"{key}={k:g}" for key, k, bench in pairs if k != bench)
+    return f"@{text}" if text else ""
 
 
 def resolve_controller(spec: str) -> str:
-    """``spec`` with the robot a policy checkpoint was trained on, where the name gives none:
-    ``"run/policy.pt"`` trained with ``sole_scale`` (1.5, 1) -> ``"run/policy.pt@sole_length=1.5"``
-    (the scales that are not 1), so that tables and plots say which soles its trials ran on.
-    Other names are returned as they are."""
+    """``spec`` with the robot a policy checkpoint was trained on, where the name gives none
+    and it is not the benchmark robot: ``"run/policy.pt"`` trained on 12 x 7 cm soles
+    (``sole_scale`` 1) -> ``"run/policy.pt@sole_length=1"``, so that tables and plots say which
+    soles its trials ran on. Other names are returned as they are."""
     base, options = parse_controller(spec)
     if base in CLASSICAL or options:
         return spec
-    trained = _load_policy(base).config.env_kwargs.get("sole_scale", 1.0)
-    length, width = sole_scales(trained)
-    if (length, width) == (1.0, 1.0):
-        return spec
-    scales = zip(ROBOT_OPTIONS, (length, width))
-    return base + "@" + ",".join(f"{key}={k:g}" for key, k in scales if k != 1.0)
+    trained = _load_policy(base).config.env_kwargs.get("sole_scale", BENCHMARK_SOLE_SCALE)
+    return base + robot_suffix(sole_scales(trained))
 
 
 def display_name(spec: str) -> str:
@@ -235,16 +244,20 @@ def run_trial(trial: Trial) -> dict[str, Any]:
 
 
 def trial_success(record: dict[str, Any]) -> bool:
-    """The paper's success, from a trial's record (so that reports can recompute it).
+    """The paper's success, made measurable, from a trial's record (so that reports can
+    recompute it). Every challenge needs no fall and a straight walk without flight phases
+    (:func:`rewdecomp.control.gait_metrics.straight_walk`: the heading within
+    ``STRAIGHT_LIMITS["yaw_max_deg"]`` of the start heading and the pelvis within
+    ``STRAIGHT_LIMITS["lateral_max_m"]`` of the start line throughout, at most
+    ``STRAIGHT_LIMITS["airborne"]`` of the control steps with no foot down); then
 
-    - push: no fall, the robot was walking before the push (mean forward speed over the 2 s
-      before it >= WALK_SPEED) and walking resumes (mean speed over the last 2 s at least half
-      of that);
-    - obstacle: no fall in 10 s and past the first obstacle (pelvis x >= MIN_DISTANCE);
-    - slope: no fall in 10 s while walking up the slope (x >= MIN_DISTANCE);
-    - flat: no fall in 10 s and at least MIN_DISTANCE walked.
+    - push: the robot was walking before the push (mean forward speed over the 2 s before it
+      >= WALK_SPEED) and walking resumes (mean speed over the last 2 s at least half of that);
+    - obstacle: past the first obstacle (pelvis x >= MIN_DISTANCE);
+    - slope: walking up the slope (x >= MIN_DISTANCE);
+    - flat: at least MIN_DISTANCE walked.
     """
-    if record["fell"]:
+    if record["fell"] or not straight_walk(record):
         return False
     if record["challenge"] == "push":
         before, after = record["speed_before"], record["speed_after"]
@@ -283,6 +296,8 @@ def _rollout(
     obs, _ = env.reset(seed=trial.seed)
     ctrl.reset(env)
     dt = env.unwrapped.dt
+    trace = GaitTrace(dt)
+    trace.add(env)
     xs, fell, t = [], False, 0.0
     if frame_hook is not None:
         frame_hook(env.render())
@@ -292,12 +307,14 @@ def _rollout(
             frame_hook(env.render())
         t += dt
         xs.append(info["x_position"])
+        trace.add(env, info["contact"])
         if terminated:
             fell = True
             break
         if truncated:
             break
     record = {**dataclasses.asdict(trial), "fell": fell, "time": t, "distance": xs[-1], "dt": dt}
+    record.update(trace.metrics())
     if trial.challenge == "push":
         n2 = round(2.0 / dt)
         k = min(round(t_push / dt), len(xs))

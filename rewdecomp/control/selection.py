@@ -26,6 +26,12 @@ from rewdecomp.training.checkpoint import atomic_file, write_text_atomic
 SELECTION_SEED = 1000
 SELECTED_NAME = "selected.pt"
 SELECTION_NAME = "selection.json"
+#: What a selection counts (the harness's flat-ground success); figures of an earlier
+#: selection.json are reused only under the same criterion.
+CRITERION = (
+    "flat-ground success: a straight walk (>= 1 m in 10 s without a fall, heading within "
+    "20 deg and pelvis within 0.3 m of the start line throughout, <= 2% of steps airborne)"
+)
 
 
 def select_policy(
@@ -84,7 +90,7 @@ def select_policy(
             }
         )
     result: dict[str, Any] = {
-        "criterion": "flat-ground success (>= 1 m in 10 s without a fall)",
+        "criterion": CRITERION,
         "trials": trials,
         "first_seed": first_seed,
     }
@@ -159,7 +165,7 @@ def _reusable(
     """Per policy path, the figures (``prefix`` "" for the first round, "confirm_" for the
     second) an earlier ``selection.json`` holds for that policy on the same trials: the same
     number from the same seed, and the same file (its SHA-256, where the row records one)."""
-    if earlier is None:
+    if earlier is None or earlier.get("criterion") != CRITERION:
         return {}
     try:
         where = earlier["confirm"] if prefix else earlier

@@ -101,6 +101,9 @@ class GaitParams:
     preview_time: float = 1.0
     start_delay: float = 0.6
     steps: int = 40
+    #: Each footstep this much further left (m; negative: right) than the one before: a
+    #: sidestepping walk (the reward analysis's scripted drift); 0 walks straight.
+    lateral_step: float = 0.0
 
 
 #: The closed-loop walker's gait: the open-loop one, crouched (pelvis 1.8 cm lower, the CoM
@@ -151,7 +154,7 @@ class ZMPWalker:
         params: GaitParams | None = None,
         feedback: fb.FeedbackGains | None = None,
         *,
-        sole_scale: tuple[float, float] = (1.0, 1.0),
+        sole_scale: tuple[float, float] = am.BENCHMARK_SOLE_SCALE,
     ) -> None:
         self.p = params or GaitParams()
         self.feedback = feedback
@@ -169,7 +172,7 @@ class ZMPWalker:
         feedback: fb.FeedbackGains | None = None,
         params: GaitParams | None = None,
         *,
-        sole_scale: tuple[float, float] = (1.0, 1.0),
+        sole_scale: tuple[float, float] = am.BENCHMARK_SOLE_SCALE,
     ) -> ZMPWalker:
         """The baseline: :data:`CLOSED_LOOP_GAIT` (or ``params``) with feedback (default gains).
         On soles wider than the spec's (``sole_scale[1]`` > 1) the step width and the default
@@ -184,13 +187,17 @@ class ZMPWalker:
         return cls(params, feedback, sole_scale=sole_scale)
 
     @classmethod
-    def second_closed_loop(cls, *, sole_scale: tuple[float, float] = (1.0, 1.0)) -> ZMPWalker:
+    def second_closed_loop(
+        cls, *, sole_scale: tuple[float, float] = am.BENCHMARK_SOLE_SCALE
+    ) -> ZMPWalker:
         """The baseline until 2026-12-18 (``"zmp-tall"``): the same feedback on
         :data:`SECOND_LOOP_GAIT`, its pelvis at 0.27 m."""
         return cls.closed_loop(params=SECOND_LOOP_GAIT, sole_scale=sole_scale)
 
     @classmethod
-    def first_closed_loop(cls, *, sole_scale: tuple[float, float] = (1.0, 1.0)) -> ZMPWalker:
+    def first_closed_loop(
+        cls, *, sole_scale: tuple[float, float] = am.BENCHMARK_SOLE_SCALE
+    ) -> ZMPWalker:
         """The first closed-loop walker (results/aida-zmp-feedback): step adjustment only, on
         :data:`CROUCHED_GAIT`."""
         return cls(CROUCHED_GAIT, fb.FeedbackGains.first(), sole_scale=sole_scale)
@@ -207,11 +214,12 @@ class ZMPWalker:
             x_new = stance[0] if k == p.steps else k * p.step_length
             keys += [(t, *stance), (t + p.single_support, *stance)]
             t += p.single_support
-            feet[swing].append((t, x_new, half if swing == "left" else -half))
-            stance = (x_new, half if swing == "left" else -half)
+            y_new = (half if swing == "left" else -half) + k * p.lateral_step
+            feet[swing].append((t, x_new, y_new))
+            stance = (x_new, y_new)
             t += p.double_support
             swing = "right" if swing == "left" else "left"
-        keys.append((t + 0.2, stance[0], 0.0))
+        keys.append((t + 0.2, stance[0], p.steps * p.lateral_step))
         self.feet = feet
         self.end_time = t
         horizon = t + p.preview_time + 2.0
@@ -266,7 +274,7 @@ class ZMPWalker:
         p = self.p
         steps = self.feet[side]
         for i in range(1, len(steps)):
-            t_land, x1, _ = steps[i]
+            t_land, x1, y1 = steps[i]
             t_lift = t_land - p.single_support
             _, x0, y0 = steps[i - 1]
             if t < t_lift:
@@ -275,7 +283,11 @@ class ZMPWalker:
                 s = (t - t_lift) / p.single_support
                 blend = 10 * s**3 - 15 * s**4 + 6 * s**5
                 return np.array(
-                    [x0 + (x1 - x0) * blend, y0, p.swing_height * math.sin(math.pi * s)]
+                    [
+                        x0 + (x1 - x0) * blend,
+                        y0 + (y1 - y0) * blend,
+                        p.swing_height * math.sin(math.pi * s),
+                    ]
                 )
         _, x, y = steps[-1]
         return np.array([x, y, 0.0])

@@ -161,7 +161,7 @@ class KinematicCoM:
     model (the estimator does not know the randomised pelvis CoM offset or masses). ``sole_scale``:
     the (length, width) scales of the robot's soles, as the env's."""
 
-    def __init__(self, sole_scale: tuple[float, float] = (1.0, 1.0)) -> None:
+    def __init__(self, sole_scale: tuple[float, float] = am.BENCHMARK_SOLE_SCALE) -> None:
         self.model = mujoco.MjModel.from_xml_string(am.build_xml(sole_scale=sole_scale))
         self.data = mujoco.MjData(self.model)
         m = self.model

@@ -29,6 +29,10 @@ FALL_REWARD = -50.0
 H0 = 0.294  # pelvis height in the stand pose (the spec's, checked when the model settles)
 COMPONENTS = ("gait", "step", "torque", "height", "orientation", "fall")
 V_MAX = 0.5  # m/s, the spec's bound on walking speed for the step component's normalisation
+#: ``straight_terms`` (AidaWalk-v2): the lateral offset of the pelvis from the start line that
+#: costs nothing (a straight walk's sway and drift) and the offset beyond it that the height
+#: component's bound allows for (m).
+LATERAL_FREE, LATERAL_SPAN = 0.1, 0.3
 
 
 def min_jerk_coeffs(x0, v0, a0, xf, T, vf=0.0):
@@ -69,7 +73,8 @@ def sole_scales(value: float | Sequence[float]) -> tuple[float, float]:
     if len(pair) != 2 or not all(math.isfinite(v) and 0.5 <= v <= 3.0 for v in pair):
         raise ValueError(
             f"sole_scale must be a number or a (length, width) pair of numbers from 0.5 to 3 "
-            f"(1: the spec's 12 x 7 cm sole), got {value!r}"
+            f"(1: the 12 x 7 cm reference sole; the benchmark robot's 18 x 7 cm is (1.5, 1)), "
+            f"got {value!r}"
         )
     return pair[0], pair[1]
 
@@ -84,18 +89,26 @@ def quat_to_rpy(q: np.ndarray) -> np.ndarray:
 
 
 def aida_decomposition(
-    v_max: float = V_MAX, dt: float = 0.04, step_reward: str = "distance", name: str = "AidaWalk-v0"
+    v_max: float = V_MAX,
+    dt: float = 0.04,
+    step_reward: str = "distance",
+    name: str = "AidaWalk-v0",
+    straight_terms: bool = False,
 ) -> Decomposition:
     """The six components from info, with the spec's physical normalisation bounds. The step
     component's is +-w2 v_max dt (the distance of a control step at the top walking speed) when
-    it is a distance, +-w2 v_max when it is a velocity (``step_reward="velocity"``)."""
+    it is a distance, +-w2 v_max when it is a velocity (``step_reward="velocity"``). With
+    ``straight_terms`` the height bound adds the lateral span and the orientation bound the
+    heading term's largest value, 2 (:func:`straight_walk_terms`)."""
     step = v_max * dt if step_reward == "distance" else v_max
+    height = H0 + (LATERAL_SPAN if straight_terms else 0.0)
+    orientation = math.pi / 2 + (2.0 if straight_terms else 0.0)
     bounds = {
         "gait": (-WEIGHTS["gait"] * 0.15, WEIGHTS["gait"] * 0.15),
         "step": (-WEIGHTS["step"] * step, WEIGHTS["step"] * step),
         "torque": (-WEIGHTS["torque"] * 25.0, 0.0),
-        "height": (-WEIGHTS["height"] * H0, 0.0),
-        "orientation": (-WEIGHTS["orientation"] * math.pi / 2, 0.0),
+        "height": (-WEIGHTS["height"] * height, 0.0),
+        "orientation": (-WEIGHTS["orientation"] * orientation, 0.0),
         "fall": (FALL_REWARD, 0.0),
     }
     return Decomposition(
@@ -105,6 +118,30 @@ def aida_decomposition(
         ],
         name=name,
     )
+
+
+def straight_walk_terms(
+    moved_x: float, yaw: float, lateral: float, grounded: bool
+) -> tuple[float, float, float]:
+    """What ``straight_terms`` (AidaWalk-v2) changes in the step, height and orientation
+    components, before their weights (docs/aida.md, "The straight-walking variant").
+
+    The paper's step reward is w2 d_s cos(theta_s), theta_s "the angle between the direction
+    of the robot at (t-1) and t". v2 reads theta_s as the robot's heading psi_t against the
+    walking direction (+x, the start heading), so that a slow turn is not free, and pays nothing
+    for a control step that ends in flight:
+
+        step_t = d_x,t cos(psi_t) [a foot is on the ground at t]
+        height_t += max(0, |y_t| - LATERAL_FREE) clipped to LATERAL_SPAN
+        orientation_t += 1 - cos(psi_t)
+
+    d_x,t is the step's forward distance (or velocity), y_t the pelvis's offset from the start
+    line (m). Scalars in, (step, extra height cost, extra orientation cost) out, each >= 0 but
+    the step.
+    """
+    step = moved_x * math.cos(yaw) if grounded else 0.0
+    lateral_cost = min(max(abs(lateral) - LATERAL_FREE, 0.0), LATERAL_SPAN)
+    return step, lateral_cost, 1.0 - math.cos(yaw)
 
 
 class AidaWalkEnv(gym.Env):
@@ -134,9 +171,16 @@ class AidaWalkEnv(gym.Env):
         carry_velocity: plan each control step's minimum-jerk trajectory to end at the mean
             velocity of the step, (target - start) / dt, instead of at rest, so that joints do
             not stop at every control step.
-        sole_scale: scales of the soles' (length, width), the spec's 12 x 7 cm, about their
-            centre, or one number for both: the sole-size study of docs/zmp.md (1: the spec's
-            robot; the feet keep their mass and inertia).
+        sole_scale: scales of the soles' (length, width) from the 12 x 7 cm reference sole,
+            about their centre, or one number for both. The default, (1.5, 1), is the benchmark
+            robot's 18 x 7 cm (AIDA_SPEC); 1 is the 12 x 7 cm sensitivity variant; others are
+            the sole-size study of docs/zmp.md (the feet keep their mass and inertia).
+        straight_terms: the straight-walking variant's reading of the paper's angles
+            (``rewdecomp/AidaWalk-v2``; :func:`straight_walk_terms`): the step pays the forward
+            distance times cos(heading error) and nothing in flight, the gait reward's
+            theta_gait is the heading change over the gait, the height component also costs
+            the pelvis's lateral offset beyond 10 cm and the orientation component the heading
+            error, 1 - cos(psi).
         variant: the decomposition's name (set by the registered ids).
     """
 
@@ -171,7 +215,8 @@ class AidaWalkEnv(gym.Env):
         step_reward: Literal["distance", "velocity"] = "distance",
         settle_time: float = 0.0,
         carry_velocity: bool = False,
-        sole_scale: float | tuple[float, float] = 1.0,
+        sole_scale: float | tuple[float, float] = am.BENCHMARK_SOLE_SCALE,
+        straight_terms: bool = False,
         variant: str = "AidaWalk-v0",
         render_mode: str | None = None,
         width: int = 480,
@@ -241,7 +286,10 @@ class AidaWalkEnv(gym.Env):
         self.step_reward = step_reward
         self.settle_steps = round(settle_time / am.TIMESTEP)
         self.carry_velocity = bool(carry_velocity)
-        self.decomposition = aida_decomposition(step_vmax, self.dt, step_reward, variant)
+        self.straight_terms = bool(straight_terms)
+        self.decomposition = aida_decomposition(
+            step_vmax, self.dt, step_reward, variant, self.straight_terms
+        )
         self.render_mode = render_mode
         self._renderer = None
         self._render_size = (width, height)
@@ -361,6 +409,7 @@ class AidaWalkEnv(gym.Env):
         self._phase_since = 0.0
         self._lift_pos = [d.geom_xpos[f].copy() for f in self.feet]
         self._gait_origin = d.xpos[self.pelvis, :2].copy()
+        self._gait_yaw = float(self.rpy()[2])
         self._pelvis_xy = d.xpos[self.pelvis, :2].copy()
         self._frames = [self._frame()] * self.frame_stack
         return self._obs(), self._info(np.zeros(6))
@@ -378,13 +427,24 @@ class AidaWalkEnv(gym.Env):
             moved = moved / self.dt
         fell = self.fallen()
         gait = self._gait_event()
+        rpy = self.rpy()
+        step = float(moved[0])  # |d| cos(angle to the walking direction +x)
+        height = abs(self.pelvis_height() - H0)
+        orientation = float(np.abs(rpy[:2]).sum())
+        if self.straight_terms:
+            grounded = bool(self._contact.any())
+            step, lateral, heading = straight_walk_terms(
+                step, float(rpy[2]), float(self._pelvis_xy[1]), grounded
+            )
+            height += lateral
+            orientation += heading
         r = np.array(
             [
                 WEIGHTS["gait"] * gait,
-                WEIGHTS["step"] * float(moved[0]),  # |d| cos(angle to the walking direction +x)
+                WEIGHTS["step"] * step,
                 -WEIGHTS["torque"] * torque,
-                -WEIGHTS["height"] * abs(self.pelvis_height() - H0),
-                -WEIGHTS["orientation"] * float(np.abs(self.rpy()[:2]).sum()),
+                -WEIGHTS["height"] * height,
+                -WEIGHTS["orientation"] * orientation,
                 FALL_REWARD if fell else 0.0,
             ]
         )
@@ -410,6 +470,7 @@ class AidaWalkEnv(gym.Env):
             "phase_since": float(self._phase_since),
             "lift_pos": np.stack(self._lift_pos),
             "gait_origin": self._gait_origin.copy(),
+            "gait_yaw": float(self._gait_yaw),
             "pelvis_xy": self._pelvis_xy.copy(),
             "frames": np.stack(self._frames),
         }
@@ -456,6 +517,7 @@ class AidaWalkEnv(gym.Env):
         self._phase_since = float(state["phase_since"])
         self._lift_pos = list(np.asarray(state["lift_pos"], dtype=np.float64).copy())
         self._gait_origin = np.asarray(state["gait_origin"], dtype=np.float64).copy()
+        self._gait_yaw = float(state.get("gait_yaw", 0.0))  # snapshots from before v2: unused
         self._pelvis_xy = np.asarray(state["pelvis_xy"], dtype=np.float64).copy()
         self._frames = list(frames.copy())
 
@@ -532,7 +594,11 @@ class AidaWalkEnv(gym.Env):
             ):
                 disp = d.xpos[self.pelvis, :2] - self._gait_origin
                 reward = float(disp[0])  # |d_gait| cos(angle between it and +x)
+                yaw = float(self.rpy()[2])
+                if self.straight_terms:  # theta_gait: the heading change over the gait
+                    reward *= math.cos(yaw - self._gait_yaw)
                 self._gait_origin = d.xpos[self.pelvis, :2].copy()
+                self._gait_yaw = yaw
         if (contact != self._contact).any():
             self._phase_since = 0.0
         self._contact = contact

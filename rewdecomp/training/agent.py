@@ -38,7 +38,13 @@ from rewdecomp.training.checkpoint import load_checkpoint, save_checkpoint, writ
 from rewdecomp.training.config import BaseConfig
 from rewdecomp.training.envs import EnvSource, build_env, env_label, recipe_of, reward_vector_env
 from rewdecomp.training.evaluation import EvalResult, run_episodes
-from rewdecomp.training.loading import class_for, resume_mismatch, saved_env, set_threads
+from rewdecomp.training.loading import (
+    class_for,
+    resume_mismatch,
+    saved_config_dict,
+    saved_env,
+    set_threads,
+)
 from rewdecomp.training.logger import Logger
 from rewdecomp.training.registry import algorithm_class
 from rewdecomp.training.seeding import (
@@ -516,7 +522,7 @@ class Agent(abc.ABC):
         any."""
         state = load_checkpoint(path, map_location=device)
         agent_cls = class_for(cls, state["algo"], path)
-        config = agent_cls.Config.from_dict(state["config"])
+        config = agent_cls.Config.from_dict(saved_config_dict(state))
         agent = agent_cls._rebuild(state, path, config, env, logdir, device, threads)
         agent.load_state_dict(state)
         return agent

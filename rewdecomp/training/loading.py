@@ -198,3 +198,33 @@ def saved_env(state: dict[str, Any], path: str | os.PathLike[str], cls: type) ->
             "--env/--decomposition to rewdecomp eval"
         )
     return EnvRecipe.from_dict(state["env_recipe"])
+
+
+#: Env defaults that changed, each as (the rewdecomp version that changed it, the env ids it
+#: applies to by prefix, the setting, its value before): a checkpoint saved by an older version
+#: whose env_kwargs leave the setting out was trained with the old value, and keeps it. The AIDA
+#: envs' soles became the benchmark robot's 18 x 7 cm in 0.2.0; before, 12 x 7 cm (scale 1).
+CHANGED_ENV_DEFAULTS: tuple[tuple[str, str, str, Any], ...] = (
+    ("0.2.0", "rewdecomp/AidaWalk-", "sole_scale", [1.0, 1.0]),
+)
+
+
+def _version_tuple(text: str) -> tuple[int, ...]:
+    parts = []
+    for piece in str(text).split("."):
+        digits = "".join(ch for ch in piece if ch.isdigit())
+        parts.append(int(digits) if digits else 0)
+    return tuple(parts)
+
+
+def saved_config_dict(state: Mapping[str, Any]) -> dict[str, Any]:
+    """A checkpoint's config as a dict, with the env settings it was trained with where a
+    default has changed since (:data:`CHANGED_ENV_DEFAULTS`)."""
+    config = dict(state["config"])
+    saved_by = _version_tuple(state.get("versions", {}).get("rewdecomp", "0"))
+    env_id = str(state.get("env_id", ""))
+    for since, prefix, key, before in CHANGED_ENV_DEFAULTS:
+        env_kwargs = dict(config.get("env_kwargs") or {})
+        if env_id.startswith(prefix) and saved_by < _version_tuple(since) and key not in env_kwargs:
+            config["env_kwargs"] = {**env_kwargs, key: before}
+    return config
