@@ -47,6 +47,7 @@ from rewdecomp.training.curves import (
     curve_summary,
     plot_component_curves,
     read_scalars,
+    weight_summary,
 )
 from rewdecomp.training.loading import adopt_free_settings
 
@@ -322,11 +323,13 @@ def critic_report(agent, data: dict[str, np.ndarray]) -> dict | None:
 
 def finish(agent, out: Path, args: argparse.Namespace) -> dict:
     """policy.pt (no buffer), components.png, rise.json, curves.json, critic.json (replay
-    learners) and walk.json of a trained agent; its summary."""
+    learners), weights.json (the weights m_k over the run, where logged) and walk.json of a
+    trained agent; its summary."""
     policy = agent.save(out / "policy.pt", include_buffer=False)
     names = agent.component_names
     # the event files, read once
-    data = read_scalars(out, [*component_curve_tags(names), *critic_tags(agent)])
+    weight_tags = [f"weights/{n}" for n in names]
+    data = read_scalars(out, [*component_curve_tags(names), *critic_tags(agent), *weight_tags])
     curves = plot_component_curves(
         out,
         names,
@@ -340,6 +343,9 @@ def finish(agent, out: Path, args: argparse.Namespace) -> dict:
     critic = critic_report(agent, data)
     if critic is not None:
         write_text_atomic(out / "critic.json", json.dumps(critic))
+    if all(len(data[t]) for t in weight_tags):
+        weights = weight_summary(data, names)
+        write_text_atomic(out / "weights.json", json.dumps(weights))
     summary = {"algo": agent.algo, "seed": agent.seed, "steps": agent.num_steps}
     if args.walk_episodes > 0:
         walk = walk_report(policy, args.walk_episodes)

@@ -19,11 +19,17 @@ SigmaReading = Literal["std", "variance"]
 
 
 def priority_weights(
-    mean: np.ndarray, spread: np.ndarray, sigma: SigmaReading = "std"
+    mean: np.ndarray, spread: np.ndarray, sigma: SigmaReading = "std", sharpness: float = 1.0
 ) -> np.ndarray:
     """Paper, Eq. (J_dynamic_weight), the priority weights:
 
         m_k = K (mu_k + exp(sigma_k^2)) / sum_j (mu_j + exp(sigma_j^2))
+
+    Beyond the paper, ``sharpness`` beta raises each score to a power before normalising,
+    m_k = K s_k^beta / sum_j s_j^beta with s_k = mu_k + exp(sigma_k^2): beta = 1 (default) is
+    the paper's form; with components normalised to [0, 1], s_k lies in [1, 1 + e^0.25], so the
+    paper's m_k cannot leave about [0.48, 1.88] for K = 6 (docs/equations.md), and beta > 1
+    widens that band.
 
     The paper calls sigma "the variance" of the normalised rewards yet squares it in the
     formula. ``sigma`` chooses the reading:
@@ -37,10 +43,13 @@ def priority_weights(
         spread: the variance of each normalised component, shape (K,). (Always the variance;
             ``sigma`` says how it enters the formula.)
         sigma: which reading of sigma to use.
+        sharpness: beta, the power of the scores (1: the paper's).
 
     Returns:
         m, shape (K,), positive, summing to K.
     """
+    if not (np.isfinite(sharpness) and sharpness > 0):
+        raise ValueError(f"sharpness must be a positive number, got {sharpness!r}")
     mean = np.asarray(mean, dtype=np.float64)
     var = np.asarray(spread, dtype=np.float64)
     if sigma == "std":
@@ -50,6 +59,8 @@ def priority_weights(
     else:
         raise ValueError(f"sigma must be 'std' or 'variance', got {sigma!r}")
     score = mean + np.exp(exponent)
+    if sharpness != 1.0:
+        score = score**sharpness
     return mean.shape[-1] * score / score.sum(axis=-1, keepdims=True)
 
 
@@ -105,6 +116,7 @@ class DynamicWeights:
             to use declared bounds).
         sigma: ``"std"`` or ``"variance"``, see :func:`priority_weights`.
         names: component names, for error messages.
+        sharpness: beta of :func:`priority_weights` (1: the paper's form).
     """
 
     def __init__(
@@ -114,7 +126,10 @@ class DynamicWeights:
         normalizer: MinMaxNormalizer | None = None,
         sigma: SigmaReading = "std",
         names: Sequence[str] | None = None,
+        sharpness: float = 1.0,
     ) -> None:
+        if not (np.isfinite(sharpness) and sharpness > 0):
+            raise ValueError(f"sharpness must be a positive number, got {sharpness!r}")
         if period < 1:
             raise ValueError(f"period (T, episodes between updates) must be >= 1, got {period}")
         if sigma not in ("std", "variance"):
@@ -122,6 +137,7 @@ class DynamicWeights:
         self.num_components = int(num_components)
         self.period = int(period)
         self.sigma: SigmaReading = sigma
+        self.sharpness = float(sharpness)
         self.normalizer = normalizer or MinMaxNormalizer(self.num_components, names=names)
         if self.normalizer.num_components != self.num_components:
             raise DecompositionError(
@@ -221,7 +237,7 @@ class DynamicWeights:
         self.window_episodes += episodes
 
     def _recompute(self) -> None:
-        self._weights = priority_weights(self._mean, self.window_var, self.sigma)
+        self._weights = priority_weights(self._mean, self.window_var, self.sigma, self.sharpness)
         self.num_updates += 1
         self._reset_window()
 
@@ -231,6 +247,7 @@ class DynamicWeights:
             "num_components": self.num_components,
             "period": self.period,
             "sigma": self.sigma,
+            "sharpness": self.sharpness,
             "weights": self._weights.copy(),
             "num_updates": self.num_updates,
             "window_steps": self.window_steps,
@@ -245,6 +262,7 @@ class DynamicWeights:
         self.normalizer.load_state_dict(state["normalizer"])
         self.period = int(state["period"])
         self.sigma = state["sigma"]
+        self.sharpness = float(state.get("sharpness", 1.0))  # older checkpoints: the paper's
         self._weights = np.asarray(state["weights"], dtype=np.float64).copy()
         self.num_updates = int(state["num_updates"])
         self.window_steps = int(state["window_steps"])

@@ -236,9 +236,11 @@ def test_vectorised_controls_equal_the_step_by_step_plan():
 def test_sole_scale_scales_the_soles_and_is_checked():
     from rewdecomp.envs.aida import AidaWalkEnv
 
-    default = AidaWalkEnv(duration=1.0)
-    assert default.sole_scale == (1.0, 1.0)
-    assert default.model.geom("right_foot_geom").size == pytest.approx([0.06, 0.035, 0.005])
+    default = AidaWalkEnv(duration=1.0)  # the benchmark robot: 18 x 7 cm soles
+    assert default.sole_scale == (1.5, 1.0)
+    assert default.model.geom("right_foot_geom").size == pytest.approx([0.09, 0.035, 0.005])
+    small = AidaWalkEnv(duration=1.0, sole_scale=1.0)  # the 12 x 7 cm sensitivity variant
+    assert small.model.geom("right_foot_geom").size == pytest.approx([0.06, 0.035, 0.005])
     both = AidaWalkEnv(duration=1.0, sole_scale=1.5)
     assert both.model.geom("right_foot_geom").size == pytest.approx([0.09, 0.0525, 0.005])
     longer = AidaWalkEnv(duration=1.0, sole_scale=(2.0, 1.0))
@@ -247,3 +249,39 @@ def test_sole_scale_scales_the_soles_and_is_checked():
     for bad in (0.1, float("nan"), (1.0, 1.0, 1.0), (1.0, 5.0), "long", [1.0, None]):
         with pytest.raises(ValueError, match="sole_scale must be"):
             AidaWalkEnv(duration=1.0, sole_scale=bad)
+
+
+def test_straight_terms_pay_the_heading_and_cost_drift_and_flight():
+    """AidaWalk-v2's reading of the paper's angles (straight_walk_terms): the step pays
+    d cos(psi) on the ground and nothing in flight; the lateral offset costs beyond 10 cm, at
+    most 30 cm's worth; the heading costs 1 - cos(psi)."""
+    from rewdecomp.envs.aida import LATERAL_FREE, LATERAL_SPAN, straight_walk_terms
+
+    assert straight_walk_terms(0.1, 0.0, 0.0, True) == (0.1, 0.0, 0.0)
+    step, lateral, heading = straight_walk_terms(0.1, math.pi / 3, -0.25, True)
+    assert step == pytest.approx(0.05) and heading == pytest.approx(0.5)
+    assert lateral == pytest.approx(0.25 - LATERAL_FREE)
+    assert straight_walk_terms(0.1, 0.0, 2.0, True)[1] == LATERAL_SPAN
+    assert straight_walk_terms(0.1, 0.0, 0.0, False)[0] == 0.0  # flight pays nothing
+
+
+def test_v2_is_v1_with_the_straight_terms():
+    v1, v2 = (
+        gym.make("rewdecomp/AidaWalk-v1").unwrapped,
+        gym.make("rewdecomp/AidaWalk-v2").unwrapped,
+    )
+    assert v2.straight_terms and not v1.straight_terms
+    assert (v2.step_reward, v2.settle_steps, v2.carry_velocity) == (
+        v1.step_reward,
+        v1.settle_steps,
+        v1.carry_velocity,
+    )
+    bounds = {c.name: (c.low, c.high) for c in v2.decomposition.components}
+    assert bounds["height"][0] == pytest.approx(-(H0 + 0.3))
+    assert bounds["orientation"][0] == pytest.approx(-(math.pi / 2 + 2))
+    assert v2.decomposition.name == "AidaWalk-v2"
+    obs1, _ = v1.reset(seed=3)
+    obs2, _ = v2.reset(seed=3)
+    np.testing.assert_array_equal(obs1, obs2)  # the same robot and physics
+    action = np.full(10, 0.1)
+    assert np.array_equal(v1.step(action)[0], v2.step(action)[0])

@@ -126,7 +126,16 @@ def test_merged_report_compares_controllers_side_by_side(tmp_path):
     assert merge_trials([tmp_path / "csv"]) == merged  # the CSV reads back typed
 
 
-STRAIGHT = {"yaw_max_deg": 5.0, "lateral_max_m": 0.05, "airborne": 0.0}
+#: A straight walk's gait metrics, for records made up by the tests.
+STRAIGHT = {
+    "yaw_final_deg": 2.0,
+    "yaw_max_deg": 5.0,
+    "lateral_final_m": 0.02,
+    "lateral_max_m": 0.05,
+    "progress_m": 1.0,
+    "airborne": 0.0,
+    "cadence_hz": 1.8,
+}
 
 
 def _record(challenge, fell=False, distance=1.0, **extra):
@@ -184,12 +193,14 @@ def test_settings_text_tells_the_families_apart():
     assert settings_text(ppo) == "lr 0.0003, γ 0.99, λ 0.95, 8 envs, initial σ 0.20"
     source = {"checkpoint": "runs/aida-a/checkpoint-325951.pt", "step": 325_951}
     row = {"settings": replay, "continued_from": source}
-    assert run_settings(row).endswith("ranges; continued from step 325,951 of aida-a")
-    assert run_settings({"settings": replay}) == settings_text(replay)
-    # a run on the sole study's soles (train_aida.py --sole-length) says so
+    assert run_settings(row).endswith("18 x 7 cm soles; continued from step 325,951 of aida-a")
+    assert run_settings({"settings": replay}) == settings_text(replay) + ", 18 x 7 cm soles"
+    # every run names its robot's soles
     row = {"settings": sac, "sole_scale": [1.5, 1.0]}
     assert run_settings(row) == "actor lr 0.0003, critic lr 0.001, automatic α, 18 x 7 cm soles"
-    assert run_settings({"settings": sac, "sole_scale": 1.0}) == settings_text(sac)
+    assert run_settings({"settings": sac, "sole_scale": 1.0}) == (
+        settings_text(sac) + ", 12 x 7 cm soles"
+    )
 
 
 def test_the_rise_table_leaves_out_continued_runs(tmp_path):
@@ -202,68 +213,65 @@ def test_the_rise_table_leaves_out_continued_runs(tmp_path):
     assert "| scratch |" in table and "fine" not in table
 
 
-def test_committed_aida_report_matches_its_trials():
-    """docs/results/aida: comparison.md and summary.md are what the committed trials give, and
-    the README's tables are those files."""
-    folder = Path(__file__).resolve().parents[1] / "docs" / "results" / "aida"
-    rows = summarise(read_trials_csv(folder / "trials.csv"))
+RESULTS = Path(__file__).resolve().parents[1] / "docs" / "results" / "aida"
+#: The committed challenge results: the benchmark robot's and the 12 x 7 cm variant's.
+TRIAL_FOLDERS = ("benchmark", "sole_12x7")
+
+
+@pytest.mark.parametrize("name", TRIAL_FOLDERS)
+def test_committed_trials_score_as_the_harness_scores_today(name):
+    """Every committed trial carries the gait metrics, and its stored success is what
+    trial_success gives its record now (straight walking included); the folder's tables are
+    what its trials give."""
+    from rewdecomp.control.challenges import gait_markdown
+
+    folder = RESULTS / name
+    records = read_trials_csv(folder / "trials.csv")
+    assert records
+    stale = [r for r in records if r["success"] != trial_success(r)]
+    assert not stale, stale[:3]
+    rows = summarise(records)
     assert (folder / "comparison.md").read_text() == comparison_markdown(rows)
-    zmp_rows = [r for r in rows if r["controller"] in ("zmp", "zmp-tall", "zmp-step", "zmp-open")]
-    assert (folder / "comparison_zmp.md").read_text() == comparison_markdown(zmp_rows)
-    zmp_md = folder.parents[1] / "zmp.md"
-    assert "<!-- table: results/aida/comparison_zmp.md -->" in zmp_md.read_text()
-    assert zmp_md.read_text() == readme_with_tables(zmp_md.read_text(), zmp_md.parent)
     assert (folder / "summary.md").read_text() == summary_markdown(rows)
+    assert (folder / "gait.md").read_text() == gait_markdown(records)
     assert (folder / "paper.md").read_text() == paper_markdown()
+
+
+def test_committed_training_tables_match_their_runs():
+    """docs/results/aida/README.md includes the generated tables, and they are what the
+    committed run records give."""
+    folder = RESULTS
     assert (folder / "training_v1.md").read_text() == training_markdown(v1_runs(folder))
     assert (folder / "rise_v1.md").read_text() == rise_table(v1_runs(folder))
     assert (folder / "algorithms_v1.md").read_text() == algorithm_table(v1_runs(folder))
     assert (folder / "critic_v1.md").read_text() == critic_table(v1_runs(folder))
     assert (folder / "selection_v1.md").read_text() == selection_table(v1_runs(folder))
-    flat = summarise(read_trials_csv(folder / "flat_v1" / "trials.csv"))
-    assert (folder / "flat_v1" / "summary.md").read_text() == summary_markdown(flat)
     readme = (folder / "README.md").read_text()
-    assert "<!-- table: comparison.md -->" in readme
-    assert "<!-- table: training_v1.md -->" in readme
-    assert "<!-- table: algorithms_v1.md -->" in readme
-    assert "<!-- table: critic_v1.md -->" in readme
-    assert "<!-- table: selection_v1.md -->" in readme
-    assert "<!-- table: flat_v1/summary.md -->" in readme
+    for table in ("benchmark/comparison.md", "benchmark/gait.md", "sole_12x7/gait.md"):
+        assert f"<!-- table: {table} -->" in readme
     assert readme == readme_with_tables(readme, folder)
+    zmp_md = folder.parents[1] / "zmp.md"
+    assert zmp_md.read_text() == readme_with_tables(zmp_md.read_text(), zmp_md.parent)
 
 
 @pytest.mark.parametrize("walker", ["zmp-step", "zmp-tall"])
 def test_zmp_walker_names_and_the_earlier_closed_loops_reproduce_their_committed_trials(walker):
-    """The first and second closed loops, renamed when the baseline changed, give their
-    committed trials (three checked each)."""
+    """The first and second closed loops give their committed flat-ground trials on the
+    12 x 7 cm robot (three checked each), gait metrics included."""
     from rewdecomp.control.challenges import CLASSICAL, ZMP_WALKERS
+    from rewdecomp.control.gait_metrics import METRIC_KEYS
     from rewdecomp.control.zmp import WALKERS
 
     assert set(WALKERS) == set(ZMP_WALKERS) and set(CLASSICAL) == {*ZMP_WALKERS, "stand"}
-    committed = read_trials_csv(Path("docs/results/aida/trials.csv"))
-    old = {
-        (r["challenge"], r["value"], r["direction"]): r
-        for r in committed
-        if r["controller"] == walker and r["seed"] == 0
-    }
-    for key in (("push", 6.0, "backward"), ("flat", 0.0, ""), ("slope", 6.0, "")):
-        record = run_trial(Trial(walker, key[0], key[1], key[2], 0))
-        assert record["fell"] == old[key]["fell"]
-        assert record["distance"] == pytest.approx(old[key]["distance"], abs=1e-9)
-
-
-#: The controllers of docs/results/aida/flat_v1/com_offsets.md.
-COM_OFFSET_CONTROLLERS = [
-    f"runs/flat/{name}.pt"
-    for name in (
-        "hdpg_clip_s0_325k_selected",
-        "hdpg_clip_s0_fine_460k_selected",
-        "hdpg_clip_s0_wide_775k_selected",
-        "hdpg_clip_s0_long_670k_selected",
-        "hdpg_clip_s0_dense_280k_round1",
-        "mhddpg_clip_s0_250k_selected",
-    )
-]
+    name = f"{walker}@sole_length=1"
+    committed = read_trials_csv(RESULTS / "sole_12x7" / "trials.csv")
+    old = {r["seed"]: r for r in committed if r["controller"] == name and r["challenge"] == "flat"}
+    for seed in (0, 1, 2):
+        record = run_trial(Trial(name, "flat", 0.0, "", seed))
+        assert record["fell"] == old[seed]["fell"] and record["success"] == old[seed]["success"]
+        assert record["distance"] == pytest.approx(old[seed]["distance"], abs=1e-9)
+        for key in METRIC_KEYS:
+            assert record[key] == pytest.approx(old[seed][key], abs=1e-9)
 
 
 def test_trial_com_offsets_are_the_ones_the_trials_draw():
@@ -304,15 +312,6 @@ def test_success_by_com_offset_bins_each_axis():
         success_by_com_offset(records, ["b"])
 
 
-def test_committed_com_offset_table_matches_its_trials():
-    from rewdecomp.control.failures import com_offset_markdown, success_by_com_offset
-
-    folder = Path(__file__).resolve().parents[1] / "docs" / "results" / "aida" / "flat_v1"
-    records = read_trials_csv(folder / "trials.csv")
-    table = com_offset_markdown(success_by_com_offset(records, COM_OFFSET_CONTROLLERS))
-    assert (folder / "com_offsets.md").read_text() == table
-
-
 def test_robot_options_in_a_controller_name():
     """``NAME@sole_length=L,sole_width=W``: the env's soles and the walker's estimator are
     scaled; the table names keep the options; bad options say what is wrong."""
@@ -345,6 +344,34 @@ def test_robot_options_in_a_controller_name():
     assert record["controller"] == "zmp@sole_length=2" and record["time"] > 1.0
 
 
+def test_a_name_without_robot_options_is_the_benchmark_robot():
+    """``zmp`` runs on the benchmark robot's 18 x 7 cm soles and ``zmp@sole_length=1`` on the
+    12 x 7 cm variant; a policy trained on the variant is named with it (robot_suffix), one
+    trained on the benchmark robot is not."""
+    from helpers import ROOT
+
+    from rewdecomp.control.challenges import (
+        Controller,
+        resolve_controller,
+        robot_suffix,
+        sole_scale,
+    )
+
+    assert sole_scale({}) == (1.5, 1.0) and sole_scale({"sole_length": 1.0}) == (1.0, 1.0)
+    assert robot_suffix((1.5, 1.0)) == "" and robot_suffix((1.0, 1.0)) == "@sole_length=1"
+    assert robot_suffix((2.0, 1.5)) == "@sole_length=2,sole_width=1.5"
+    for name, scales in (("zmp", (1.5, 1.0)), ("zmp@sole_length=1", (1.0, 1.0))):
+        env = Controller(name).make_env({"duration": 1.0})
+        assert env.unwrapped.sole_scale == scales
+        env.close()
+    ckpt = ROOT / "examples" / "checkpoints"
+    small = str(ckpt / "aida_hdsac_v1.pt")  # trained on 12 x 7 cm soles
+    assert resolve_controller(small) == small + "@sole_length=1"
+    assert resolve_controller(small + "@sole_length=1.5") == small + "@sole_length=1.5"
+    bench = str(ckpt / "aida_hdpg_clip_v1_18x7_selected.pt")
+    assert resolve_controller(bench) == bench
+
+
 def test_robots_table_has_one_line_per_controller_and_robot(tmp_path):
     from rewdecomp.control.challenges import robots_markdown
 
@@ -359,6 +386,7 @@ def test_robots_table_has_one_line_per_controller_and_robot(tmp_path):
             "distance": 1.2 if success else 0.1,
             "speed_before": 0.12,
             "speed_after": 0.12 if success else 0.0,
+            **STRAIGHT,
         }
 
     records = [
@@ -370,7 +398,7 @@ def test_robots_table_has_one_line_per_controller_and_robot(tmp_path):
     ]
     lines = robots_markdown(summarise(records)).splitlines()
     assert lines[0].startswith("| soles (cm) | controller | flat | 10 N fwd / bwd / side |")
-    assert lines[2] == "| 12 x 7 | zmp | - | 0.00 / - / 0.50 |"
+    assert lines[2] == "| 18 x 7 | zmp | - | 0.00 / - / 0.50 |"
     assert lines[3] == "| 18 x 10.5 | zmp | 1.00 | - / 1.00 / - |"
     write_report(records, tmp_path)
     assert (tmp_path / "robots.md").read_text() == "\n".join(lines) + "\n"
@@ -386,99 +414,3 @@ def test_plot_styles_tell_every_controller_apart():
     # Up to ten controllers keep matplotlib's default look (the committed plots').
     assert styles[:10] == [(f"C{i}", "o", "-") for i in range(10)]
     assert styles[10] == ("C0", "s", "--")
-
-
-def test_committed_sole_size_study_matches_its_trials():
-    """docs/results/aida/sole_size: the ZMP walker and two policies on the spec's soles and on
-    larger ones, and a policy trained on 18 x 7 cm soles; its tables are what the trials give,
-    and docs/zmp.md includes them."""
-    from rewdecomp.control.challenges import robots_markdown
-
-    root = Path(__file__).resolve().parents[1] / "docs"
-    folder = root / "results" / "aida" / "sole_size"
-    records = read_trials_csv(folder / "trials.csv")
-    wide, long = "@sole_length=1.5,sole_width=1.5", "@sole_length=1.5"
-    checkpoints = "examples/checkpoints/"
-    assert {r["controller"] for r in records} == {
-        "zmp-tall",
-        "zmp-tall" + long,
-        "zmp-tall@sole_length=2",
-        "zmp-tall" + wide,
-        "zmp-tall@sole_length=2,sole_width=1.5",
-        checkpoints + "aida_hdsac_v1.pt",
-        checkpoints + "aida_hdsac_v1.pt" + wide,
-        checkpoints + "aida_hdpg_clip_v1_selected.pt",
-        checkpoints + "aida_hdpg_clip_v1_selected.pt" + wide,
-        "zmp",
-        "zmp" + long,
-        checkpoints + "aida_hdsac_v1.pt" + long,
-        checkpoints + "aida_hdpg_clip_v1_selected.pt" + long,
-        checkpoints + "aida_hdpg_clip_v1_18x7_selected.pt" + long,  # trained there
-    }
-    # The ZMP walkers on the spec's robot: the committed benchmark's outcomes, trial for trial
-    # (the policies' are not: their forward passes round differently on another CPU).
-    committed = read_trials_csv(folder.parent / "trials.csv")
-    key = ("controller", "challenge", "value", "direction", "seed")
-    spec = {
-        tuple(r[k] for k in key): r["success"]
-        for r in records
-        if r["controller"] in ("zmp-tall", "zmp")
-    }
-    old = {
-        tuple(r[k] for k in key): r["success"]
-        for r in committed
-        if tuple(r[k] for k in key) in spec
-    }
-    assert len(old) == len(spec) and old == spec
-    rows = summarise(records)
-    assert (folder / "comparison.md").read_text() == comparison_markdown(rows)
-    zmp_rows = [r for r in rows if r["controller"].startswith("zmp")]
-    assert (folder / "comparison_zmp.md").read_text() == comparison_markdown(zmp_rows)
-    assert (folder / "robots.md").read_text() == robots_markdown(rows)
-    assert (folder / "summary.md").read_text() == summary_markdown(rows)
-    zmp_md = (root / "zmp.md").read_text()
-    assert "<!-- table: results/aida/sole_size/robots.md -->" in zmp_md
-    assert zmp_md == readme_with_tables(zmp_md, root)
-    assert {r["trials"] for r in rows if r["direction"] != "sideward"} == {100}
-
-
-def test_prose_quotes_the_long_sole_figures_of_the_trials():
-    """The 10 N push and the obstacle figures on 18 x 7 cm soles that README.md, docs/aida.md,
-    docs/zmp.md and docs/results/aida/README.md quote are the sole study's trials."""
-    root = Path(__file__).resolve().parents[1]
-    folder = root / "docs" / "results" / "aida" / "sole_size"
-    rows = summarise(read_trials_csv(folder / "trials.csv"))
-    rate = {
-        (r["controller"], r["direction"]): r["success_rate"]
-        for r in rows
-        if r["challenge"] == "push" and r["value"] == 10.0
-    }
-    texts = {
-        name: " ".join((root / name).read_text().split())
-        for name in ("README.md", "docs/aida.md", "docs/zmp.md", "docs/results/aida/README.md")
-    }
-    quoted = {
-        "zmp": ["README.md", "docs/aida.md", "docs/zmp.md", "docs/results/aida/README.md"],
-        "examples/checkpoints/aida_hdsac_v1.pt": ["README.md", "docs/aida.md", "docs/zmp.md"],
-        "examples/checkpoints/aida_hdpg_clip_v1_selected.pt": ["README.md", "docs/zmp.md"],
-        "examples/checkpoints/aida_hdpg_clip_v1_18x7_selected.pt": [
-            "README.md",
-            "docs/zmp.md",
-            "docs/results/aida/README.md",
-        ],
-    }
-    for controller, names in quoted.items():
-        f, b, s = (
-            rate[controller + "@sole_length=1.5", d] for d in ("forward", "backward", "sideward")
-        )
-        slashes, words = f"{f:.2f} / {b:.2f} / {s:.2f}", f"{f:.2f}, {b:.2f} and {s:.2f}"
-        for name in names:
-            text = texts[name]
-            assert slashes in text or words in text, (name, controller, slashes)
-        series = [
-            f"{r['success_rate']:.2f}"
-            for r in rows
-            if r["controller"] == controller + "@sole_length=1.5" and r["challenge"] == "obstacle"
-        ]
-        assert len(series) == 5
-        assert ", ".join(series[:-1]) + " and " + series[-1] in texts["docs/zmp.md"], controller

@@ -214,3 +214,30 @@ def test_best_policy_is_kept_at_its_best_evaluation(tmp_path):
     assert state["counters"]["num_steps"] == best["step"]
     assert state["best_return"] == pytest.approx(best["mean"]) == pytest.approx(agent.best_return)
     assert Agent.load(tmp_path / "best.pt", env=pendulum_env).predict(np.zeros(3)).shape == (1,)
+
+
+def test_aida_checkpoints_from_before_the_benchmark_robot_keep_their_soles(tmp_path):
+    """Checkpoints saved by rewdecomp 0.1 on an AIDA env without a sole_scale were trained on
+    the 12 x 7 cm soles, the default then: loading and continuing them keeps those soles,
+    though the env's default is now the benchmark robot's 18 x 7 cm."""
+    from pathlib import Path
+
+    from rewdecomp.training.agent import Agent
+    from rewdecomp.training.loading import saved_config_dict
+
+    old = Agent.load(Path(__file__).parents[1] / "examples/checkpoints/aida_hdsac_v1.pt")
+    assert old.config.env_kwargs["sole_scale"] == [1.0, 1.0]
+    assert old.build_env().unwrapped.sole_scale == (1.0, 1.0)
+    state = {"env_id": "rewdecomp/AidaWalk-v2", "config": {"env_kwargs": {}}}
+    new = {**state, "versions": {"rewdecomp": "0.2.0"}}
+    assert saved_config_dict(new)["env_kwargs"] == {}  # today's default: the benchmark robot
+    before = {**state, "versions": {"rewdecomp": "0.1.0"}}
+    assert saved_config_dict(before)["env_kwargs"] == {"sole_scale": [1.0, 1.0]}
+    kept = {**before, "config": {"env_kwargs": {"sole_scale": [2.0, 1.0]}}}
+    assert saved_config_dict(kept)["env_kwargs"] == {"sole_scale": [2.0, 1.0]}
+    hopper = {
+        "env_id": "Hopper-v5",
+        "config": {"env_kwargs": {}},
+        "versions": {"rewdecomp": "0.1.0"},
+    }
+    assert saved_config_dict(hopper)["env_kwargs"] == {}

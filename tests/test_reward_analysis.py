@@ -11,6 +11,8 @@ import pytest
 from rewdecomp.algos.off_policy import OffPolicyConfig
 from rewdecomp.control.challenges import readme_with_tables
 from rewdecomp.control.reward_analysis import (
+    ANALYSED_BEHAVIOURS,
+    DEVIATING_BEHAVIOURS,
     REFERENCE_BEHAVIOURS,
     component_returns,
     markdown_from_results,
@@ -30,6 +32,41 @@ def v0_rows():
 @pytest.fixture(scope="module")
 def v1_rows():
     return reference_returns("rewdecomp/AidaWalk-v1")
+
+
+@pytest.fixture(scope="module")
+def deviating_rows():
+    """v1 and v2 on every analysed behaviour, the turning and sidestepping walks included."""
+    return {
+        v: reference_returns(f"rewdecomp/AidaWalk-{v}", behaviours=ANALYSED_BEHAVIOURS)
+        for v in ("v1", "v2")
+    }
+
+
+def test_the_deviating_walks_turn_and_sidestep(deviating_rows):
+    by = {r["behaviour"]: r for r in deviating_rows["v2"]}
+    for b in DEVIATING_BEHAVIOURS:
+        assert not by[b.name]["fell"] and by[b.name]["x"] > 1.0
+    assert by["zmp-6cm-turning"]["yaw_max_deg"] > 10 > by["zmp-6cm"]["yaw_max_deg"]
+    assert by["zmp-6cm-sidestep"]["lateral_max_m"] > 0.2 > by["zmp-6cm-wide"]["lateral_max_m"]
+
+
+def test_v2_ranks_straight_walking_first_in_the_scale_its_preset_trains(deviating_rows):
+    """In raw returns, over 10 s and discounted from the start: each straight ZMP walk beats
+    the same gait turning or sidestepping, which still beats standing, which beats falling. On
+    v1 the same deviations cost under 1 (a pelvis-x step reward hardly sees them); on v2 over
+    3, several times that."""
+    m2 = ordering_margins(deviating_rows["v2"], "raw")
+    m1 = ordering_margins(deviating_rows["v1"], "raw")
+    for other in ("zmp-6cm-turning", "zmp-6cm-sidestep"):
+        assert m2[f"straight_minus_{other}"] > 3.0
+        assert m1[f"straight_minus_{other}"] < 1.0
+    assert m2["deviating_minus_stand"] > 5.0
+    assert m2["walk_minus_stand"] > 0.0 and m2["stand_minus_fall"] > 40.0
+    discounted = {r["behaviour"]: r["raw_discounted"] for r in deviating_rows["v2"]}
+    for straight, other in (("zmp-6cm", "zmp-6cm-turning"), ("zmp-6cm-wide", "zmp-6cm-sidestep")):
+        assert discounted[straight] > discounted[other] > discounted["stand"]
+    assert discounted["stand"] > discounted["fall"]
 
 
 def test_component_returns_in_both_scales():
@@ -81,7 +118,8 @@ def test_committed_tables_match_fresh_rollouts():
     aida_md = RESULTS.parents[1] / "aida.md"
     assert aida_md.read_text() == readme_with_tables(aida_md.read_text(), aida_md.parent)
     for res in results.values():
-        fresh = reference_returns(res["env_id"], res["env_kwargs"])
+        assert [r["behaviour"] for r in res["rows"]] == [b.name for b in ANALYSED_BEHAVIOURS]
+        fresh = reference_returns(res["env_id"], res["env_kwargs"], ANALYSED_BEHAVIOURS)
         for old, new in zip(res["rows"], fresh):
             assert old["behaviour"] == new["behaviour"]
             assert old["steps"] == new["steps"]

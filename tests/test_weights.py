@@ -219,3 +219,34 @@ def test_weights_importable_without_torch_or_gymnasium():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=False)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "ok"
+
+
+def test_the_paper_form_bounds_m_k_and_sharpness_widens_the_band():
+    """docs/equations.md: with scores in [1, 1 + e^0.25] the paper's m_k stays within
+    [K / (1 + (K - 1) t), K t / (t + K - 1)], t = 1 + e^0.25, for K = 6 [0.48, 1.88];
+    weight_sharpness beta raises the scores to beta first (1: the paper's form)."""
+    import math
+
+    from rewdecomp.weights import DynamicWeights, priority_weights
+
+    top = 1 + math.exp(0.25)
+    extreme_mu, extreme_var = np.eye(6)[0], np.eye(6)[0] * 0.25
+    m = priority_weights(extreme_mu, extreme_var)
+    assert m[0] == pytest.approx(6 * top / (top + 5)) and m[0] == pytest.approx(1.8814, abs=1e-4)
+    low = priority_weights(1 - extreme_mu, 0.25 - extreme_var)[0]
+    assert low == pytest.approx(6 / (1 + 5 * top)) and low == pytest.approx(0.4831, abs=1e-4)
+    rng = np.random.default_rng(0)
+    for _ in range(200):  # any statistics of [0, 1] rewards stay inside the band
+        w = priority_weights(rng.uniform(0, 1, 6), rng.uniform(0, 0.25, 6))
+        assert w.min() >= low - 1e-12 and w.max() <= m[0] + 1e-12
+    sharp = priority_weights(extreme_mu, extreme_var, sharpness=2.0)
+    assert sharp[0] == pytest.approx(6 * top**2 / (top**2 + 5)) and sharp.sum() == pytest.approx(6)
+    assert np.array_equal(priority_weights(extreme_mu, extreme_var, sharpness=1.0), m)
+    with pytest.raises(ValueError, match="sharpness must be a positive number"):
+        priority_weights(extreme_mu, extreme_var, sharpness=0.0)
+    dw = DynamicWeights(2, period=1, sharpness=3.0)
+    dw.observe(np.array([0.0, 1.0]), False)
+    dw.observe(np.array([1.0, 1.0]), True)
+    again = DynamicWeights(2, period=1)
+    again.load_state_dict(dw.state_dict())
+    assert again.sharpness == 3.0 and np.array_equal(again.weights, dw.weights)

@@ -25,8 +25,8 @@ from typing import Any
 
 import numpy as np
 
+from rewdecomp.control.gait_metrics import METRIC_KEYS, GaitTrace, straight_walk
 from rewdecomp.control.gait_metrics import STRAIGHT_LIMITS as STRAIGHT_LIMITS
-from rewdecomp.control.gait_metrics import GaitTrace, straight_walk
 from rewdecomp.control.zmp import WALKERS
 from rewdecomp.envs.aida import sole_scales
 from rewdecomp.envs.aida_model import BENCHMARK_SOLE_SCALE, sole_size_cm
@@ -40,7 +40,7 @@ PUSH_DIRECTIONS = {
 }
 OBSTACLE_HEIGHTS_CM = (0.6, 0.8, 1.0, 1.2, 1.4)
 SLOPES_DEG = (3.0, 6.0, 9.0, 12.0, 15.0)
-ENV_ID = "rewdecomp/AidaWalk-v1"  # zmp and stand; a policy runs on the id it was trained on
+ENV_ID = "rewdecomp/AidaWalk-v2"  # zmp and stand; a policy runs on the id it was trained on
 CHALLENGES = ("push", "obstacle", "slope", "flat")
 #: what every trial's env has, whatever the controller was trained with: +-1 cm pelvis CoM offsets.
 TRIAL_ENV: dict[str, Any] = {"com_offset": 0.01}
@@ -238,9 +238,11 @@ class Controller:
         return self.agent.predict(obs)
 
 
-def run_trial(trial: Trial) -> dict[str, Any]:
-    """Run one trial: its record, with ``success`` from :func:`trial_success`."""
-    return _rollout(trial)
+def run_trial(trial: Trial, controller: Controller | None = None) -> dict[str, Any]:
+    """Run one trial: its record, with ``success`` from :func:`trial_success`. ``controller``
+    (default: ``Controller(trial.controller)``) may be any object with the
+    :class:`Controller` methods, to score a controller of one's own."""
+    return _rollout(trial, controller=controller)
 
 
 def trial_success(record: dict[str, Any]) -> bool:
@@ -289,9 +291,10 @@ def _rollout(
     trial: Trial,
     extra_env: dict[str, Any] | None = None,
     frame_hook: Callable[[np.ndarray], None] | None = None,
+    controller: Controller | None = None,
 ) -> dict[str, Any]:
     kwargs, t_push = trial_env_kwargs(trial)
-    ctrl = Controller(trial.controller)
+    ctrl = controller if controller is not None else Controller(trial.controller)
     env = ctrl.make_env({**kwargs, **(extra_env or {})})
     obs, _ = env.reset(seed=trial.seed)
     ctrl.reset(env)
@@ -354,21 +357,69 @@ def summarise(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
         s = [trial_success(r) for r in group]
         dist = np.array([r["distance"] for r in group], dtype=np.float64)
         lo, hi = wilson_interval(sum(s), len(s))
-        rows.append(
-            {
-                "controller": c,
-                "challenge": ch,
-                "direction": d,
-                "value": v,
-                "trials": len(s),
-                "success_rate": sum(s) / len(s),
-                "ci_low": lo,
-                "ci_high": hi,
-                "distance_mean": float(dist.mean()),
-                "distance_std": float(dist.std()),
-            }
-        )
+        row = {
+            "controller": c,
+            "challenge": ch,
+            "direction": d,
+            "value": v,
+            "trials": len(s),
+            "success_rate": sum(s) / len(s),
+            "ci_low": lo,
+            "ci_high": hi,
+            "distance_mean": float(dist.mean()),
+            "distance_std": float(dist.std()),
+        }
+        for key in METRIC_KEYS:
+            row[f"{key}_mean"] = float(np.mean([r[key] for r in group]))
+        rows.append(row)
     return rows
+
+
+def gait_rows(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """One row per (controller, challenge), all its settings pooled: trials, falls, successes,
+    how many of the trials walked straight (:func:`straight_walk`, fallen or not), and the
+    means of the gait metrics (:data:`~rewdecomp.control.gait_metrics.METRIC_KEYS`)."""
+    groups: dict[tuple[str, str], list[dict[str, Any]]] = {}
+    for r in records:
+        groups.setdefault((r["controller"], r["challenge"]), []).append(r)
+    order = {c: i for i, c in enumerate(dict.fromkeys(r["controller"] for r in records))}
+    rows = []
+    for (c, ch), group in sorted(
+        groups.items(), key=lambda kv: (order[kv[0][0]], CHALLENGES.index(kv[0][1]))
+    ):
+        row = {
+            "controller": c,
+            "challenge": ch,
+            "trials": len(group),
+            "falls": sum(bool(r["fell"]) for r in group),
+            "successes": sum(trial_success(r) for r in group),
+            "straight": sum(straight_walk(r) for r in group),
+            "distance_mean": float(np.mean([r["distance"] for r in group])),
+        }
+        for key in METRIC_KEYS:
+            row[f"{key}_mean"] = float(np.mean([r[key] for r in group]))
+        rows.append(row)
+    return rows
+
+
+def gait_markdown(records: list[dict[str, Any]]) -> str:
+    """:func:`gait_rows` as a Markdown table: how straight, how grounded and how fast each
+    controller walked in each challenge."""
+    lines = [
+        "| controller | challenge | trials | success | falls | straight | x (m) | "
+        "max \\|yaw\\| (deg) | max lateral (m) | airborne | cadence (Hz) |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in gait_rows(records):
+        n = r["trials"]
+        lines.append(
+            f"| {display_name(r['controller'])} | {r['challenge']} | {n} | "
+            f"{r['successes'] / n:.2f} | {r['falls'] / n:.2f} | {r['straight'] / n:.2f} | "
+            f"{r['distance_mean']:.2f} | {r['yaw_max_deg_mean']:.1f} | "
+            f"{r['lateral_max_m_mean']:.2f} | {100 * r['airborne_mean']:.1f}% | "
+            f"{r['cadence_hz_mean']:.2f} |"
+        )
+    return "\n".join(lines) + "\n"
 
 
 def run_challenges(
@@ -408,8 +459,8 @@ def run_trials(
 
 def write_report(records: list[dict[str, Any]], out: str | os.PathLike[str]) -> list[dict]:
     """trials.json, trials.csv, summary.json, summary.md, comparison.md (and comparison_zmp.md,
-    the ZMP walkers alone) and the plots of ``records`` under ``out``; returns the summary
-    rows."""
+    the ZMP walkers alone), gait.md (:func:`gait_markdown`) and the plots of ``records`` under
+    ``out``; returns the summary rows."""
     from rewdecomp.training.checkpoint import write_text_atomic
 
     out = Path(out)
@@ -419,6 +470,7 @@ def write_report(records: list[dict[str, Any]], out: str | os.PathLike[str]) -> 
     write_text_atomic(out / "summary.json", json.dumps(rows, indent=2))
     write_text_atomic(out / "summary.md", summary_markdown(rows))
     write_text_atomic(out / "comparison.md", comparison_markdown(rows))
+    write_text_atomic(out / "gait.md", gait_markdown(records))
     zmp_rows = [r for r in rows if parse_controller(r["controller"])[0] in ZMP_WALKERS]
     if zmp_rows:
         write_text_atomic(out / "comparison_zmp.md", comparison_markdown(zmp_rows))

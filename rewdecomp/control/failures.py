@@ -4,7 +4,7 @@ Every trial of the harness moves the pelvis CoM uniformly within +-``TRIAL_ENV["
 per axis at reset (rewdecomp.envs.aida), from the trial's seed. The offset is the same for every
 controller on the same trial, so it is recomputed here from the seed rather than stored.
 
-``python -m rewdecomp.control.failures docs/results/aida/flat_v1/trials.csv --controllers A B``
+``python -m rewdecomp.control.failures docs/results/aida/benchmark/trials.csv --controllers A B``
 prints (or ``--out`` writes) the table.
 """
 

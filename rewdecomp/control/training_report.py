@@ -12,8 +12,10 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from rewdecomp.control.selection import CRITERION
 from rewdecomp.envs.aida import sole_scales
-from rewdecomp.envs.aida_model import sole_size_cm
+from rewdecomp.envs.aida_model import BENCHMARK_SOLE_SCALE, sole_size_cm
+from rewdecomp.training.loading import saved_config_dict
 
 #: settings shown beside each run
 SHOWN = (
@@ -31,6 +33,13 @@ SHOWN = (
 )
 
 
+def trained_env_kwargs(config: dict[str, Any]) -> dict[str, Any]:
+    """The env settings a run's ``config.json`` trained with, defaults that changed since
+    included (:data:`rewdecomp.training.loading.CHANGED_ENV_DEFAULTS`)."""
+    state = {"env_id": config["env"], "config": config["config"], **config}
+    return saved_config_dict(state).get("env_kwargs") or {}
+
+
 def run_row(folder: str | os.PathLike[str]) -> dict[str, Any]:
     """One run's figures: algorithm, env, seed, steps, episodes, best and final test return, the
     final test episodes' components, and the 10 s walks (falls, distance)."""
@@ -44,7 +53,7 @@ def run_row(folder: str | os.PathLike[str]) -> dict[str, Any]:
         "env": config["env"],
         "seed": config["seed"],
         "settings": {k: config["config"][k] for k in SHOWN if k in config["config"]},
-        "sole_scale": config["config"].get("env_kwargs", {}).get("sole_scale", 1.0),
+        "sole_scale": trained_env_kwargs(config).get("sole_scale", BENCHMARK_SOLE_SCALE),
         "continued_from": config.get("continued_from"),
         "steps": metrics["num_steps"],
         "episodes": metrics["num_episodes"],
@@ -80,14 +89,11 @@ def settings_text(settings: dict[str, Any]) -> str:
 
 
 def run_settings(row: dict[str, Any]) -> str:
-    """:func:`settings_text` of a :func:`run_row`, the soles where they are not the spec's,
-    and for a run continued from another's checkpoint (``train_aida.py --continue-from``)
-    where it started."""
+    """:func:`settings_text` of a :func:`run_row`, the robot's soles, and for a run continued
+    from another's checkpoint (``train_aida.py --continue-from``) where it started."""
     text = settings_text(row["settings"])
-    scale = sole_scales(row.get("sole_scale", 1.0))
-    if scale != (1.0, 1.0):
-        length, width = sole_size_cm(scale)
-        text += f", {length:g} x {width:g} cm soles"
+    length, width = sole_size_cm(sole_scales(row.get("sole_scale", BENCHMARK_SOLE_SCALE)))
+    text += f", {length:g} x {width:g} cm soles"
     source = row.get("continued_from")
     if source:
         text += (
@@ -238,6 +244,8 @@ def selection_table(folders: Sequence[str | os.PathLike[str]]) -> str:
                 cell += f" / {p['confirm_success_rate']:.2f}"
             cells.append(f"**{cell}**" if p["step"] == chosen else cell)
         seeds = _seed_range(sel["trials"], sel["first_seed"])
+        if sel.get("criterion") != CRITERION:
+            seeds += "; scored by forward distance only, before straight walking"
         best = sel["selected"]
         rate, distance = best["success_rate"], best["distance_mean"]
         if "confirm" in sel:

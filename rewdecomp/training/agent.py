@@ -209,6 +209,7 @@ class Agent(abc.ABC):
                 normalizer=self.decomposition.normalizer(),
                 sigma=cfg.weight_sigma,
                 names=self.component_names,
+                sharpness=cfg.weight_sharpness,
             )
         else:
             self.weight_scheduler = StaticWeights(self.num_components)

@@ -13,7 +13,7 @@ from typing import Any, ClassVar, Literal, TypeVar
 import torch
 
 from rewdecomp.errors import ConfigError
-from rewdecomp.training.ranges import COUNT, STEPS, Range, check_range
+from rewdecomp.training.ranges import COUNT, POSITIVE, STEPS, Range, check_range
 
 C = TypeVar("C", bound="BaseConfig")
 
@@ -130,6 +130,9 @@ class AgentConfig(BaseConfig):
     """T: episodes between recomputations of the dynamic weights."""
     weight_sigma: Literal["std", "variance"] = "std"
     """Reading of sigma in m_k (see rewdecomp.weights.priority_weights)."""
+    weight_sharpness: float = 1.0
+    """beta, the power of the priority scores in m_k (beyond the paper; 1 is the paper's form,
+    larger values widen the band m_k moves in: rewdecomp.weights.priority_weights)."""
     reward_scale: Literal["raw", "normalized"] = "raw"
     """What the heads learn from: the raw components, or each min-max normalised to [0, 1] with
     the decomposition's declared bounds (the paper's AIDA setting; every component needs bounds)."""
@@ -154,6 +157,7 @@ class AgentConfig(BaseConfig):
 
     RANGES: ClassVar[dict[str, Range]] = {
         "weight_period": COUNT,
+        "weight_sharpness": POSITIVE,
         "frame_stack": COUNT,
         "eval_every": STEPS,
         "eval_episodes": STEPS,

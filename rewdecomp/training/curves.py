@@ -169,6 +169,31 @@ def curve_summary(
     return out
 
 
+def weight_summary(
+    data: dict[str, np.ndarray], names: Sequence[str], points: int = 200
+) -> dict[str, dict[str, Any]]:
+    """Each component's weight m_k as the run logged it (TensorBoard ``weights/<name>``) at up
+    to ``points`` logs spread evenly over the run, and the band it moved in: its smallest and
+    largest value and those after the first recomputation (m_k = 1 until then)
+    (``weights.json`` of examples/train_aida.py; docs/equations.md bounds the band)."""
+    out: dict[str, dict[str, Any]] = {}
+    for name in names:
+        curve = data.get(f"weights/{name}", np.zeros((0, 2)))
+        if len(curve) == 0:
+            raise ValueError(f"no weights/{name} to summarise (a learner without weights?)")
+        idx = np.unique(np.linspace(0, len(curve) - 1, min(points, len(curve))).round().astype(int))
+        m = curve[:, 1]
+        moved = m[np.argmax(m != 1.0) :] if (m != 1.0).any() else m
+        out[name] = {
+            "step": curve[idx, 0].astype(int).tolist(),
+            "m": [round(float(v), 5) for v in m[idx]],
+            "min": round(float(moved.min()), 5),
+            "max": round(float(moved.max()), 5),
+            "final": round(float(m[-1]), 5),
+        }
+    return out
+
+
 def critic_summary(
     data: dict[str, np.ndarray],
     heads: Sequence[str],
