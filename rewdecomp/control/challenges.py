@@ -459,8 +459,9 @@ def run_trials(
 
 def write_report(records: list[dict[str, Any]], out: str | os.PathLike[str]) -> list[dict]:
     """trials.json, trials.csv, summary.json, summary.md, comparison.md (and comparison_zmp.md,
-    the ZMP walkers alone), gait.md (:func:`gait_markdown`) and the plots of ``records`` under
-    ``out``; returns the summary rows."""
+    the ZMP walkers alone), gait.md (:func:`gait_markdown`), headline.md
+    (:func:`headline_markdown`) and the plots of ``records`` under ``out``; returns the summary
+    rows."""
     from rewdecomp.training.checkpoint import write_text_atomic
 
     out = Path(out)
@@ -471,6 +472,7 @@ def write_report(records: list[dict[str, Any]], out: str | os.PathLike[str]) -> 
     write_text_atomic(out / "summary.md", summary_markdown(rows))
     write_text_atomic(out / "comparison.md", comparison_markdown(rows))
     write_text_atomic(out / "gait.md", gait_markdown(records))
+    write_text_atomic(out / "headline.md", headline_markdown(rows))
     zmp_rows = [r for r in rows if parse_controller(r["controller"])[0] in ZMP_WALKERS]
     if zmp_rows:
         write_text_atomic(out / "comparison_zmp.md", comparison_markdown(zmp_rows))
@@ -553,6 +555,37 @@ def comparison_markdown(rows: list[dict[str, Any]]) -> str:
         lines.append(
             f"| {ch} | {setting} | " + " | ".join(by.get(c, "") for c in controllers) + " |"
         )
+    return "\n".join(lines) + "\n"
+
+
+#: The settings of :func:`headline_markdown`'s columns: (title, challenge, directions, value).
+HEADLINE = (
+    ("flat: 1 m straight in 10 s", "flat", ("",), 0.0),
+    ("6 N push fwd / bwd / side", "push", ("forward", "backward", "sideward"), 6.0),
+    ("10 N push fwd / bwd / side", "push", ("forward", "backward", "sideward"), 10.0),
+    ("obstacle 0.6 / 1.4 cm", "obstacle", ("", ""), (0.6, 1.4)),
+    ("slope 6 / 12°", "slope", ("", ""), (6.0, 12.0)),
+)
+
+
+def headline_markdown(rows: list[dict[str, Any]]) -> str:
+    """A few settings of every challenge, one line per controller: the success rates of
+    :func:`summarise`'s rows ("-" where a controller did not run a setting)."""
+    rate = {
+        (r["controller"], r["challenge"], r["direction"], r["value"]): r["success_rate"]
+        for r in rows
+    }
+    lines = [
+        "| controller | " + " | ".join(h[0] for h in HEADLINE) + " |",
+        "|---|" + "---|" * len(HEADLINE),
+    ]
+    for c in dict.fromkeys(r["controller"] for r in rows):
+        cells = []
+        for _, challenge, directions, values in HEADLINE:
+            values = values if isinstance(values, tuple) else (values,) * len(directions)
+            parts = [rate.get((c, challenge, d, v)) for d, v in zip(directions, values)]
+            cells.append(" / ".join("-" if p is None else f"{p:.2f}" for p in parts))
+        lines.append(f"| {display_name(c)} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
 

@@ -28,8 +28,8 @@ import numpy as np
 #: The bounds of a straight walk without flight phases (AIDA_SPEC, "Walking means walking
 #: straight ahead"): the heading within 20 deg of the start heading throughout, the pelvis within
 #: 0.3 m of the start line throughout, and at most 2% of control steps with no foot down. The
-#: closed-loop ZMP walker stays far inside them (flat ground, seeds 1000-1019: at most 11 deg,
-#: 0.1 m, 0.1% airborne); a gait that turns by hopping leaves them within seconds.
+#: closed-loop ZMP walker stays far inside them on flat ground (docs/results/aida/benchmark/
+#: gait.md); a gait that turns by hopping leaves them within seconds.
 STRAIGHT_LIMITS: dict[str, float] = {"yaw_max_deg": 20.0, "lateral_max_m": 0.3, "airborne": 0.02}
 
 #: The keys :meth:`GaitTrace.metrics` adds to a trial's record.
