@@ -135,12 +135,13 @@ def test_gait_reward_fires_once_per_single_to_double_transition(monkeypatch):
 
 
 def test_raw_components_stay_within_their_bounds():
-    """Before a fall every bound but the step's is a hard limit (the fall test triggers at
-    |roll| or |pitch| > 0.785, so their sum stays below 1.57); the step's (0.5 m/s walking) is an
-    estimate that a falling robot exceeds. Values beyond a bound normalise to 0 or 1."""
+    """Before a fall the torque, height, orientation and fall bounds are hard limits (the fall
+    test triggers at |roll| or |pitch| > 0.785, so their sum stays below 1.57); the step's
+    (0.5 m/s walking) and the gait's (a 15 cm gait) are estimates that a flailing robot exceeds.
+    Values beyond a bound normalise to 0 or 1."""
     env = rewdecomp.make(ENV_ID)
     low, high = env.decomposition.low, env.decomposition.high
-    hard = np.array([n != "step" for n in env.decomposition.names])
+    hard = np.array([n not in ("step", "gait") for n in env.decomposition.names])
     norm = env.decomposition.normalizer()
     env.reset(seed=1)
     env.action_space.seed(1)

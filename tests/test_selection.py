@@ -8,7 +8,7 @@ import torch
 from helpers import TINY_AIDA, load_example
 
 from rewdecomp.control.challenges import trials_for
-from rewdecomp.control.selection import SELECTION_SEED, select_policy
+from rewdecomp.control.selection import CRITERION, SELECTION_SEED, select_policy
 from rewdecomp.control.training_report import selection_table
 from rewdecomp.training.agent import policy_snapshots
 from rewdecomp.training.checkpoint import load_checkpoint
@@ -90,6 +90,11 @@ def test_selection_table_marks_the_selected_policy(tmp_path):
         {"step": 325_000, "policy": "q", "success_rate": 0.8, "distance_mean": 1.6},
     ]
     sel = {"trials": 50, "first_seed": 1000, "selected": table[1], "policies": table}
+    (run / "selection.json").write_text(json.dumps(sel))
+    text = selection_table([run, tmp_path / "no_selection"])
+    old = "| v1_hdpg | 50 (1000-1049); scored by forward distance without a fall, not straight "
+    assert old + "walking | 200k: 0.50, **325k: 0.80** | 325k (0.80, 1.60 m) |" in text
+    sel["criterion"] = CRITERION  # a selection that counted straight walks
     (run / "selection.json").write_text(json.dumps(sel))
     text = selection_table([run, tmp_path / "no_selection"])
     assert "| v1_hdpg | 50 (1000-1049) | 200k: 0.50, **325k: 0.80** | 325k (0.80, 1.60 m) |" in text

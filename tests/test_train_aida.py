@@ -33,16 +33,18 @@ def test_train_aida_trains_resumes_and_reports(tmp_path, capsys):
     assert summary["steps"] == 400
     policy = load_checkpoint(export)
     assert policy["algo"] == "hdpg"
-    assert policy["env_id"] == "rewdecomp/AidaWalk-v1"  # the walking variant, its preset:
+    assert policy["env_id"] == "rewdecomp/AidaWalk-v2"  # the straight-walking variant, its preset:
     assert policy["config"]["reward_scale"] == "raw"
     assert policy["config"]["obs_norm"] is True
     assert policy["config"]["frame_stack"] == 3
     assert policy["config"]["env_kwargs"]["action_scale"] == 0.5
+    assert policy["config"]["env_kwargs"]["sole_scale"] == [1.5, 1.0]  # the benchmark robot
     assert policy["algo_state"]["buffer"] is None
     assert export.stat().st_size < 3_000_000
 
     walk = json.loads((out / "walk.json").read_text())
     assert walk["episodes"] == 2 and len(walk["trials"]) == 2
+    assert walk["straight_walks"] == sum(t["success"] for t in walk["trials"])
     assert walk["distance_mean_m"] == pytest.approx(
         np.mean([t["distance"] for t in walk["trials"]])
     )
@@ -234,7 +236,7 @@ def test_committed_hdpg_policy_trained_on_18_cm_soles_walks_there():
     selected = json.loads((run / "selection.json").read_text())["selected"]
     assert selected["step"] == 775_000
     assert selected["sha256"] == hashlib.sha256(path.read_bytes()).hexdigest()
-    assert resolve_controller(str(path)) == f"{path}@sole_length=1.5"
+    assert resolve_controller(str(path)) == str(path)  # the benchmark robot
     env = Controller(str(path)).make_env({"duration": 1.0})
     assert env.unwrapped.sole_scale == (1.5, 1.0)
     env.close()
@@ -360,8 +362,8 @@ def test_train_aida_on_other_soles_and_the_harness_runs_it_there(tmp_path, capsy
     capsys.readouterr()
     assert load_checkpoint(export)["config"]["env_kwargs"]["sole_scale"] == [1.5, 1.2]
     spec = resolve_controller(str(export))
-    assert spec == f"{export}@sole_length=1.5,sole_width=1.2"
-    assert display_name(spec) == "sole@sole_length=1.5,sole_width=1.2"
+    assert spec == f"{export}@sole_width=1.2"  # the length is the benchmark robot's
+    assert display_name(spec) == "sole@sole_width=1.2"
     for name, soles in ((str(export), (1.5, 1.2)), (f"{export}@sole_length=1", (1.0, 1.0))):
         env = Controller(name).make_env({"duration": 1.0})
         assert env.unwrapped.sole_scale == soles
@@ -371,4 +373,4 @@ def test_train_aida_on_other_soles_and_the_harness_runs_it_there(tmp_path, capsy
     assert resolve_controller(f"{export}@sole_length=1") == f"{export}@sole_length=1"
     assert resolve_controller("zmp") == "zmp"
     committed = Path(__file__).resolve().parents[1] / "examples/checkpoints/aida_hdsac_v1.pt"
-    assert resolve_controller(str(committed)) == str(committed)  # the spec's soles
+    assert resolve_controller(str(committed)) == f"{committed}@sole_length=1"  # 12 x 7 cm

@@ -482,6 +482,7 @@ def write_report(records: list[dict[str, Any]], out: str | os.PathLike[str]) -> 
     if (out / "README.md").exists():
         refresh_tables(out / "README.md")
     plot_success(rows, out)
+    plot_gait(records, out)
     return rows
 
 
@@ -695,6 +696,55 @@ def line_styles(n: int) -> list[tuple[str, str, str]]:
         (f"C{i % 10}", markers[i // 10 % len(markers)], lines[i // 10 % len(lines)])
         for i in range(n)
     ]
+
+
+def plot_gait(records: list[dict[str, Any]], out: Path) -> Path | None:
+    """``gait_flat.png``: every flat-ground trial as a point, distance walked against the
+    largest heading change and against the largest distance from the start line, one colour per
+    controller, the straight-walking limits as lines (None without flat trials)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from rewdecomp.training.checkpoint import atomic_file
+
+    flat = [r for r in records if r["challenge"] == "flat"]
+    if not flat:
+        return None
+    controllers = list(dict.fromkeys(r["controller"] for r in flat))
+    styles = dict(zip(controllers, line_styles(len(controllers))))
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4.2))
+    panels = (
+        ("yaw_max_deg", "largest |heading change| (deg)"),
+        ("lateral_max_m", "largest distance from the start line (m)"),
+    )
+    for ax, (key, label) in zip(axes, panels):
+        for c in controllers:
+            mine = [r for r in flat if r["controller"] == c]
+            colour, marker, _ = styles[c]
+            ax.scatter(
+                [r[key] for r in mine],
+                [r["distance"] for r in mine],
+                s=12,
+                color=colour,
+                marker=marker,
+                alpha=0.6,
+                label=display_name(c),
+            )
+        ax.axvline(STRAIGHT_LIMITS[key], color="k", linestyle="--", linewidth=1)
+        ax.axhline(MIN_DISTANCE["flat"], color="k", linestyle=":", linewidth=1)
+        ax.set_xlabel(label)
+        ax.set_ylabel("distance walked in 10 s (m)")
+        ax.grid(alpha=0.3)
+    axes[0].set_title("flat ground: straight walks lie above and left of the lines", fontsize=9)
+    axes[1].legend(fontsize=7, loc="best")
+    fig.tight_layout()
+    path = out / "gait_flat.png"
+    with atomic_file(path) as tmp:
+        fig.savefig(tmp, dpi=110)
+    plt.close(fig)
+    return path
 
 
 def plot_success(rows: list[dict[str, Any]], out: Path) -> list[Path]:

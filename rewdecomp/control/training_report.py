@@ -244,14 +244,14 @@ def selection_table(folders: Sequence[str | os.PathLike[str]]) -> str:
                 cell += f" / {p['confirm_success_rate']:.2f}"
             cells.append(f"**{cell}**" if p["step"] == chosen else cell)
         seeds = _seed_range(sel["trials"], sel["first_seed"])
-        if sel.get("criterion") != CRITERION:
-            seeds += "; scored by forward distance only, before straight walking"
         best = sel["selected"]
         rate, distance = best["success_rate"], best["distance_mean"]
         if "confirm" in sel:
             c = sel["confirm"]
             seeds += f"; the best {c['candidates']}: {_seed_range(c['trials'], c['first_seed'])}"
             rate, distance = best["confirm_success_rate"], best["confirm_distance_mean"]
+        if sel.get("criterion") != CRITERION:
+            seeds += "; scored by forward distance without a fall, not straight walking"
         lines.append(
             f"| {name} | {seeds} | {', '.join(cells)} | {chosen / 1000:g}k "
             f"({rate:.2f}, {distance:.2f} m) |"
