@@ -414,3 +414,31 @@ def test_plot_styles_tell_every_controller_apart():
     # Up to ten controllers keep matplotlib's default look (the committed plots').
     assert styles[:10] == [(f"C{i}", "o", "-") for i in range(10)]
     assert styles[10] == ("C0", "s", "--")
+
+
+def test_v2_report_lists_the_paper_deviations_and_the_landed_runs(tmp_path):
+    from rewdecomp.control.training_report import paper_deviations, v2_markdown
+
+    text = v2_markdown(tmp_path)
+    assert "| hdpg | actor_lr | 1e-05 | 0.0003 |" in text
+    assert "| hdpg | noise | ou | gaussian |" in text
+    assert "| mhddpg | target_clip | False | True |" in text
+    assert "| hdsac | env (the reward) | rewdecomp/AidaWalk-v0 | rewdecomp/AidaWalk-v2 |" in text
+    assert not any(key == "noise" for key, *_ in paper_deviations("hdsac", {}, "x"))
+    assert text.rstrip().endswith("(none yet)")
+    run = tmp_path / "training" / "v2_hdpg_s3"
+    run.mkdir(parents=True)
+    (run / "config.json").write_text(json.dumps({"algo": "hdpg", "seed": 3}))
+    (run / "metrics.json").write_text(json.dumps({"num_steps": 800_120, "num_episodes": 5_001}))
+    band = {"gait": {"min": 0.81, "max": 1.02}, "fall": {"min": 0.95, "max": 1.17}}
+    (run / "weights.json").write_text(json.dumps(band))
+    best = {"step": 775_000, "success_rate": 0.9, "confirm_success_rate": 0.86}
+    (run / "selection.json").write_text(json.dumps({"selected": best}))
+    row = "| v2_hdpg_s3 | hdpg | 3 | 800,120 | 5,001 | 0.81-1.17 | 775k (0.86 of its selection"
+    assert row in v2_markdown(tmp_path)
+
+
+def test_committed_v2_report_is_what_its_runs_give():
+    from rewdecomp.control.training_report import v2_markdown
+
+    assert (RESULTS / "v2_runs.md").read_text() == v2_markdown(RESULTS)

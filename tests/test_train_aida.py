@@ -9,6 +9,7 @@ from helpers import TINY_AIDA, load_example, pendulum_env, small_config
 
 import rewdecomp
 from rewdecomp.algos import DDPG, HDPG
+from rewdecomp.control.gait_metrics import STRAIGHT_LIMITS
 from rewdecomp.training.checkpoint import load_checkpoint
 from rewdecomp.training.config import ConfigError
 from rewdecomp.training.curves import (
@@ -169,9 +170,10 @@ def test_committed_aida_policies_load_and_keep_their_balance(name):
     assert record["time"] > 3.0  # still up when the push comes
 
 
-def test_committed_hdsac_policy_walks_from_scratch():
+def test_committed_hdsac_policy_walks_from_scratch_but_turns():
     """examples/checkpoints/aida_hdsac_v1.pt, HD-SAC trained from scratch on AidaWalk-v1
-    (docs/results/aida/README.md): it walks a flat-ground trial of the benchmark."""
+    (docs/results/aida/README.md): in a flat-ground trial it walks over a metre without a fall,
+    turning by more than the straight-walking limit, so the trial is no success."""
     from helpers import ROOT
 
     from rewdecomp.algos.sac import SACConfig
@@ -186,7 +188,8 @@ def test_committed_hdsac_policy_walks_from_scratch():
         k: preset[k] for k in ("actor_lr", "critic_lr", "reward_scale")
     }
     record = run_trial(Trial(str(path), "flat", 0.0, "", 3))
-    assert record["success"] and not record["fell"] and record["distance"] > 1.0
+    assert not record["fell"] and record["distance"] > 1.0
+    assert record["yaw_max_deg"] > STRAIGHT_LIMITS["yaw_max_deg"] and not record["success"]
 
 
 @pytest.mark.parametrize(
@@ -197,12 +200,13 @@ def test_committed_hdsac_policy_walks_from_scratch():
         ("aida_hdpg_clip_v1_wide", 775_000),
     ],
 )
-def test_committed_hdpg_policy_with_clamped_targets_walks_from_scratch(name, steps):
+def test_committed_hdpg_policy_with_clamped_targets_moves_forward_turning_and_hopping(name, steps):
     """examples/checkpoints/aida_hdpg_clip_v1.pt, HDPG with target_clip trained from scratch on
     AidaWalk-v1 for 300k steps, ``_selected``, the same run's policy at 325k steps that
     examples/select_policy.py chose, and ``_wide``, the same seed continued at lower rates and
-    then on wider CoM offsets to 775k (docs/results/aida/README.md): each walks a flat-ground
-    trial."""
+    then on wider CoM offsets to 775k (docs/results/aida/README.md): in a flat-ground trial each
+    moves 1.5 m forward without a fall, turning and hopping beyond the straight-walking limits,
+    so the trial is no success."""
     from helpers import ROOT
 
     from rewdecomp.control.challenges import Trial, run_trial
@@ -213,14 +217,17 @@ def test_committed_hdpg_policy_with_clamped_targets_walks_from_scratch(name, ste
     assert policy["algo"] == "hdpg" and policy["algo_state"]["buffer"] is None
     assert policy["config"]["target_clip"] is True and policy["config"]["weights"] == "dynamic"
     record = run_trial(Trial(str(path), "flat", 0.0, "", 0))
-    assert record["success"] and not record["fell"] and record["distance"] > 1.5
+    assert not record["fell"] and record["distance"] > 1.5
+    assert record["yaw_max_deg"] > STRAIGHT_LIMITS["yaw_max_deg"]
+    assert record["airborne"] > STRAIGHT_LIMITS["airborne"] and not record["success"]
 
 
-def test_committed_hdpg_policy_trained_on_18_cm_soles_walks_there():
+def test_committed_hdpg_policy_trained_on_18_cm_soles_moves_forward_there_turning():
     """examples/checkpoints/aida_hdpg_clip_v1_18x7_selected.pt: HDPG with target_clip trained
-    from scratch on the sole study's 18 x 7 cm robot (train_aida.py --sole-length 1.5), the
-    policy examples/select_policy.py chose at 775k steps (the committed selection.json names
-    its hash); the harness runs it on its soles, and it walks a flat-ground trial there."""
+    from scratch on v1 and the 18 x 7 cm robot (train_aida.py --sole-length 1.5), the policy
+    examples/select_policy.py chose at 775k steps (the committed selection.json names its hash);
+    the harness runs it on the benchmark robot, its own, where it moves over a metre forward
+    without a fall, turning and hopping: no straight walk."""
     import hashlib
 
     from helpers import ROOT
@@ -241,7 +248,8 @@ def test_committed_hdpg_policy_trained_on_18_cm_soles_walks_there():
     assert env.unwrapped.sole_scale == (1.5, 1.0)
     env.close()
     record = run_trial(Trial(str(path), "flat", 0.0, "", 0))
-    assert record["success"] and not record["fell"] and record["distance"] > 1.0
+    assert not record["fell"] and record["distance"] > 1.0
+    assert record["yaw_max_deg"] > STRAIGHT_LIMITS["yaw_max_deg"] and not record["success"]
 
 
 def test_curve_summary_samples_the_moving_average():
