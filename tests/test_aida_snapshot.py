@@ -17,8 +17,10 @@ from rewdecomp.envs.snapshot import SnapshotUnsupportedError, restore_env, snaps
 from rewdecomp.training.checkpoint import load_checkpoint, save_checkpoint
 
 ENV_ID = "rewdecomp/AidaWalk-v1"
-#: Every randomised model field, a push across the snapshot and the 3-frame stack.
+#: Every randomised model field, a push across the snapshot and the 3-frame stack, on the
+#: 12 x 7 cm robot (where these actions topple it: the snapshot carries a fall too).
 KWARGS = {
+    "sole_scale": 1.0,
     "com_offset": 0.01,
     "mass_scale": (0.9, 1.1),
     "kp_scale": (0.9, 1.1),

@@ -23,9 +23,9 @@ def test_without_noise_the_references_stand_and_walk():
     assert not walk["fell"] and walk["x"] > 1.0 and walk["return"] > stand["return"]
 
 
-def test_gaussian_noise_of_a_tenth_topples_the_stand_pose():
-    """0.07 rad of i.i.d. noise per joint and control step (sigma 0.1 at action scale 0.7)."""
-    rows = noise_tolerance(("stand",), ("gaussian",), (0.0, 0.1), seeds=range(3))
+def test_gaussian_noise_of_a_fifth_topples_the_stand_pose():
+    """0.14 rad of i.i.d. noise per joint and control step (sigma 0.2 at action scale 0.7)."""
+    rows = noise_tolerance(("stand",), ("gaussian",), (0.0, 0.2), seeds=range(3))
     assert [r["noise"] for r in rows] == ["none", "gaussian"]
     assert rows[0]["falls"] == 0 and rows[1]["falls"] == 3
     assert rows[1]["steps"] < 250 and rows[1]["return"] < rows[0]["return"]

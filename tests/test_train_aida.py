@@ -382,3 +382,26 @@ def test_train_aida_on_other_soles_and_the_harness_runs_it_there(tmp_path, capsy
     assert resolve_controller("zmp") == "zmp"
     committed = Path(__file__).resolve().parents[1] / "examples/checkpoints/aida_hdsac_v1.pt"
     assert resolve_controller(str(committed)) == f"{committed}@sole_length=1"  # 12 x 7 cm
+
+
+def test_keep_records_copies_a_runs_small_files_and_writes_its_weights(tmp_path):
+    from torch.utils.tensorboard import SummaryWriter
+
+    keep = load_example("aida_keep_records")
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "config.json").write_text(json.dumps({"components": ["gait", "fall"]}))
+    (run / "metrics.json").write_text("{}")
+    (run / "checkpoint.pt").write_bytes(b"big")
+    with SummaryWriter(str(run)) as writer:
+        for step, (g, f) in enumerate([(1.0, 1.0), (0.8, 1.2), (0.9, 1.1)]):
+            writer.add_scalar("weights/gait", g, step)
+            writer.add_scalar("weights/fall", f, step)
+    dest = tmp_path / "kept"
+    assert keep.main([str(run), str(dest)]) == 0
+    assert sorted(p.name for p in dest.iterdir()) == ["config.json", "metrics.json", "weights.json"]
+    weights = json.loads((dest / "weights.json").read_text())
+    assert weights["gait"]["min"] == pytest.approx(0.8) and weights["fall"]["max"] == pytest.approx(
+        1.2
+    )
+    assert keep.main([str(tmp_path / "nothing"), str(dest)]) == 2

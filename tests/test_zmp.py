@@ -214,9 +214,9 @@ def test_closed_loop_walker_walks_a_metre_in_10_s(seed):
 
 
 def test_closed_loop_walker_survives_a_push_the_open_loop_one_does_not():
-    trial = Trial("zmp", "push", 6.0, "backward", 0)
+    trial = Trial("zmp", "push", 10.0, "backward", 0)
     assert run_trial(trial)["success"]
-    assert not run_trial(Trial("zmp-open", "push", 6.0, "backward", 0))["success"]
+    assert not run_trial(Trial("zmp-open", "push", 10.0, "backward", 0))["success"]
 
 
 def test_closed_loop_on_wider_soles_keeps_the_clearance_between_the_feet():
