@@ -336,10 +336,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     return 0
 
 
-if __name__ == "__main__":
-    raise SystemExit(main())
-
-
 #: The comparison over seeds on the straight-walking variant: its learners, seeds, budget and
 #: the settings every run shares beyond the preset (train_aida.py's defaults otherwise).
 V2_ALGOS = ("ddpg", "mhddpg", "hdpg", "hdsac")
@@ -467,3 +463,7 @@ def v2_markdown(results: str | os.PathLike[str]) -> str:
             f"{metrics['num_episodes']:,} | {band} | {chosen} |"
         )
     return "\n".join(lines) + "\n"
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
