@@ -223,7 +223,7 @@ def test_committed_trials_score_as_the_harness_scores_today(name):
     """Every committed trial carries the gait metrics, and its stored success is what
     trial_success gives its record now (straight walking included); the folder's tables are
     what its trials give."""
-    from rewdecomp.control.challenges import gait_markdown
+    from rewdecomp.control.challenges import gait_markdown, headline_markdown
 
     folder = RESULTS / name
     records = read_trials_csv(folder / "trials.csv")
@@ -234,6 +234,7 @@ def test_committed_trials_score_as_the_harness_scores_today(name):
     assert (folder / "comparison.md").read_text() == comparison_markdown(rows)
     assert (folder / "summary.md").read_text() == summary_markdown(rows)
     assert (folder / "gait.md").read_text() == gait_markdown(records)
+    assert (folder / "headline.md").read_text() == headline_markdown(rows)
     assert (folder / "paper.md").read_text() == paper_markdown()
 
 
@@ -252,6 +253,9 @@ def test_committed_training_tables_match_their_runs():
     assert readme == readme_with_tables(readme, folder)
     zmp_md = folder.parents[1] / "zmp.md"
     assert zmp_md.read_text() == readme_with_tables(zmp_md.read_text(), zmp_md.parent)
+    top = folder.parents[2] / "README.md"  # the project README's AIDA tables
+    assert "<!-- table: docs/results/aida/benchmark/headline.md -->" in top.read_text()
+    assert top.read_text() == readme_with_tables(top.read_text(), top.parent)
 
 
 @pytest.mark.parametrize("walker", ["zmp-step", "zmp-tall"])

@@ -357,22 +357,28 @@ def summarise(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
         s = [trial_success(r) for r in group]
         dist = np.array([r["distance"] for r in group], dtype=np.float64)
         lo, hi = wilson_interval(sum(s), len(s))
-        row = {
-            "controller": c,
-            "challenge": ch,
-            "direction": d,
-            "value": v,
-            "trials": len(s),
-            "success_rate": sum(s) / len(s),
-            "ci_low": lo,
-            "ci_high": hi,
-            "distance_mean": float(dist.mean()),
-            "distance_std": float(dist.std()),
-        }
-        for key in METRIC_KEYS:
-            row[f"{key}_mean"] = float(np.mean([r[key] for r in group]))
-        rows.append(row)
+        rows.append(
+            {
+                "controller": c,
+                "challenge": ch,
+                "direction": d,
+                "value": v,
+                "trials": len(s),
+                "success_rate": sum(s) / len(s),
+                "ci_low": lo,
+                "ci_high": hi,
+                "distance_mean": float(dist.mean()),
+                "distance_std": float(dist.std()),
+                **_metric_means(group),
+            }
+        )
     return rows
+
+
+def _metric_means(group: list[dict[str, Any]]) -> dict[str, float]:
+    """``<key>_mean`` of every gait metric (:data:`~rewdecomp.control.gait_metrics.METRIC_KEYS`)
+    over the records of ``group``."""
+    return {f"{key}_mean": float(np.mean([r[key] for r in group])) for key in METRIC_KEYS}
 
 
 def gait_rows(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
@@ -387,18 +393,18 @@ def gait_rows(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
     for (c, ch), group in sorted(
         groups.items(), key=lambda kv: (order[kv[0][0]], CHALLENGES.index(kv[0][1]))
     ):
-        row = {
-            "controller": c,
-            "challenge": ch,
-            "trials": len(group),
-            "falls": sum(bool(r["fell"]) for r in group),
-            "successes": sum(trial_success(r) for r in group),
-            "straight": sum(straight_walk(r) for r in group),
-            "distance_mean": float(np.mean([r["distance"] for r in group])),
-        }
-        for key in METRIC_KEYS:
-            row[f"{key}_mean"] = float(np.mean([r[key] for r in group]))
-        rows.append(row)
+        rows.append(
+            {
+                "controller": c,
+                "challenge": ch,
+                "trials": len(group),
+                "falls": sum(bool(r["fell"]) for r in group),
+                "successes": sum(trial_success(r) for r in group),
+                "straight": sum(straight_walk(r) for r in group),
+                "distance_mean": float(np.mean([r["distance"] for r in group])),
+                **_metric_means(group),
+            }
+        )
     return rows
 
 
@@ -559,13 +565,15 @@ def comparison_markdown(rows: list[dict[str, Any]]) -> str:
     return "\n".join(lines) + "\n"
 
 
-#: The settings of :func:`headline_markdown`'s columns: (title, challenge, directions, value).
+#: The push directions the paper reports (left and right pooled as sideward).
+PAPER_DIRECTIONS = ("forward", "backward", "sideward")
+#: The columns of :func:`headline_markdown`: (title, challenge, its (direction, value) settings).
 HEADLINE = (
-    ("flat: 1 m straight in 10 s", "flat", ("",), 0.0),
-    ("6 N push fwd / bwd / side", "push", ("forward", "backward", "sideward"), 6.0),
-    ("10 N push fwd / bwd / side", "push", ("forward", "backward", "sideward"), 10.0),
-    ("obstacle 0.6 / 1.4 cm", "obstacle", ("", ""), (0.6, 1.4)),
-    ("slope 6 / 12°", "slope", ("", ""), (6.0, 12.0)),
+    ("flat: 1 m straight in 10 s", "flat", (("", 0.0),)),
+    ("6 N push fwd / bwd / side", "push", tuple((d, 6.0) for d in PAPER_DIRECTIONS)),
+    ("10 N push fwd / bwd / side", "push", tuple((d, 10.0) for d in PAPER_DIRECTIONS)),
+    ("obstacle 0.6 / 1.4 cm", "obstacle", (("", 0.6), ("", 1.4))),
+    ("slope 6 / 12°", "slope", (("", 6.0), ("", 12.0))),
 )
 
 
@@ -582,9 +590,8 @@ def headline_markdown(rows: list[dict[str, Any]]) -> str:
     ]
     for c in dict.fromkeys(r["controller"] for r in rows):
         cells = []
-        for _, challenge, directions, values in HEADLINE:
-            values = values if isinstance(values, tuple) else (values,) * len(directions)
-            parts = [rate.get((c, challenge, d, v)) for d, v in zip(directions, values)]
+        for _, challenge, settings in HEADLINE:
+            parts = [rate.get((c, challenge, d, v)) for d, v in settings]
             cells.append(" / ".join("-" if p is None else f"{p:.2f}" for p in parts))
         lines.append(f"| {display_name(c)} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
@@ -613,10 +620,7 @@ def robots_markdown(rows: list[dict[str, Any]]) -> str:
             value = rate.get((c, *key))
             return "-" if value is None else f"{value:.2f}"
 
-        pushes = [
-            " / ".join(cell("push", d, f) for d in ("forward", "backward", "sideward"))
-            for f in forces
-        ]
+        pushes = [" / ".join(cell("push", d, f) for d in PAPER_DIRECTIONS) for f in forces]
         lines.append(
             f"| {length:g} x {width:g} | {display_name(base)} | {cell('flat', '', 0.0)} | "
             + " | ".join(pushes)

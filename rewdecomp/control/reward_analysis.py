@@ -35,9 +35,9 @@ SCALES = ("raw", "normalized")
 class Behaviour:
     """A fixed controller: ``kind`` is "stand" (action 0), "zmp" (the open-loop ZMP walker with
     ``step_length`` m steps ``step_width`` m wide, each footstep ``lateral_step`` m further
-    left) or "fall" (every
-    joint at +1: it falls within a few steps). ``yaw_torque`` (N m) is applied to the pelvis
-    about the vertical throughout the episode, which turns the walking robot."""
+    left) or "fall" (every joint at +1: it falls within a few steps). ``yaw_torque`` (N m) is
+    applied to the pelvis about the vertical throughout the episode, which turns the walking
+    robot."""
 
     name: str
     kind: str

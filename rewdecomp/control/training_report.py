@@ -36,8 +36,8 @@ SHOWN = (
 def trained_env_kwargs(config: dict[str, Any]) -> dict[str, Any]:
     """The env settings a run's ``config.json`` trained with, defaults that changed since
     included (:data:`rewdecomp.training.loading.CHANGED_ENV_DEFAULTS`)."""
-    state = {"env_id": config["env"], "config": config["config"], **config}
-    return saved_config_dict(state).get("env_kwargs") or {}
+    state = {key: config[key] for key in ("config", "versions") if key in config}
+    return saved_config_dict({**state, "env_id": config["env"]}).get("env_kwargs") or {}
 
 
 def run_row(folder: str | os.PathLike[str]) -> dict[str, Any]:
@@ -349,6 +349,8 @@ V2_SETS = (
     "target_clip=true",
     "keep_policies=true",
 )
+#: Settings of V2_SETS the SAC family does not take (its own exploration and rates).
+SAC_FREE = ("noise", "noise_sigma", "target_clip", "actor_lr", "critic_lr")
 #: The settings compared with the paper's (its AIDA preset on the paper's reward).
 PAPER_KEYS = (
     "actor_lr",
@@ -406,10 +408,6 @@ def v2_protocol_config(algo: str) -> dict[str, Any]:
     sets = [s for s in V2_SETS if not (algo.endswith("sac") and s.split("=")[0] in SAC_FREE)]
     config = cls.Config.preset("aida-walk", env_kwargs=env_kwargs).with_overrides(sets)
     return config.to_dict()
-
-
-#: Settings of V2_SETS the SAC family does not take (its own exploration and rates).
-SAC_FREE = ("noise", "noise_sigma", "target_clip", "actor_lr", "critic_lr")
 
 
 def v2_markdown(results: str | os.PathLike[str]) -> str:
