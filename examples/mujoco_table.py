@@ -28,6 +28,7 @@ import argparse
 import dataclasses
 import sys
 
+from rewdecomp.errors import TrainingStoppedError, WriteError
 from rewdecomp.experiments import BUDGETS, make_grid, run_grid, write_report
 from rewdecomp.experiments.grid import ALGOS, ENVS, Budget
 from rewdecomp.experiments.merge import import_results
@@ -118,6 +119,12 @@ def main(argv: list[str] | None = None) -> int:
         except ConfigError as exc:
             print(f"mujoco_table.py: error: {exc}", file=sys.stderr)
             return 2
+        except TrainingStoppedError as exc:
+            print(f"mujoco_table.py: {exc}", file=sys.stderr)
+            return exc.exit_status
+        except WriteError as exc:
+            print(f"mujoco_table.py: error: {exc}", file=sys.stderr)
+            return 1
     paths = write_report(out, title=args.title or f"MuJoCo comparison, budget {budget.name}")
     print(f"report: {paths['markdown']}")
     return 0

@@ -3,14 +3,16 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import sys
+import threading
 import warnings
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 
-from rewdecomp.errors import RewdecompError, RewdecompWarning
+from rewdecomp.errors import RewdecompError, RewdecompWarning, TrainingStoppedError, WriteError
 from rewdecomp.training.registry import algorithm_names
 
 #: Exit status after a closed pipe (``rewdecomp envs | head``): 128 + SIGPIPE, as shell tools.
@@ -79,9 +81,19 @@ def build_config(args: argparse.Namespace):
     return config.with_overrides(args.set or [])
 
 
+@contextlib.contextmanager
+def claimed(logdir: Path) -> Iterator[None]:
+    """Hold ``logdir`` for this process (RunFolderInUseError if a live one holds it)."""
+    from rewdecomp.training.run_lock import claim, release
+
+    claim(logdir)
+    try:
+        yield
+    finally:
+        release(logdir)
+
+
 def _train(args: argparse.Namespace) -> int:
-    from rewdecomp.training.agent import CHECKPOINT_NAME, resume_mismatch
-    from rewdecomp.training.loading import adopt_free_settings
     from rewdecomp.training.registry import algorithm_class
 
     _user_imports_from_cwd()
@@ -95,6 +107,14 @@ def _train(args: argparse.Namespace) -> int:
     config = build_config(args)
     recipe = _env_recipe(args)
     logdir = Path(args.logdir or f"runs/{args.algo}-{args.env.replace(':', '.')}-s{args.seed}")
+    with claimed(logdir):
+        return _train_in(args, cls, config, recipe, logdir)
+
+
+def _train_in(args: argparse.Namespace, cls, config, recipe, logdir: Path) -> int:
+    from rewdecomp.training.agent import CHECKPOINT_NAME, resume_mismatch
+    from rewdecomp.training.loading import adopt_free_settings
+
     ckpt = logdir / CHECKPOINT_NAME
     if ckpt.exists() and not args.resume:
         print(
@@ -123,9 +143,6 @@ def _train(args: argparse.Namespace) -> int:
 
 def _continue(args: argparse.Namespace) -> int:
     """``train --continue-from``: rewdecomp.algos.off_policy.continued_run in --logdir."""
-    from rewdecomp.algos.off_policy import continued_run
-    from rewdecomp.training.agent import CHECKPOINT_NAME
-    from rewdecomp.training.config import parse_items
 
     given = [f"--{n}" for n in ("algo", "env", "decomposition", "config") if getattr(args, n)]
     if given:
@@ -139,6 +156,15 @@ def _continue(args: argparse.Namespace) -> int:
         print("rewdecomp train: error: --continue-from needs --logdir", file=sys.stderr)
         return 2
     logdir = Path(args.logdir)
+    with claimed(logdir):
+        return _continue_in(args, logdir)
+
+
+def _continue_in(args: argparse.Namespace, logdir: Path) -> int:
+    from rewdecomp.algos.off_policy import continued_run
+    from rewdecomp.training.agent import CHECKPOINT_NAME
+    from rewdecomp.training.config import parse_items
+
     if (logdir / CHECKPOINT_NAME).exists() and not args.resume:
         print(
             f"rewdecomp: error: {logdir} already holds a run; pass --resume to continue it, or "
@@ -349,15 +375,36 @@ def _show_warning(message, category, filename, lineno, file=None, line=None) -> 
 _default_showwarning = warnings.showwarning
 
 
+def _thread_error(args: threading.ExceptHookArgs) -> None:
+    """A background writer's OSError (TensorBoard's event thread on a full disk) is reported by
+    the main thread's next write, on one line; not as a second traceback here."""
+    if isinstance(args.exc_value, OSError):
+        return
+    _default_thread_hook(args)
+
+
+_default_thread_hook = threading.excepthook
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    threading.excepthook = _thread_error
     try:
         with warnings.catch_warnings():
             warnings.showwarning = _show_warning
             return args.func(args)
+    except TrainingStoppedError as exc:
+        print(f"rewdecomp: {exc}", file=sys.stderr)
+        return exc.exit_status
+    except WriteError as exc:
+        print(f"rewdecomp: error: {exc}", file=sys.stderr)
+        return 1
     except RewdecompError as exc:
         print(f"rewdecomp: error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:  # outside a training loop, which stops itself cleanly
+        print("rewdecomp: interrupted", file=sys.stderr)
+        return 130
     except FloatingPointError as exc:  # NonFiniteLossError
         print(f"rewdecomp: training stopped: {exc}", file=sys.stderr)
         return 3

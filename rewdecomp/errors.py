@@ -1,7 +1,7 @@
 """The library's own error kinds. Each also derives from the built-in error it refines, so
 ``except ValueError`` still catches a bad decomposition; ``except RewdecompError`` catches them
 all (the ``rewdecomp`` command prints them and exits with status 2). No imports: every layer
-may raise these."""
+may raise these (the signal module is imported only to name a signal)."""
 
 from __future__ import annotations
 
@@ -29,6 +29,45 @@ class CheckpointError(RewdecompError, RuntimeError):
 
 class SnapshotUnsupportedError(RewdecompError, TypeError):
     """The env (or a wrapper around it) holds state that rewdecomp cannot capture."""
+
+
+class RunFolderInUseError(RewdecompError, RuntimeError):
+    """Another live process trains in this run folder."""
+
+
+class WriteError(RewdecompError, OSError):
+    """A checkpoint, metrics or result file could not be written (no space, no permission, a
+    vanished folder); the file it would have replaced is left as it was. The ``rewdecomp``
+    command prints it on one line and exits with status 1."""
+
+
+class TrainingStoppedError(Exception):
+    """Training stopped on a signal (SIGTERM, SIGINT) after writing a checkpoint.
+
+    ``signum`` is the signal, ``step`` the env step of the checkpoint, ``logdir`` the run folder
+    (None without one). The ``rewdecomp`` command exits with 128 + ``signum``."""
+
+    def __init__(self, signum: int, step: int, logdir: object = None) -> None:
+        self.signum, self.step, self.logdir = int(signum), int(step), logdir
+        where = f"; `--resume` continues {logdir}" if logdir is not None else ""
+        super().__init__(f"stopped by {_signal_name(signum)} at step {step:,}{where}")
+
+    @property
+    def signal_name(self) -> str:
+        return _signal_name(self.signum)
+
+    @property
+    def exit_status(self) -> int:
+        return 128 + self.signum
+
+
+def _signal_name(signum: int) -> str:
+    import signal
+
+    try:
+        return signal.Signals(signum).name
+    except ValueError:
+        return f"signal {signum}"
 
 
 class RewdecompWarning(UserWarning):

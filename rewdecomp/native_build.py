@@ -3,14 +3,21 @@
 Each extension (the DDPG family's update, rewdecomp/algos/native.py; AIDA's physics loop,
 rewdecomp/envs/native_physics.py) is compiled by ``torch.utils.cpp_extension`` the first time
 it is needed and cached under ``TORCH_EXTENSIONS_DIR`` (by default
-``~/.cache/torch_extensions``), so later processes load it at once. Where a build fails (no C++
-compiler, no ninja) a warning names the reason once and the caller keeps its Python path, which
-computes the same numbers. ``REWDECOMP_NATIVE=0`` skips every extension.
+``~/.cache/torch_extensions``), so later processes load it at once. The cache name carries a
+digest of the sources and flags, so checkouts with other sources never rebuild each other's; a
+line on stderr says when a build starts (about a minute). Builds are serialised by a lock the
+operating system drops when its process dies, so a build killed midway cannot leave later
+processes waiting on torch's own lock file. Where a build fails (no C++ compiler, no ninja) a
+warning names the reason once and the caller keeps its Python path, which computes the same
+numbers. ``REWDECOMP_NATIVE=0`` skips every extension.
 """
 
 from __future__ import annotations
 
+import fcntl
+import hashlib
 import os
+import sys
 import threading
 import warnings
 from collections.abc import Callable
@@ -42,9 +49,7 @@ def build(
         if name in _modules:
             return _modules[name]
         try:
-            from torch.utils.cpp_extension import load
-
-            _modules[name] = load(name=name, verbose=False, **options())
+            _modules[name] = _load(name, what, options())
         except Exception as err:  # a missing compiler or ninja, a failed build
             _modules[name] = None
             _failures[name] = f"{type(err).__name__}: {err}".strip()
@@ -55,6 +60,38 @@ def build(
                 stacklevel=3,
             )
         return _modules[name]
+
+
+def cache_name(name: str, opts: dict[str, Any]) -> str:
+    """``name`` and a digest of the sources' contents and the build options."""
+    digest = hashlib.sha256(
+        repr(sorted((k, v) for k, v in opts.items() if k != "sources")).encode()
+    )
+    for source in opts.get("sources", ()):
+        with open(source, "rb") as f:
+            digest.update(f.read())
+    return f"{name}_{digest.hexdigest()[:12]}"
+
+
+def _load(name: str, what: str, opts: dict[str, Any]) -> ModuleType:
+    from torch.utils import cpp_extension
+
+    cached = cache_name(name, opts)
+    folder = cpp_extension._get_build_directory(cached, verbose=False)
+    with open(os.path.join(folder, "build.flock"), "w") as guard:
+        fcntl.flock(guard, fcntl.LOCK_EX)  # another process builds it: wait for that one
+        stale = os.path.join(folder, "lock")  # torch's baton; nobody else builds now
+        if os.path.exists(stale):
+            os.unlink(stale)
+        if not os.path.exists(os.path.join(folder, f"{cached}.so")) and not os.environ.get(
+            "REWDECOMP_QUIET"
+        ):
+            print(
+                f"rewdecomp: building the native {what} (once, about a minute; cached in {folder})",
+                file=sys.stderr,
+                flush=True,
+            )
+        return cpp_extension.load(name=cached, verbose=False, **opts)
 
 
 def failure(name: str) -> str | None:

@@ -43,6 +43,7 @@ from rewdecomp.algos.ensemble import (
 from rewdecomp.algos.off_policy import OffPolicyAgent
 from rewdecomp.training.agent import CHECKPOINT_NAME, Agent, NonFiniteLossError, algorithm_class
 from rewdecomp.training.config import ConfigError
+from rewdecomp.training.stopping import stop_requested, stop_signals
 
 
 def seed_folders(logdir: str | os.PathLike[str], seeds: Sequence[int]) -> list[Path]:
@@ -164,10 +165,14 @@ class SeedBatch:
     ) -> SeedBatch:
         """The agents saved in ``run_dirs`` (each holding a checkpoint), stacked again.
 
-        Each agent checkpoints at its own episode ends, so a killed batch leaves checkpoints at
-        different steps: the agents behind are first trained alone up to the furthest one (the
-        same computation as in the batch, each seed being independent), then stacked."""
+        A batch checkpoints every seed at one step; killed while it wrote them, it leaves the
+        seeds written last at the previous step, and those written first go back to their
+        previous checkpoint, so that the batch resumes exactly. Checkpoints at other steps
+        (each seed trained alone, or older versions that checkpointed at each seed's episode
+        ends) are brought to the furthest one by training the agents behind alone (the same
+        computation as in the batch up to float rounding), then stacked."""
         agents = load_agents(OffPolicyAgent, run_dirs, env, device)
+        agents = _at_common_step(agents, run_dirs, env, device)
         target = max(a.num_steps for a in agents)
         for a in agents:
             if a.num_steps < target:
@@ -217,51 +222,59 @@ class SeedBatch:
     def learn(self, total_steps: int, progress: bool = True) -> SeedBatch:
         """Train every agent until it has taken ``total_steps`` env steps."""
         agents = self.agents
-        for i, a in enumerate(agents):
-            a._open_run(total_steps, progress and i == 0)
-        try:
-            obs = [
-                a._reset(first=a.num_steps == 0 and a.num_episodes == 0)
-                if a._needs_reset
-                else a._obs
-                for a in agents
-            ]
-            while agents[0].num_steps < total_steps:
-                actions = self._actions(obs)
-                ended = []
+        with stop_signals():
+            try:
                 for i, a in enumerate(agents):
-                    obs[i], terminated, truncated = a._env_step(obs[i], actions[i])
-                    ended.append(terminated or truncated)
-                a0 = agents[0]
-                if (
-                    a0.num_steps >= self.config.start_steps
-                    and len(a0.buffer) >= self.config.batch_size
-                ):
-                    self._train_step()
-                for i, a in enumerate(agents):
-                    a._advance_progress()
-                    if a.num_steps % self.config.log_every == 0:
-                        a._log_training()
-                    if a._evaluation_due():
-                        self.sync(i, optimizers=False)
-                        a._maybe_evaluate()
-                    if ended[i]:
-                        ep = a._episode
-                        a._record_episode(ep["return"], ep["components"], ep["length"])
-                        if a._checkpoint_due():
-                            self.sync(i)
-                            a._maybe_checkpoint()
-                        obs[i] = a._reset()
-            self.sync()
-            for i, a in enumerate(agents):
-                a._obs = obs[i]
-                a._maybe_evaluate(force=True)
-                a._maybe_checkpoint(force=True)
-                a.write_metrics()
-        finally:
-            for a in agents:
-                a._close_run()
+                    a._open_run(total_steps, progress and i == 0)
+                self._learn(total_steps)
+            finally:
+                for a in agents:
+                    a._close_run()
         return self
+
+    def _learn(self, total_steps: int) -> None:
+        agents = self.agents
+        obs = [a._start_obs() for a in agents]
+        while agents[0].num_steps < total_steps:
+            if (signum := stop_requested()) is not None:
+                self._checkpoint_all(obs)
+                raise agents[0]._stopped(signum)
+            actions = self._actions(obs)
+            ended = []
+            for i, a in enumerate(agents):
+                obs[i], terminated, truncated = a._env_step(obs[i], actions[i])
+                ended.append(terminated or truncated)
+            a0 = agents[0]
+            if a0.num_steps >= self.config.start_steps and len(a0.buffer) >= self.config.batch_size:
+                self._train_step()
+            for i, a in enumerate(agents):
+                a._advance_progress()
+                if a.num_steps % self.config.log_every == 0:
+                    a._log_training()
+                if a._evaluation_due():
+                    self.sync(i, optimizers=False)
+                    a._maybe_evaluate()
+                if ended[i]:
+                    ep = a._episode
+                    a._record_episode(ep["return"], ep["components"], ep["length"])
+                    obs[i] = a._reset()
+            if a0._checkpoint_due():
+                self._checkpoint_all(obs)
+        self.sync()
+        for i, a in enumerate(agents):
+            a._obs = obs[i]
+            a._maybe_evaluate(force=True)
+            a._maybe_checkpoint(force=True)
+            a.write_metrics()
+
+    def _checkpoint_all(self, obs: list[np.ndarray]) -> None:
+        """Every seed's checkpoint at one common step, each holding its running episode, so
+        that a batch killed at any moment resumes stacked, as it would have gone on."""
+        self.sync()
+        for a, o in zip(self.agents, obs):
+            a._obs = o
+            a._needs_reset = False
+            a._checkpoint_on_stop()
 
     def sync(self, index: int | None = None, optimizers: bool = True) -> None:
         """Copy the stacked parameters (and Adam moments) into agent ``index`` (all if None), so
@@ -382,6 +395,27 @@ def create_agents(
         raise ConfigError(f"seeds must be distinct and at least one, got {list(seeds)}")
     dirs = seed_folders(logdir, seeds) if logdir is not None else [None] * len(seeds)
     return [agent_cls(env, config, seed=s, logdir=d, device=device) for s, d in zip(seeds, dirs)]
+
+
+def _at_common_step(
+    agents: list[Any], run_dirs: Sequence[str | os.PathLike[str]], env: Any, device: str
+) -> list[Any]:
+    """``agents``, those ahead of the others replaced by their previous checkpoint where that
+    one is at the others' step."""
+    from rewdecomp.training.checkpoint import load_checkpoint, previous_path
+
+    low = min(a.num_steps for a in agents)
+    out = []
+    for a, d in zip(agents, run_dirs):
+        prev = previous_path(Path(d) / CHECKPOINT_NAME)
+        if (
+            a.num_steps > low
+            and prev.is_file()
+            and load_checkpoint(prev)["counters"]["num_steps"] == low
+        ):
+            a = type(a).load(prev, env=env, logdir=d, device=device)
+        out.append(a)
+    return out if len({a.num_steps for a in out}) == 1 else agents
 
 
 def load_agents(

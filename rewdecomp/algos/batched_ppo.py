@@ -41,6 +41,7 @@ from rewdecomp.algos.on_policy import (
 from rewdecomp.networks import MultiHeadValue
 from rewdecomp.training.agent import algorithm_class
 from rewdecomp.training.config import ConfigError
+from rewdecomp.training.stopping import stop_requested, stop_signals
 
 _LOG_SQRT_2PI = 0.5 * math.log(2.0 * math.pi)
 
@@ -205,34 +206,44 @@ class PPOSeedBatch:
     def learn(self, total_steps: int, progress: bool = True) -> PPOSeedBatch:
         """Train every agent until it has taken ``total_steps`` env steps."""
         agents = self.agents
-        for i, a in enumerate(agents):
-            a._open_run(total_steps, progress and i == 0)
-        try:
-            for a in agents:
-                if a._needs_reset:
-                    a._start_envs()
-            while agents[0].num_steps < total_steps:
-                agents[0]._set_lr(self.optimizer, total_steps)
-                for a in agents:
-                    a._set_lr(a.optimizer, total_steps)
-                self._train_on(self._collect())
+        with stop_signals():
+            try:
                 for i, a in enumerate(agents):
-                    a.num_updates += 1
-                    if a.num_updates % self.config.log_every == 0:
-                        a._log_training()
-                    a._maybe_evaluate()
-                    if a._checkpoint_due():
-                        self.sync(i)
-                        a._maybe_checkpoint()
-            self.sync()
-            for a in agents:
-                a._maybe_evaluate(force=True)
-                a._maybe_checkpoint(force=True)
-                a.write_metrics()
-        finally:
-            for a in agents:
-                a._close_run()
+                    a._open_run(total_steps, progress and i == 0)
+                self._learn(total_steps)
+            finally:
+                for a in agents:
+                    a._close_run()
         return self
+
+    def _learn(self, total_steps: int) -> None:
+        agents = self.agents
+        for a in agents:
+            if a._needs_reset:
+                a._start_envs()
+        while agents[0].num_steps < total_steps:
+            if (signum := stop_requested()) is not None:  # between rollouts: exact
+                self.sync()
+                for a in agents:
+                    a._checkpoint_on_stop()
+                raise agents[0]._stopped(signum)
+            agents[0]._set_lr(self.optimizer, total_steps)
+            for a in agents:
+                a._set_lr(a.optimizer, total_steps)
+            self._train_on(self._collect())
+            for i, a in enumerate(agents):
+                a.num_updates += 1
+                if a.num_updates % self.config.log_every == 0:
+                    a._log_training()
+                a._maybe_evaluate()
+                if a._checkpoint_due():
+                    self.sync(i)
+                    a._maybe_checkpoint()
+        self.sync()
+        for a in agents:
+            a._maybe_evaluate(force=True)
+            a._maybe_checkpoint(force=True)
+            a.write_metrics()
 
     def sync(self, index: int | None = None, optimizers: bool = True) -> None:
         """Copy the stacked parameters (and Adam moments) into agent ``index`` (all if None)."""

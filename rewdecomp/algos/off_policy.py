@@ -29,6 +29,7 @@ from torch import nn
 
 from rewdecomp.algos.buffer import ReplayBuffer
 from rewdecomp.algos.obs_norm import ObsNormalizer
+from rewdecomp.envs.snapshot import SnapshotUnsupportedError, restore_env, snapshot_env
 from rewdecomp.returns import return_bounds
 from rewdecomp.training.agent import CHECKPOINT_NAME, Agent, NonFiniteLossError
 from rewdecomp.training.checkpoint import load_checkpoint, to_storable
@@ -42,6 +43,7 @@ from rewdecomp.training.loading import (
     settings_differences,
 )
 from rewdecomp.training.ranges import COUNT, NON_NEGATIVE, POSITIVE, STEPS, UNIT, Range
+from rewdecomp.training.stopping import stop_requested, stop_signals
 from rewdecomp.wrappers import INFO_KEY
 
 #: The paper's AIDA networks and learning settings, shared by every learner's "aida" presets.
@@ -334,36 +336,78 @@ class OffPolicyAgent(Agent):
         cfg = self.config
         if not self._wants_steps(total_steps):
             return self
-        self._open_run(total_steps, progress)
-        self._warn_if_no_update(total_steps)
-        try:
-            if self._needs_reset:
-                obs = self._reset(first=self.num_steps == 0 and self.num_episodes == 0)
-            else:
-                obs = self._obs
-            while self.num_steps < total_steps:
-                action = self._act(obs)
-                next_obs, terminated, truncated = self._env_step(obs, action)
-                if self.num_steps >= cfg.start_steps and len(self.buffer) >= cfg.batch_size:
-                    self._train_step()
-                self._advance_progress()
-                if self.num_steps % cfg.log_every == 0:
-                    self._log_training()
-                self._maybe_evaluate()
-                obs = next_obs
-                if terminated or truncated:
-                    ep = self._episode
-                    self._record_episode(ep["return"], ep["components"], ep["length"])
-                    self._maybe_checkpoint()
-                    obs = self._reset()
-            self._obs = obs
-            if finalize:
-                self._maybe_evaluate(force=True)
-                self._maybe_checkpoint(force=True)
-                self.write_metrics()
-        finally:
-            self._close_run()
+        with stop_signals():
+            self._open_run(total_steps, progress)
+            try:
+                self._warn_if_no_update(total_steps)
+                obs = self._start_obs()
+                while self.num_steps < total_steps:
+                    if (signum := stop_requested()) is not None:
+                        self._obs = obs
+                        self._checkpoint_on_stop()
+                        raise self._stopped(signum)
+                    action = self._act(obs)
+                    next_obs, terminated, truncated = self._env_step(obs, action)
+                    if self.num_steps >= cfg.start_steps and len(self.buffer) >= cfg.batch_size:
+                        self._train_step()
+                    self._advance_progress()
+                    if self.num_steps % cfg.log_every == 0:
+                        self._log_training()
+                    self._maybe_evaluate()
+                    obs = next_obs
+                    if terminated or truncated:
+                        ep = self._episode
+                        self._record_episode(ep["return"], ep["components"], ep["length"])
+                        self._maybe_checkpoint()
+                        obs = self._reset()
+                self._obs = obs
+                if finalize:
+                    self._maybe_evaluate(force=True)
+                    self._maybe_checkpoint(force=True)
+                    self.write_metrics()
+            finally:
+                self._close_run()
         return self
+
+    def _start_obs(self) -> np.ndarray:
+        """The observation the loop goes on from: the current one, the episode a stop
+        checkpoint captured (restored exactly), or a new episode's first."""
+        if not self._needs_reset:
+            return self._obs
+        pending, self._pending_episode = self._pending_episode, None
+        if pending is None:
+            return self._reset(first=self.num_steps == 0 and self.num_episodes == 0)
+        self.env.reset()
+        restore_env(self.env, pending["env"])
+        self._episode = {
+            "return": float(pending["return"]),
+            "components": np.asarray(pending["components"], dtype=np.float64).copy(),
+            "length": int(pending["length"]),
+        }
+        self._needs_reset = False
+        return np.asarray(pending["obs"], dtype=np.float64).copy()
+
+    def _episode_snapshot(self) -> dict[str, Any] | None:
+        """The running episode, for a stop checkpoint; None where the env cannot be captured
+        exactly (then a resume starts a new episode, as after any other checkpoint)."""
+        if not self._snapshot_episode or self._needs_reset:
+            return None
+        try:
+            env = snapshot_env(self.env)
+        except SnapshotUnsupportedError as exc:
+            if not self._warned_no_snapshot:
+                self._warned_no_snapshot = True
+                self._warn(f"a checkpoint taken mid-episode cannot hold the episode ({exc}); "
+                           "a resume starts a new one")  # fmt: skip
+            return None
+        ep = self._episode
+        return {
+            "env": env,
+            "obs": np.asarray(self._obs, dtype=np.float64),
+            "return": float(ep["return"]),
+            "components": np.asarray(ep["components"], dtype=np.float64),
+            "length": int(ep["length"]),
+        }
 
     def first_update_step(self) -> int:
         """The env step at which the next run of :meth:`learn` makes its first gradient update:
@@ -433,6 +477,7 @@ class OffPolicyAgent(Agent):
             "weights": to_storable(self.weight_scheduler.state_dict()),
             "obs_norm": to_storable(self.obs_norm.state_dict()),
             "buffer": self.buffer.state_dict() if include_buffer else None,
+            "episode": to_storable(self._episode_snapshot()),
             **self._extra_state(include_buffer),
         }
 
@@ -452,7 +497,11 @@ class OffPolicyAgent(Agent):
         if state["buffer"] is not None:
             self.buffer.load_state_dict(state["buffer"])
         self._load_extra_state(state)
+        self._pending_episode = state.get("episode")
         self._refresh_weights()
+
+    _pending_episode: dict[str, Any] | None = None
+    _warned_no_snapshot = False
 
 
 def continued_run(

@@ -30,6 +30,7 @@ from rewdecomp.training.agent import Agent, NonFiniteLossError
 from rewdecomp.training.checkpoint import to_storable
 from rewdecomp.training.config import AgentConfig, ConfigError
 from rewdecomp.training.ranges import COUNT, FINITE, NON_NEGATIVE, POSITIVE, UNIT, Range
+from rewdecomp.training.stopping import stop_requested, stop_signals
 
 
 @dataclasses.dataclass
@@ -408,24 +409,28 @@ class OnPolicyAgent(Agent):
         cfg = self.config
         if not self._wants_steps(total_steps):
             return self
-        self._open_run(total_steps, progress)
-        try:
-            if self._needs_reset:
-                self._start_envs()
-            while self.num_steps < total_steps:
-                self._set_lr(self.optimizer, total_steps)
-                roll = self._collect()
-                self._train_on(roll)
-                self.num_updates += 1
-                if self.num_updates % cfg.log_every == 0:
-                    self._log_training()
-                self._maybe_evaluate()
-                self._maybe_checkpoint()
-            self._maybe_evaluate(force=True)
-            self._maybe_checkpoint(force=True)
-            self.write_metrics()
-        finally:
-            self._close_run()
+        with stop_signals():
+            self._open_run(total_steps, progress)
+            try:
+                if self._needs_reset:
+                    self._start_envs()
+                while self.num_steps < total_steps:
+                    if (signum := stop_requested()) is not None:  # between rollouts: exact
+                        self._checkpoint_on_stop()
+                        raise self._stopped(signum)
+                    self._set_lr(self.optimizer, total_steps)
+                    roll = self._collect()
+                    self._train_on(roll)
+                    self.num_updates += 1
+                    if self.num_updates % cfg.log_every == 0:
+                        self._log_training()
+                    self._maybe_evaluate()
+                    self._maybe_checkpoint()
+                self._maybe_evaluate(force=True)
+                self._maybe_checkpoint(force=True)
+                self.write_metrics()
+            finally:
+                self._close_run()
         return self
 
     def _set_lr(self, optimizer: torch.optim.Optimizer, total_steps: int) -> None:

@@ -8,17 +8,20 @@ a checkpoint, and retries failed ones.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import json
 import os
 import time
 import traceback
 from collections import deque
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
+from rewdecomp.errors import RunFolderInUseError, TrainingStoppedError
 from rewdecomp.training.registry import algorithm_names
+from rewdecomp.training.stopping import stop_requested, stop_signals
 
 #: The comparison table's algorithms, from the registry (rewdecomp.training.registry).
 ALGOS = algorithm_names(table_only=True)
@@ -217,11 +220,18 @@ def run_one(spec: RunSpec, out: str, threads: int = 1) -> dict[str, Any]:
     Never raises: a failure is returned (and recorded) with its error and traceback."""
     import torch
 
-    from rewdecomp.training.agent import CHECKPOINT_NAME, algorithm_class
-
     torch.set_num_threads(threads)
     folder = spec.folder(out)
-    folder.mkdir(parents=True, exist_ok=True)
+    try:
+        with claimed([folder]):
+            return _run_one(spec, out, folder)
+    except RunFolderInUseError as exc:  # nothing is written into a folder another one uses
+        return {**_failed(spec, str(exc)), "in_use": True}
+
+
+def _run_one(spec: RunSpec, out: str, folder: Path) -> dict[str, Any]:
+    from rewdecomp.training.agent import CHECKPOINT_NAME, algorithm_class
+
     started = time.time()
     record = _record(spec)
     try:
@@ -236,6 +246,8 @@ def run_one(spec: RunSpec, out: str, threads: int = 1) -> dict[str, Any]:
         if agent.num_steps < spec.steps:  # else it finished before its result was written
             agent.learn(spec.steps, progress=False)
         record.update(status="done", **agent.metrics())
+    except TrainingStoppedError as exc:
+        record.update(status="stopped", stopped_at_step=exc.step, error=str(exc))
     except Exception as exc:
         record.update(
             status="failed", error=f"{type(exc).__name__}: {exc}", traceback=traceback.format_exc()
@@ -268,6 +280,22 @@ def run_group(specs: Sequence[RunSpec], out: str, threads: int = 1) -> list[dict
     different steps) runs one by one. Never raises, like :func:`run_one`."""
     import torch
 
+    if len(specs) == 1:
+        return [run_one(specs[0], out, threads)]
+    torch.set_num_threads(threads)
+    folders = [s.folder(out) for s in specs]
+    try:
+        with claimed(folders):
+            return _run_group(specs, out, threads, folders)
+    except RunFolderInUseError as exc:
+        return [
+            {**_failed(s, f"its seed batch cannot start: {exc}"), "in_use": True} for s in specs
+        ]
+
+
+def _run_group(
+    specs: Sequence[RunSpec], out: str, threads: int, folders: list[Path]
+) -> list[dict[str, Any]]:
     from rewdecomp.algos.batched import batch_class
     from rewdecomp.algos.batched_ppo import PPOSeedBatch
     from rewdecomp.algos.on_policy import OnPolicyAgent
@@ -275,10 +303,6 @@ def run_group(specs: Sequence[RunSpec], out: str, threads: int = 1) -> list[dict
     from rewdecomp.training.config import ConfigError
     from rewdecomp.training.registry import algorithm_class
 
-    if len(specs) == 1:
-        return [run_one(specs[0], out, threads)]
-    torch.set_num_threads(threads)
-    folders = [s.folder(out) for s in specs]
     have = [(f / CHECKPOINT_NAME).exists() for f in folders]
     started = time.time()
     records = [_record(s) for s in specs]
@@ -309,6 +333,9 @@ def run_group(specs: Sequence[RunSpec], out: str, threads: int = 1) -> list[dict
             batch.learn(specs[0].steps, progress=False)
         for r, a in zip(records, batch.agents):
             r.update(status="done", batch_seeds=[b.seed for b in batch.agents], **a.metrics())
+    except TrainingStoppedError as exc:
+        for r in records:
+            r.update(status="stopped", stopped_at_step=exc.step, error=str(exc))
     except Exception as exc:
         for r in records:
             r.update(
@@ -320,6 +347,23 @@ def run_group(specs: Sequence[RunSpec], out: str, threads: int = 1) -> list[dict
         r["session_seconds"] = time.time() - started
         write_result(f, r)
     return records
+
+
+@contextlib.contextmanager
+def claimed(folders: Sequence[Path]) -> Iterator[None]:
+    """Hold every run folder of ``folders`` for this process (RunFolderInUseError if a live
+    process holds one; none is kept then)."""
+    from rewdecomp.training.run_lock import claim, release
+
+    held: list[Path] = []
+    try:
+        for folder in folders:
+            claim(folder)
+            held.append(folder)
+        yield
+    finally:
+        for folder in held:
+            release(folder)
 
 
 def _record(spec: RunSpec) -> dict[str, Any]:
@@ -364,7 +408,7 @@ class Progress:
         clock: Callable[[], float] = time.time,
     ):
         self.total, self.skipped, self.workers, self.echo = total, skipped, workers, echo
-        self.done = self.failed = 0
+        self.done = self.failed = self.stopped = 0
         self.clock = clock
         self.start = clock()
         self.folders = {s.key: (s.folder(out), s.steps) for s in todo}
@@ -395,7 +439,7 @@ class Progress:
         )
 
     def line(self) -> str:
-        finished = self.done + self.failed
+        finished = self.done + self.failed + self.stopped
         todo = self.total - self.skipped
         running = min(self.workers, todo - finished)
         elapsed = self.clock() - self.start
@@ -412,6 +456,9 @@ class Progress:
         if record["status"] == "done":
             self.done += 1
             what = f"best {record['best_return']:.1f}, final {record['final_return']:.1f}"
+        elif record["status"] == "stopped":
+            self.stopped += 1
+            what = f"stopped at step {record['stopped_at_step']:,} (checkpointed)"
         else:
             self.failed += 1
             what = f"FAILED: {record['error'][:200]}"
@@ -445,9 +492,32 @@ def run_grid(
     if not todo:
         return []
     groups = batch_groups(todo, batch_seeds) if batch_seeds > 1 else [[spec] for spec in todo]
-    if ray_address is not None:
-        return _run_ray(groups, out, ray_address, workers, progress, status_every)
-    return _run_local_groups(groups, out, workers, progress, status_every)
+    with stop_signals():
+        if ray_address is not None:
+            records = _run_ray(groups, out, ray_address, workers, progress, status_every)
+        else:
+            records = _run_local_groups(groups, out, workers, progress, status_every)
+        if (signum := stop_requested()) is not None:
+            raise GridStoppedError(signum, records)
+    return records
+
+
+class GridStoppedError(TrainingStoppedError):
+    """:func:`run_grid` stopped on a signal: every running run wrote a checkpoint first, runs
+    not started stay to do, and running the grid again resumes them all."""
+
+    def __init__(self, signum: int, records: list[dict[str, Any]]) -> None:
+        super().__init__(signum, 0)
+        self.records = records
+        stopped = sum(r["status"] == "stopped" for r in records)
+        self.args = (
+            f"stopped by {self.signal_name}: {stopped} running run(s) checkpointed; the same "
+            "command resumes them",
+        )
+
+
+#: How often the runner's wait wakes up to look for a stop signal.
+POLL_S = 0.5
 
 
 def _run_local_groups(
@@ -462,17 +532,39 @@ def _run_local_groups(
 
     records = []
     with ProcessPoolExecutor(
-        max_workers=workers, mp_context=mp.get_context("spawn"), initializer=exit_with_parent
+        max_workers=workers, mp_context=mp.get_context("spawn"), initializer=_worker_start
     ) as pool:
         futures = {pool.submit(run_group, group, out): group for group in groups}
         pending = set(futures)
+        last_line, passed_on = time.monotonic(), False
         while pending:
-            finished, pending = wait(pending, timeout=status_every, return_when=FIRST_COMPLETED)
-            if not finished:
+            finished, pending = wait(pending, timeout=POLL_S, return_when=FIRST_COMPLETED)
+            if (signum := stop_requested()) is not None and not passed_on:
+                passed_on = True
+                _pass_on(signum, pool, pending)
+            if finished:
+                last_line = time.monotonic()
+            elif status_every is not None and time.monotonic() - last_line >= status_every:
+                last_line = time.monotonic()
                 progress.echo(progress.steps_line())
             for future in finished:
-                records += _local_records(future, futures[future], out, progress)
+                if not future.cancelled():
+                    records += _local_records(future, futures[future], out, progress)
     return records
+
+
+def _pass_on(signum: int, pool: Any, pending: set) -> None:
+    """Stop the pool's runs cleanly: runs not started are dropped (they stay to do), each
+    worker gets the signal and checkpoints its run (its loop takes the duplicate a
+    scheduler may also send it as the same request)."""
+    import signal
+
+    for future in list(pending):
+        if future.cancel():
+            pending.discard(future)
+    for process in list(getattr(pool, "_processes", {}).values()):
+        with contextlib.suppress(ProcessLookupError):
+            os.kill(process.pid, signal.Signals(signum))
 
 
 def _local_records(future: Any, group: list[RunSpec], out: str, progress: Progress) -> list[dict]:
@@ -489,6 +581,13 @@ def _local_records(future: Any, group: list[RunSpec], out: str, progress: Progre
     for record in done:
         progress.finish(record)
     return done
+
+
+def _worker_start() -> None:
+    """A pool worker: in its own process group, so that a terminal's Ctrl-C reaches the runner
+    alone, which passes it on (:func:`_pass_on`), and ending with the runner."""
+    os.setpgrp()
+    exit_with_parent()
 
 
 def exit_with_parent() -> None:
@@ -532,22 +631,38 @@ def _run_ray(
     remote = ray.remote(num_cpus=1, max_retries=0)(run_group)
     pending = {remote.remote(group, out): group for group in groups}
     records = []
+    last_line, passed_on = time.monotonic(), False
     try:
         while pending:
-            ready, _ = ray.wait(list(pending), num_returns=1, timeout=status_every)
+            ready, _ = ray.wait(list(pending), num_returns=1, timeout=POLL_S)
+            if stop_requested() is not None and not passed_on:
+                passed_on = True  # a task cancelled while it trains stops like a signalled one
+                for ref in pending:
+                    ray.cancel(ref)
             if not ready:  # run folders on other machines of the cluster count 0 here
-                progress.echo(progress.steps_line())
+                if status_every is not None and time.monotonic() - last_line >= status_every:
+                    last_line = time.monotonic()
+                    progress.echo(progress.steps_line())
                 continue
+            last_line = time.monotonic()
             ref = ready[0]
             group = pending.pop(ref)
             try:
                 done = ray.get(ref)
-            except Exception as exc:  # the task's worker died
+            except Exception as exc:  # the task's worker died, or it was cancelled
+                if passed_on and isinstance(exc, ray.exceptions.TaskCancelledError):
+                    for spec in group:  # a run that was training recorded its stop itself
+                        record = read_result(spec.folder(out))
+                        if record and record.get("status") == "stopped":
+                            records.append(record)
+                            progress.finish(record)
+                    continue
                 done = [_failed(s, f"ray task failed: {type(exc).__name__}: {exc}") for s in group]
             for spec, record in zip(group, done):
                 # The driver writes the record too, so results land here even if the run's own
                 # folder lives on another machine of the cluster.
-                write_result(spec.folder(out), record)
+                if not record.get("in_use"):
+                    write_result(spec.folder(out), record)
                 records.append(record)
                 progress.finish(record)
     finally:

@@ -32,6 +32,8 @@ from rewdecomp.errors import (
     DecompositionError,
     EnvError,
     RewdecompWarning,
+    TrainingStoppedError,
+    WriteError,
 )
 from rewdecomp.normalization import minmax_normalize
 from rewdecomp.training.checkpoint import load_checkpoint, save_checkpoint, write_text_atomic
@@ -47,6 +49,7 @@ from rewdecomp.training.loading import (
 )
 from rewdecomp.training.logger import Logger
 from rewdecomp.training.registry import algorithm_class
+from rewdecomp.training.run_lock import claim, release
 from rewdecomp.training.seeding import (
     generator_state,
     restore_generator,
@@ -361,8 +364,11 @@ class Agent(abc.ABC):
         self.logger.text("warnings", message, self.num_steps)
 
     def _open_run(self, total_steps: int, progress: bool) -> None:
+        """Claim the run folder (RunFolderInUseError if a live process holds it, before anything
+        is written), open its logs and the progress bar."""
         if self.logdir is not None:
-            self.logdir.mkdir(parents=True, exist_ok=True)
+            claim(self.logdir)
+            self._claimed = True
             self.logger = Logger(self.logdir, purge_step=self.num_steps or None)
             self.logger.config(
                 {"algo": self.algo, "env": self.env_id, "seed": self.seed, **self.config.to_dict()}
@@ -389,6 +395,11 @@ class Agent(abc.ABC):
             self._progress.close()
             self._progress = None
         self.logger.close()
+        if self._claimed:
+            self._claimed = False
+            release(self.logdir)
+
+    _claimed = False
 
     def _tick_wall_time(self) -> None:
         now = time.perf_counter()
@@ -431,10 +442,28 @@ class Agent(abc.ABC):
         path = self._checkpoint_path()
         if path is None or not self._checkpoint_due(force):
             return
+        if not path.parent.is_dir():
+            raise WriteError(
+                f"could not write {path}: the run folder {path.parent} no longer exists"
+            )
         self._last_checkpoint_step = self.num_steps
         self._tick_wall_time()
         self.save(path)
         self.write_metrics()
+
+    def _checkpoint_on_stop(self) -> None:
+        """The checkpoint written when a stop signal arrives: where the loop is, mid-episode
+        included where the env allows an exact snapshot (off-policy learners)."""
+        self._snapshot_episode = True
+        try:
+            self._maybe_checkpoint(force=True)
+        finally:
+            self._snapshot_episode = False
+
+    def _stopped(self, signum: int) -> TrainingStoppedError:
+        return TrainingStoppedError(signum, self.num_steps, self.logdir)
+
+    _snapshot_episode = False
 
     def state_dict(self, include_buffer: bool = True) -> dict[str, Any]:
         return {

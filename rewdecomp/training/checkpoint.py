@@ -10,6 +10,8 @@ any moment leaves the last good checkpoint intact.
 from __future__ import annotations
 
 import contextlib
+import errno
+import io
 import os
 import tempfile
 from collections.abc import Iterator
@@ -19,9 +21,16 @@ from typing import Any
 import numpy as np
 import torch
 
-from rewdecomp.errors import CheckpointError
+from rewdecomp.errors import CheckpointError, WriteError
 
-__all__ = ["CheckpointError", "atomic_file", "load_checkpoint", "save_checkpoint", "to_storable"]
+__all__ = [
+    "CheckpointError",
+    "WriteError",
+    "atomic_file",
+    "load_checkpoint",
+    "save_checkpoint",
+    "to_storable",
+]
 
 FORMAT = "rewdecomp-checkpoint"
 VERSION = 1
@@ -47,27 +56,50 @@ def previous_path(path: Path) -> Path:
 
 
 def save_checkpoint(state: dict[str, Any], path: str | os.PathLike[str]) -> Path:
-    """Write ``state`` atomically to ``path``; the file it replaces becomes ``previous_path``."""
+    """Write ``state`` atomically to ``path``; the file it replaces becomes ``previous_path``.
+    A failed write (a full disk, no permission) raises WriteError and leaves both as they
+    were."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    payload = {"format": FORMAT, "version": VERSION, **to_storable(state)}
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.chmod(tmp, 0o644)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            torch.save(payload, f)
-            f.flush()
-            os.fsync(f.fileno())
-        if path.exists():  # keep it as the previous one; `path` itself never goes missing
-            link = f"{tmp}.prev"
-            os.link(path, link)
-            os.replace(link, previous_path(path))
-        os.replace(tmp, path)
-        _fsync_dir(path.parent)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    payload = io.BytesIO()  # serialised first, so that a failed write is the OS's own error
+    torch.save({"format": FORMAT, "version": VERSION, **to_storable(state)}, payload)
+    with _reporting(path, "the previous checkpoint there is intact"):
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+        try:
+            os.fchmod(fd, 0o644)
+            with os.fdopen(fd, "wb") as f:
+                f.write(payload.getbuffer())
+                f.flush()
+                os.fsync(f.fileno())
+            if path.exists():  # keep it as the previous one; `path` itself never goes missing
+                link = f"{tmp}.prev"
+                os.link(path, link)
+                os.replace(link, previous_path(path))
+            os.replace(tmp, path)
+            _fsync_dir(path.parent)
+        except BaseException:
+            Path(tmp).unlink(missing_ok=True)
+            raise
     return path
+
+
+@contextlib.contextmanager
+def _reporting(path: Path, kept: str) -> Iterator[None]:
+    """Turn an OSError while writing ``path`` into a WriteError that names it."""
+    try:
+        yield
+    except OSError as exc:
+        if isinstance(exc, WriteError):
+            raise
+        reason = exc.strerror or str(exc)
+        if not path.parent.is_dir():
+            reason = f"its folder {path.parent} no longer exists"
+        elif exc.errno is not None:
+            reason = f"{reason} [{errno.errorcode.get(exc.errno, exc.errno)}]"
+        state = kept if path.exists() else "nothing was written there"
+        failure = WriteError(f"could not write {path}: {reason}; {state}")
+        failure.errno = exc.errno
+        raise failure from exc
 
 
 def load_checkpoint(
@@ -120,32 +152,35 @@ def _fsync_dir(folder: Path) -> None:
 def atomic_file(path: str | os.PathLike[str]) -> Iterator[Path]:
     """Yield a temporary path beside ``path`` with the same suffix (so that writers that pick a
     format from it, such as matplotlib or Pillow, still do); on success it replaces ``path``, on
-    an error it is removed and ``path`` is left as it was."""
+    an error it is removed and ``path`` is left as it was (an OSError becomes WriteError)."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix, dir=path.parent)
-    os.close(fd)
-    os.chmod(tmp, 0o644)
-    try:
-        yield Path(tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    with _reporting(path, "the file there is left as it was"):
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix, dir=path.parent)
+        os.close(fd)
+        os.chmod(tmp, 0o644)
+        try:
+            yield Path(tmp)
+            os.replace(tmp, path)
+        except BaseException:
+            Path(tmp).unlink(missing_ok=True)
+            raise
 
 
 def write_text_atomic(path: str | os.PathLike[str], text: str) -> None:
-    """Write a text file atomically (temporary file in the same folder, then rename)."""
+    """Write a text file atomically (temporary file in the same folder, then rename); a failed
+    write raises WriteError and leaves the file there as it was."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.chmod(tmp, 0o644)
-    try:
-        with os.fdopen(fd, "w") as f:
-            f.write(text)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    with _reporting(path, "the file there is left as it was"):
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+        try:
+            os.fchmod(fd, 0o644)
+            with os.fdopen(fd, "w") as f:
+                f.write(text)
+                f.flush()
+                os.fsync(f.fileno())
+            os.replace(tmp, path)
+        except BaseException:
+            Path(tmp).unlink(missing_ok=True)
+            raise
