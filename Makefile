@@ -3,7 +3,7 @@ PYTHON ?= $(shell command -v python3.11 || command -v python3)
 VENV   ?= .venv
 # The CPU build of torch 2.13.0; override for a CUDA machine, e.g. make TORCH="torch>=2.2" test
 TORCH  ?= torch==2.13.0
-EXTRAS ?= dev,mo,ray,bench
+EXTRAS ?= dev,mo,ray,bench,deploy
 BIN     = $(VENV)/bin
 
 .PHONY: install table demo test test-all lint format clean

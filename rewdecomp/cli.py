@@ -261,6 +261,92 @@ def _eval(args: argparse.Namespace) -> int:
     return 0
 
 
+def _export(args: argparse.Namespace) -> int:
+    from rewdecomp.export import export_policy
+
+    path = export_policy(args.checkpoint, args.out, args.format)
+    manifest = json.loads(path.read_text())
+    obs = manifest["observation"]
+    print(
+        f"{args.checkpoint} -> {path.parent / manifest['model']} ({args.format}) and {path}: "
+        f"{manifest['input']['shape'][1]} inputs ({obs['frames']} frame(s) of "
+        f"{obs['frame_size']}), {manifest['output']['shape'][1]} actions"
+        + (f" at {manifest['control_hz']:g} Hz" if manifest.get("control_hz") else "")
+    )
+    return 0
+
+
+def _loop_faults(args: argparse.Namespace) -> dict:
+    from rewdecomp.envs.loop_faults import SENSOR_NOISE
+
+    faults: dict = {"latency": args.latency, "drop_rate": args.drop_rate}
+    if args.sensor_noise:
+        faults.update(SENSOR_NOISE)
+    if args.encoder_counts:
+        faults["encoder_counts"] = args.encoder_counts
+    return faults
+
+
+def _run_bundle(args: argparse.Namespace) -> int:
+    from rewdecomp.bundle import BundleController, PolicyBundle, latency_summary
+
+    bundle = PolicyBundle(args.bundle, threads=args.threads or 1)
+    controller = BundleController(
+        bundle, _loop_faults(args), control_hz=args.control_hz, realtime=args.realtime
+    )
+    env_id, _ = controller.env_id_and_kwargs({})
+    if env_id.startswith("rewdecomp/Aida"):
+        report = _bundle_trials(args, controller)
+    else:
+        report = _bundle_episodes(args, controller)
+    report["faults"] = controller.faults.to_dict()
+    report["control_hz"] = args.control_hz or bundle.control_hz
+    report["inference"] = latency_summary(controller.latencies)
+    report["overruns"] = controller.overruns if args.realtime else None
+    if args.json:
+        print(json.dumps(report, indent=2))
+        return 0
+    lat = report["inference"]
+    print(
+        f"{args.bundle}: {report['summary']}; inference p50 {lat['p50_ms']:.3f} ms, "
+        f"p99 {lat['p99_ms']:.3f} ms over {lat['n']} steps"
+        + (f"; {controller.overruns} overrun periods" if args.realtime else "")
+    )
+    return 0
+
+
+def _bundle_trials(args: argparse.Namespace, controller) -> dict:
+    from rewdecomp.control.challenges import TRIAL_ENV, run_trial, trials_for
+
+    controller.env_overrides = {**TRIAL_ENV, **controller.env_overrides}
+    trials = trials_for(str(args.bundle), [args.challenge], args.trials, args.seed)
+    records = [run_trial(t, controller) for t in trials]
+    wins = sum(r["success"] for r in records)
+    falls = sum(r["fell"] for r in records)
+    return {
+        "summary": f"{args.challenge}: {wins}/{len(records)} successes, {falls} falls",
+        "successes": wins,
+        "trials": records,
+    }
+
+
+def _bundle_episodes(args: argparse.Namespace, controller) -> dict:
+    env = controller.make_env({})
+    returns = []
+    for i in range(args.trials):
+        obs, _ = env.reset(seed=args.seed + i)
+        controller.reset(env)
+        total, done = 0.0, False
+        while not done:
+            obs, reward, terminated, truncated, _ = env.step(controller.act(obs, env))
+            total += float(reward)
+            done = terminated or truncated
+        returns.append(total)
+    env.close()
+    mean = float(sum(returns) / len(returns))
+    return {"summary": f"{len(returns)} episodes, return {mean:.1f}", "returns": returns}
+
+
 def _settings_epilog() -> str:
     """Every setting of each algorithm family, for ``train --help``."""
     from rewdecomp.training.registry import algorithm_class
@@ -362,6 +448,47 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--threads", type=_positive_int)
     ev.add_argument("--json", action="store_true", help="print the results as JSON")
     ev.set_defaults(func=_eval)
+
+    ex = sub.add_parser(
+        "export",
+        help="export a checkpoint's deterministic policy (ONNX or TorchScript) with a manifest",
+    )
+    ex.add_argument("checkpoint")
+    ex.add_argument("--format", choices=("onnx", "torchscript"), default="onnx")
+    ex.add_argument("--out", required=True, help="folder for the model and manifest.json")
+    ex.set_defaults(func=_export)
+
+    run = sub.add_parser(
+        "run",
+        help="drive the env from an exported policy alone (onnxruntime), with a real loop's "
+        "latency and sensor noise",
+    )
+    run.add_argument("bundle", help="a folder written by `rewdecomp export`")
+    run.add_argument(
+        "--challenge",
+        default="flat",
+        choices=("flat", "push", "obstacle", "slope"),
+        help="AIDA bundles: the harness's challenge (every setting of it)",
+    )
+    run.add_argument("--trials", type=_positive_int, default=10, help="trials (or episodes)")
+    run.add_argument("--seed", type=int, default=1000, help="seed of the first trial")
+    run.add_argument(
+        "--latency", type=int, default=0, help="control periods before an action takes effect"
+    )
+    run.add_argument(
+        "--sensor-noise",
+        action="store_true",
+        help="IMU noise (gyro, accelerometer, orientation; rewdecomp.envs.loop_faults)",
+    )
+    run.add_argument("--encoder-counts", type=int, help="quantise joint angles to 2 pi / N")
+    run.add_argument("--drop-rate", type=float, default=0.0, help="share of frames lost")
+    run.add_argument("--control-hz", type=float, help="run the loop at this rate instead")
+    run.add_argument(
+        "--realtime", action="store_true", help="keep the control period on the wall clock"
+    )
+    run.add_argument("--threads", type=_positive_int, help="onnxruntime threads (default 1)")
+    run.add_argument("--json", action="store_true", help="print the report as JSON")
+    run.set_defaults(func=_run_bundle)
     return parser
 
 

@@ -10,7 +10,7 @@ physics step (500 Hz). The reward is the sum of the paper's six components, repo
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any, ClassVar, Literal
 
 import gymnasium as gym
@@ -20,6 +20,7 @@ import numpy as np
 from rewdecomp.decomposition import Component, Decomposition
 from rewdecomp.envs import aida_model as am
 from rewdecomp.envs import native_physics
+from rewdecomp.envs.loop_faults import FaultyLoop, LoopFaults
 from rewdecomp.errors import SnapshotUnsupportedError
 
 G = 9.81
@@ -181,6 +182,11 @@ class AidaWalkEnv(gym.Env):
             theta_gait is the heading change over the gait, the height component also costs
             the pelvis's lateral offset beyond 10 cm and the orientation component the heading
             error, 1 - cos(psi).
+        loop_faults: a real control loop's faults between the sensors, the policy and the
+            servos (:class:`rewdecomp.envs.loop_faults.LoopFaults`'s keys: ``latency`` in
+            control periods, ``gyro_noise``, ``acc_noise``, ``orientation_noise``,
+            ``encoder_counts``, ``drop_rate``), applied to every frame and action: for
+            training robust policies and for the sim-to-sim check of exported ones.
         variant: the decomposition's name (set by the registered ids).
     """
 
@@ -217,6 +223,7 @@ class AidaWalkEnv(gym.Env):
         carry_velocity: bool = False,
         sole_scale: float | tuple[float, float] = am.BENCHMARK_SOLE_SCALE,
         straight_terms: bool = False,
+        loop_faults: Mapping[str, Any] | None = None,
         variant: str = "AidaWalk-v0",
         render_mode: str | None = None,
         width: int = 480,
@@ -290,11 +297,45 @@ class AidaWalkEnv(gym.Env):
         self.decomposition = aida_decomposition(
             step_vmax, self.dt, step_reward, variant, self.straight_terms
         )
+        self.loop_faults = LoopFaults.of(loop_faults)
+        self._loop = (
+            FaultyLoop(self.loop_faults, self.observation_layout())
+            if self.loop_faults.active
+            else None
+        )
         self.render_mode = render_mode
         self._renderer = None
         self._render_size = (width, height)
 
     # ------------------------------------------------------------------ helpers
+    def observation_layout(self) -> list[dict[str, Any]]:
+        """One frame's 23 entries (the exported policy's manifest): name, unit, quantum."""
+        joints = [
+            {"name": f"joint.{j}", "unit": "rad", "quantum": am.ENCODER_RAD} for j in am.JOINTS
+        ]
+        imu = [{"name": f"imu.quat.{c}", "unit": ""} for c in "wxyz"]
+        imu += [{"name": f"imu.gyro.{c}", "unit": "rad/s"} for c in "xyz"]
+        imu += [{"name": f"imu.acc.{c}", "unit": "m/s^2"} for c in "xyz"]
+        imu += [{"name": f"imu.{c}", "unit": "rad"} for c in ("roll", "pitch", "yaw")]
+        return joints + imu
+
+    def action_layout(self) -> dict[str, Any]:
+        """What an action commands (the exported policy's manifest)."""
+        scale = self.action_scale
+        meaning = (
+            f"joint position targets: stand + {scale} rad * action, clipped to the joint range"
+            if scale is not None
+            else "joint position targets: -1 the lower limit, 0 the stand pose, 1 the upper"
+        )
+        return {
+            "joints": list(am.JOINTS),
+            "meaning": meaning + "; each period a minimum-jerk plan to them, tracked by PD servos",
+            "stand_pose_rad": [float(x) for x in self.stand],
+            "joint_low_rad": [float(x) for x in self.low],
+            "joint_high_rad": [float(x) for x in self.high],
+            "action_scale_rad": scale,
+        }
+
     def action_to_targets(self, action: np.ndarray) -> np.ndarray:
         """Joint targets (rad) of an action in [-1, 1]^10 (see ``action_scale``)."""
         a = np.clip(np.asarray(action, np.float64), -1.0, 1.0)
@@ -368,6 +409,12 @@ class AidaWalkEnv(gym.Env):
         quat, gyro, acc = d.sensordata[0:4], d.sensordata[4:7], d.sensordata[7:10]
         return np.concatenate([q, quat, gyro, acc, quat_to_rpy(quat)])
 
+    def _sensed(self) -> np.ndarray:
+        """The frame the policy receives: :meth:`_frame` through the loop's faults."""
+        if self._loop is None:
+            return self._frame()
+        return self._loop.sense(self._frame(), self.np_random)
+
     def _obs(self) -> np.ndarray:
         return np.concatenate(list(self._frames))
 
@@ -411,11 +458,15 @@ class AidaWalkEnv(gym.Env):
         self._gait_origin = d.xpos[self.pelvis, :2].copy()
         self._gait_yaw = float(self.rpy()[2])
         self._pelvis_xy = d.xpos[self.pelvis, :2].copy()
-        self._frames = [self._frame()] * self.frame_stack
+        if self._loop is not None:
+            self._loop.reset(self.targets_to_action(self.stand))
+        self._frames = [self._sensed()] * self.frame_stack
         return self._obs(), self._info(np.zeros(6))
 
     def step(self, action: np.ndarray):
         d = self.data
+        if self._loop is not None:
+            action = self._loop.command(action)
         self._plan, plan_end = self._replan(self.action_to_targets(action))
         before = self._pelvis_xy
         torque = self._integrate()
@@ -448,7 +499,7 @@ class AidaWalkEnv(gym.Env):
                 FALL_REWARD if fell else 0.0,
             ]
         )
-        self._frames = [*self._frames[1:], self._frame()]
+        self._frames = [*self._frames[1:], self._sensed()]
         truncated = self.t >= self.max_steps and not fell
         if self.render_mode == "human":
             self.render()
@@ -473,6 +524,7 @@ class AidaWalkEnv(gym.Env):
             "gait_yaw": float(self._gait_yaw),
             "pelvis_xy": self._pelvis_xy.copy(),
             "frames": np.stack(self._frames),
+            **({"loop": self._loop.state()} if self._loop is not None else {}),
         }
 
     def _build_fingerprint(self) -> np.ndarray:
@@ -509,6 +561,10 @@ class AidaWalkEnv(gym.Env):
             raise SnapshotUnsupportedError(
                 f"the snapshot holds {frames.shape[0]} frames, this env stacks {self.frame_stack}"
             )
+        if self._loop is not None and "loop" not in state:
+            raise SnapshotUnsupportedError(
+                "the snapshot was taken of an AIDA env without loop_faults, this one has them"
+            )
         for k, value in fields.items():
             getattr(m, k)[:] = value
         self._plan_state = np.asarray(state["plan_state"], dtype=np.float64).copy()
@@ -520,6 +576,8 @@ class AidaWalkEnv(gym.Env):
         self._gait_yaw = float(state.get("gait_yaw", 0.0))  # snapshots from before v2: unused
         self._pelvis_xy = np.asarray(state["pelvis_xy"], dtype=np.float64).copy()
         self._frames = list(frames.copy())
+        if self._loop is not None:
+            self._loop.restore(state["loop"])
 
     def _replan(self, targets: np.ndarray) -> tuple[np.ndarray, Any]:
         """The control period's minimum-jerk plan (6, 10) from the planner's state to
