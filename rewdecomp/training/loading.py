@@ -52,12 +52,15 @@ ENV_TUNABLE_ON_CONTINUE = {
     "mass_scale": "range",
     "kp_scale": "range",
     "friction_range": "range",
+    "loop_faults": "faults",
 }
 ENV_PREFIX = "env."
 #: What each kind of :data:`ENV_TUNABLE_ON_CONTINUE` value must be, as the error says it.
 _ENV_EXPECTED = {
     "distance": "a distance of at least 0 (m)",
     "range": "null or a range [low, high] with 0 <= low <= high",
+    "faults": "null or an object of rewdecomp.envs.loop_faults.LoopFaults's fields "
+    "(latency, gyro_noise, acc_noise, orientation_noise, encoder_counts, drop_rate)",
 }
 
 
@@ -98,6 +101,20 @@ def continued_changes(before: BaseConfig, after: BaseConfig) -> dict[str, list[A
     return changed
 
 
+def _loop_faults_value(key: str, value: Any) -> dict[str, Any] | None:
+    """A ``loop_faults`` value checked by :class:`~rewdecomp.envs.loop_faults.LoopFaults`."""
+    from rewdecomp.envs.loop_faults import LoopFaults
+
+    if value is None:
+        return None
+    if not isinstance(value, dict):
+        raise ConfigError(f"{ENV_PREFIX}{key}={value!r}: expected {_ENV_EXPECTED['faults']}")
+    try:
+        return LoopFaults.of(value).to_dict()
+    except (TypeError, ValueError) as exc:
+        raise ConfigError(f"{ENV_PREFIX}{key}={value!r}: {exc}") from exc
+
+
 def _env_value(key: str, value: Any) -> Any:
     """An ``env.NAME`` value, read as JSON if a string, and checked against its kind in
     :data:`ENV_TUNABLE_ON_CONTINUE` (:data:`_ENV_EXPECTED`)."""
@@ -110,6 +127,8 @@ def _env_value(key: str, value: Any) -> Any:
                 "[0.9, 1.1])"
             ) from exc
     kind = ENV_TUNABLE_ON_CONTINUE[key]
+    if kind == "faults":
+        return _loop_faults_value(key, value)
     if kind == "distance":
         ok = _is_number(value) and value >= 0
     else:
