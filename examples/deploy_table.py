@@ -33,7 +33,10 @@ ROOT = Path(__file__).resolve().parents[1]
 POLICIES = sorted(
     str(p.relative_to(ROOT)) for p in (ROOT / "examples/checkpoints").glob("aida_*.pt")
 )
-KEEP = ("distance", "fell", "success", "yaw_max_deg", "lateral_max_m", "airborne", "speed_before")
+KEEP = (
+    *("distance", "fell", "success", "yaw_max_deg", "lateral_max_m", "airborne"),
+    *("speed_before", "speed_after"),
+)
 
 _bundles: dict[str, PolicyBundle] = {}
 
@@ -86,6 +89,9 @@ def inference_times(checkpoint: str, bundle: PolicyBundle, n: int = 1000) -> dic
         )
         seed += 1
     agent = Agent.load(ROOT / checkpoint)
+    for obs in seen[:50]:  # warm-up: first calls allocate
+        agent.predict(obs)
+        bundle(obs)
     times: dict[str, list[float]] = {"torch": [], "onnx": []}
     for obs in seen[:n]:
         for name, fn in (("torch", agent.predict), ("onnx", bundle)):
@@ -101,6 +107,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--trials", type=int, default=20, help="trials per cell")
     parser.add_argument("--workers", type=int, default=1)
     parser.add_argument("--out", default="docs/results/deploy")
+    parser.add_argument(
+        "--retime",
+        action="store_true",
+        help="measure the inference times again (on a quiet machine), keeping the trials",
+    )
     args = parser.parse_args(argv)
     out = Path(args.out)
     records = read_trials_csv(out / "trials.csv") if (out / "trials.csv").exists() else []
@@ -110,12 +121,17 @@ def main(argv: list[str] | None = None) -> int:
     with tempfile.TemporaryDirectory() as tmp:
         for checkpoint in args.policies:
             name = Path(checkpoint).stem
-            if name in done and name in latency:
+            bundle_dir = str(Path(tmp) / name)
+            if name in done and name in latency and not args.retime:
                 print(f"{name}: kept from {out / 'trials.csv'}")
                 continue
-            bundle_dir = str(Path(tmp) / name)
             export_policy(ROOT / checkpoint, bundle_dir, "onnx")
             bundle = PolicyBundle(bundle_dir)
+            if name in done and args.retime:
+                latency[name] = inference_times(checkpoint, bundle)
+                write_text_atomic(latency_path, json.dumps(latency, indent=2))
+                print(f"{name}: timed again")
+                continue
             robot = robot_of(bundle)
             jobs = [
                 (bundle_dir, setting, faults, t)

@@ -3,6 +3,7 @@ torch, and the loop faults it and training share."""
 
 from __future__ import annotations
 
+import itertools
 import json
 import os
 import subprocess
@@ -18,8 +19,8 @@ from rewdecomp.envs.loop_faults import SENSOR_NOISE, FaultyLoop, LoopFaults, qua
 
 pytest.importorskip("onnxruntime")
 
-from rewdecomp.bundle import BundleController, PolicyBundle  # noqa: E402
-from rewdecomp.export import export_policy  # noqa: E402
+from rewdecomp.bundle import BundleController, PolicyBundle
+from rewdecomp.export import export_policy
 
 CLONE = ROOT / "examples" / "checkpoints" / "aida_zmp_clone.pt"
 ENV = {**os.environ, "PYTHONPATH": str(ROOT), "REWDECOMP_QUIET": "1"}
@@ -138,7 +139,7 @@ def test_the_runner_works_without_torch(tmp_path):
 
 
 def test_export_and_run_from_the_command_line(tmp_path):
-    agent, ckpt = _trained("hdpg", tmp_path)
+    _, ckpt = _trained("hdpg", tmp_path)
     cli = [sys.executable, "-W", "ignore", "-m", "rewdecomp.cli"]
     out = subprocess.run(
         [*cli, "export", str(ckpt), "--out", str(tmp_path / "b")],
@@ -209,7 +210,7 @@ def test_encoder_quantisation_and_dropped_frames():
     seen = [loop.sense(f, rng) for f in frames]
     q = 2 * np.pi / 64
     assert np.allclose(seen[0][:10] / q, np.round(seen[0][:10] / q))
-    repeats = sum(np.array_equal(a, b) for a, b in zip(seen, seen[1:]))
+    repeats = sum(np.array_equal(a, b) for a, b in itertools.pairwise(seen))
     assert 70 < repeats < 130  # about half the frames lost
 
 

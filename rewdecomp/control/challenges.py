@@ -516,7 +516,10 @@ def read_trials_csv(path: str | os.PathLike[str]) -> list[dict[str, Any]]:
             return value == "True"
         if key in ("seed", "obstacles_passed"):
             return int(value)
-        return float(value)
+        try:
+            return float(value)
+        except ValueError:  # a label column another report added (policy, setting, ...)
+            return value
 
     with open(path, newline="") as f:
         return [
