@@ -1,4 +1,5 @@
-"""HDPG training on AIDA through the code before issue 11 §6 and its three update paths since,
+"""HDPG training on AIDA through the baseline code (before the accelerated paths) and its three
+update paths since,
 side by side in one run.
 
     python benchmarks/aida_update_speed.py --rounds 5 --json docs/results/aida_update_speed_cpu.json
@@ -8,14 +9,14 @@ side by side in one run.
 Four HDPG agents with the train_aida.py settings (``aida-walk`` preset, the committed runs'
 overrides, ``target_clip``) and the same seed:
 
-- ``before``: the training step as it was when §6 was asked for (the baseline): the autograd
+- ``before``: the training step as it was before the accelerated paths (the baseline): the autograd
   update, the env's original physics loop (``StepByStepAidaWalkEnv``, one minimum-jerk
   evaluation per physics step), and the per-step bookkeeping as it was then (the replay add
   one tensor per field, the observation statistics and the dynamic weights through their
   batch paths; reconstructed below from the commits that replaced them, d56beaa and 9c8ae86);
 - ``autograd``: :func:`rewdecomp.algos.ddpg.update` through autograd and ``torch.optim``, the
-  physics steps from Python with a control period's controls in one product (§6's first step,
-  9938f4e), today's per-step bookkeeping;
+  physics steps from Python with a control period's controls in one product (the first
+  step of that work, 9938f4e), today's per-step bookkeeping;
 - ``lean``: :func:`rewdecomp.algos.lean.lean_update`, the gradients written out in Python, the
   physics steps from Python;
 - ``native``: :mod:`rewdecomp.algos.native` (replay sample, normalisation and the lean update
@@ -93,7 +94,7 @@ class BeforeObsNormalizer(ObsNormalizer):
 
 
 class BeforeHDPG(AutogradHDPG):
-    """HDPG's training step before §6: the autograd update and the per-step bookkeeping of
+    """HDPG's training step of the baseline: the autograd update and the per-step bookkeeping of
     then (the replay add, the observation statistics, and the dynamic weights' batch path,
     which 9c8ae86's one-step path replaced)."""
 
@@ -123,7 +124,7 @@ PATHS = {
     "native": (HDPG, AidaWalkEnv),
 }
 LABELS = {
-    "before": "before §6: autograd update, step-by-step physics loop, batch-path statistics",
+    "before": "baseline: autograd update, step-by-step physics loop, batch-path statistics",
     "autograd": "autograd update, vectorised controls, Python physics",
     "lean": "lean update (Python), Python physics",
     "native": "native update and physics",
@@ -160,7 +161,7 @@ def speed_table(result: dict) -> str:
     """The figures of a run as the markdown table docs/aida.md includes."""
     median = result["median"]
     lines = [
-        "| path | training steps/s | vs before §6 | update (sample to soft targets) "
+        "| path | training steps/s | vs baseline | update (sample to soft targets) "
         "| vs autograd |",
         "|---|---|---|---|---|",
     ]

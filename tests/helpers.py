@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import functools
 import importlib.util
+import os
+import shutil
 from pathlib import Path
 
 import gymnasium as gym
@@ -202,3 +204,20 @@ def assert_same_next_rollout(agent, loaded) -> None:
     b = loaded._collect()
     for key in ("rewards", "next_obs", "terminated"):
         assert torch.equal(a[key], b[key]), key
+
+
+def require_native(load, failure, what: str) -> None:
+    """Skip (with the reason) where the native extension cannot be built here: no C++ compiler
+    or REWDECOMP_NATIVE=0, since the extension is optional; fail where a compiler is there and
+    the build still failed, which is a bug."""
+    import pytest
+
+    from rewdecomp import native_build
+
+    if not native_build.enabled():
+        pytest.skip(f"{what}: REWDECOMP_NATIVE=0")
+    compiler = os.environ.get("CXX", "c++")
+    if shutil.which(compiler) is None:
+        pytest.skip(f"{what}: no C++ compiler ({compiler}) on PATH; the extension is optional")
+    if load() is None:
+        pytest.fail(f"{what} did not build: {failure()}")

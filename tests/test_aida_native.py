@@ -7,6 +7,7 @@ import types
 import mujoco
 import numpy as np
 import pytest
+from helpers import require_native
 
 from rewdecomp import native_build
 from rewdecomp.envs import aida, native_physics
@@ -19,8 +20,7 @@ class PythonLoopEnv(AidaWalkEnv):
 
 @pytest.fixture(scope="module")
 def built():
-    if native_physics.load() is None:
-        pytest.fail(f"the native physics loop did not build: {native_physics.failure()}")
+    require_native(native_physics.load, native_physics.failure, "the native physics loop")
 
 
 def state(env: AidaWalkEnv) -> list[np.ndarray]:

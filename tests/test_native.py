@@ -4,12 +4,15 @@ from __future__ import annotations
 
 import copy
 import json
+import os
+import subprocess
+import sys
 import warnings
 from pathlib import Path
 
 import pytest
 import torch
-from helpers import pendulum_env, small_config
+from helpers import pendulum_env, require_native, small_config
 
 from rewdecomp import native_build
 from rewdecomp.algos import DDPG, HDPG, MHDDPG, native
@@ -19,8 +22,7 @@ from rewdecomp.control.challenges import readme_with_tables
 
 @pytest.fixture(scope="module")
 def built():
-    if native.load() is None:
-        pytest.fail(f"the native update did not build: {native.failure()}")
+    require_native(native.load, native.failure, "the native update")
 
 
 def python_path(cls: type[DDPGAgent]) -> type[DDPGAgent]:
@@ -141,10 +143,25 @@ def test_docs_quote_the_committed_speed_figures(monkeypatch):
         f"{ratios['training steps/s, native / before, lowest round']:.2f}-"
         f"{ratios['training steps/s, native / before, highest round']:.2f}x"
     )
-    assert ratio >= 2.0  # issue 11 section 6
+    assert ratio >= 2.0  # the accelerated paths' target: twice the baseline
     assert all(n == result["episodes_ended"]["before"] for n in result["episodes_ended"].values())
     for text in (doc.read_text(), (root / "docs/algorithms.md").read_text()):
         assert all(f"{x:.2f}x" in text for x in (ratio, strict, update))
     readme = (root / "README.md").read_text()
     assert all(x in readme for x in (f"{ratio:.2f}x", f"{strict:.2f}x", rounds))
     assert rounds in doc.read_text()
+
+
+def test_without_a_compiler_the_native_tests_skip_with_the_reason(tmp_path):
+    env = {**os.environ, "CXX": str(tmp_path / "no-such-c++")}
+    test = "tests/test_native.py::test_native_update_is_rebuilt_when_a_checkpoint_replaces_the_"
+    test += "optimiser_state"
+    out = subprocess.run(
+        [sys.executable, "-m", "pytest", "-q", "-rs", "-p", "no:cacheprovider", test],
+        cwd=Path(__file__).resolve().parents[1],
+        env=env,
+        capture_output=True,
+        text=True,
+    )
+    assert out.returncode == 0, out.stdout + out.stderr
+    assert "1 skipped" in out.stdout and "no C++ compiler" in out.stdout
