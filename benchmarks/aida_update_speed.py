@@ -161,8 +161,7 @@ def speed_table(result: dict) -> str:
     """The figures of a run as the markdown table docs/aida.md includes."""
     median = result["median"]
     lines = [
-        "| path | training steps/s | vs baseline | update (sample to soft targets) "
-        "| vs autograd |",
+        "| path | training steps/s | vs baseline | update (sample to soft targets) | vs autograd |",
         "|---|---|---|---|---|",
     ]
     ratios = result["ratios"]

@@ -147,7 +147,7 @@ def test_docs_quote_the_committed_speed_figures(monkeypatch):
     assert all(n == result["episodes_ended"]["before"] for n in result["episodes_ended"].values())
     for text in (doc.read_text(), (root / "docs/algorithms.md").read_text()):
         assert all(f"{x:.2f}x" in text for x in (ratio, strict, update))
-    readme = (root / "README.md").read_text()
+    readme = (root / "docs" / "throughput.md").read_text()
     assert all(x in readme for x in (f"{ratio:.2f}x", f"{strict:.2f}x", rounds))
     assert rounds in doc.read_text()
 

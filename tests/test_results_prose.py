@@ -1,6 +1,6 @@
 """The figures that the prose quotes about the Hopper-v5 300k comparison are what its committed
 runs give: every "mean ± std", every per-seed triple, every "t …, permutation p …" and the count
-of finished runs, in docs/results/README.md, docs/td3_sac.md and the README."""
+of finished runs, in docs/results/README.md and docs/td3_sac.md."""
 
 import json
 import re
@@ -32,12 +32,9 @@ def _passages() -> dict[str, str]:
     start = results.index("## `medium-hopper-v5/`")
     td3_sac = (ROOT / "docs" / "td3_sac.md").read_text()
     bullet = td3_sac.index("- Hopper-v5 at 300k steps")
-    readme = (ROOT / "README.md").read_text()
-    paragraph = next(p for p in readme.split("\n\n") if "HDSAC with Stable-Baselines3 at 300k" in p)
     return {
         "docs/results/README.md": results[start : results.index("\n## ", start + 1)],
         "docs/td3_sac.md": re.split(r"\n(?:- |\n)", td3_sac[bullet:])[0],
-        "README.md": paragraph,
     }
 
 

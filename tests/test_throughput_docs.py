@@ -1,4 +1,5 @@
-"""The README's throughput table and its prose quote the committed benchmark runs."""
+"""The README's throughput table is generated from the committed benchmark runs, and the prose of
+docs/throughput.md quotes them."""
 
 from __future__ import annotations
 
@@ -58,8 +59,23 @@ def per_round(name: str, ours: str, other: str) -> str:
     return f"{min(ratios):.2f}-{max(ratios):.2f}x"
 
 
+def test_the_table_is_generated_and_included(monkeypatch):
+    monkeypatch.syspath_prepend(str(ROOT / "examples"))
+    from readme_tables import throughput_table
+
+    from rewdecomp.control.challenges import readme_with_tables
+
+    assert (RESULTS / "throughput.md").read_text() == throughput_table(RESULTS)
+    for doc, name in (
+        (ROOT / "README.md", "docs/results"),
+        (ROOT / "docs/throughput.md", "results"),
+    ):
+        assert f"<!-- table: {name}/throughput.md -->" in doc.read_text()
+        assert doc.read_text() == readme_with_tables(doc.read_text(), doc.parent)
+
+
 def test_ddpg_prose_quotes_the_committed_runs():
-    text = " ".join((ROOT / "README.md").read_text().split())
+    text = " ".join((ROOT / "docs" / "throughput.md").read_text().split())
     one, two = "offpolicy_throughput_1thread", "offpolicy_throughput_2threads"
     r1 = result(one)["ratios"]
     r2 = result(two)["ratios"]

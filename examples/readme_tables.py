@@ -1,0 +1,114 @@
+"""The README's generated tables: the MuJoCo comparison at the committed budget and the
+throughput against Stable-Baselines3, from the committed result files.
+
+    python examples/readme_tables.py
+
+Writes docs/results/mujoco_summary.md (from the committed ``runs.json`` of the quick budget) and
+docs/results/throughput.md (from the benchmarks' JSON), then refreshes the
+``<!-- table: ... -->`` blocks of README.md and docs/throughput.md.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+from rewdecomp.control.challenges import refresh_tables
+from rewdecomp.experiments.report import markdown_table
+from rewdecomp.training.checkpoint import write_text_atomic
+
+ROOT = Path(__file__).resolve().parents[1]
+RESULTS = ROOT / "docs" / "results"
+MUJOCO_RUNS = ("quick-hopper-v5", "quick-walker2d-halfcheetah-v5")
+
+#: (row label, command, result file, our run, the run it is compared with, target).
+THROUGHPUT_ROWS = (
+    (
+        "DDPG, 1 thread",
+        "python benchmarks/offpolicy_throughput.py --threads 1 --steps 3000 --rounds 5",
+        *("offpolicy_throughput_1thread", "ddpg", "sb3_ddpg", "1.5x"),
+    ),
+    ("HDPG vs our DDPG, same run", "", "offpolicy_throughput_1thread", "hdpg", "ddpg", "within 5%"),
+    (
+        "DDPG, 2 threads",
+        "--threads 2 --rounds 3",
+        "offpolicy_throughput_2threads",
+        "ddpg",
+        "sb3_ddpg",
+        "1.5x",
+    ),
+    (
+        "TD3, 1 thread",
+        "python benchmarks/offpolicy_throughput.py --family td3 --threads 1 --steps 2000 "
+        "--rounds 3",
+        *("td3_throughput_1thread", "td3", "sb3_td3", "1.2x"),
+    ),
+    ("HDTD3 vs our TD3, same run", "", "td3_throughput_1thread", "hdtd3", "td3", "within 5%"),
+    (
+        "SAC, 1 thread",
+        "--family sac --threads 1 --steps 2000 --rounds 3",
+        *("sac_throughput_1thread", "sac", "sb3_sac", "1.2x"),
+    ),
+    ("HDSAC vs our SAC, same run", "", "sac_throughput_1thread", "hdsac", "sac", "within 5%"),
+    (
+        "PPO, 1 thread",
+        "python benchmarks/onpolicy_throughput.py --threads 1 --steps 16384 --rounds 3",
+        *("onpolicy_throughput_1thread", "ppo", "sb3_ppo", "1.3x"),
+    ),
+    (
+        "HD-PPO, 1 thread",
+        "same run",
+        *("onpolicy_throughput_1thread", "hdppo", "sb3_ppo", "1.3x"),
+    ),
+    ("HD-PPO vs our PPO, same run", "", "onpolicy_throughput_1thread", "hdppo", "ppo", "within 5%"),
+)
+
+
+def mujoco_summary(results: Path = RESULTS) -> str:
+    """Best average test return, mean ± std over seeds, beside the paper's, for the committed
+    quick-budget runs of the three v5 envs."""
+    runs: list[dict] = []
+    for name in MUJOCO_RUNS:
+        runs += json.loads((results / name / "runs.json").read_text())
+    done = [r for r in runs if r.get("status") == "done"]
+    steps = sorted({(r["algo"], r["steps"]) for r in done})
+    off = {s for a, s in steps if a in ("ddpg", "mhddpg", "hdpg")}
+    on = {s for a, s in steps if a in ("ppo", "hdppo")}
+    seeds = sorted({r["seed"] for r in done})
+    note = (
+        f"Best average test return, mean ± std over {len(seeds)} seeds; ours at "
+        f"{', '.join(f'{s:,}' for s in sorted(off))} steps (DDPG family) and "
+        f"{', '.join(f'{s:,}' for s in sorted(on))} (PPO family), the paper's at 1M over 10 seeds."
+    )
+    return note + "\n\n" + markdown_table(done) + "\n"
+
+
+def _figure(x: float) -> str:
+    return f"{x:.0f}" if x >= 1000 else f"{x:.1f}"
+
+
+def throughput_table(results: Path = RESULTS) -> str:
+    """Env steps per second on Hopper-v5, each pair of libraries side by side in one run."""
+    lines = ["| benchmark (command) | ours | SB3 | ratio | target |", "|---|---|---|---|---|"]
+    for label, command, name, ours, other, target in THROUGHPUT_ROWS:
+        run = json.loads((results / f"{name}.json").read_text())
+        median, ratio = run["median"], run["ratios"][f"{ours} / {other}"]
+        head = f"{label} (`{command}`)" if command else label
+        peer = _figure(median[other]) if other.startswith("sb3_") else ""
+        shown = f"**{ratio:.2f}x**" if other.startswith("sb3_") else f"{ratio:.2f}x"
+        lines.append(f"| {head} | {_figure(median[ours])} | {peer} | {shown} | {target} |")
+    return "\n".join(lines) + "\n"
+
+
+def main() -> int:
+    write_text_atomic(RESULTS / "mujoco_summary.md", mujoco_summary())
+    write_text_atomic(RESULTS / "throughput.md", throughput_table())
+    for doc in (ROOT / "README.md", ROOT / "docs" / "throughput.md"):
+        refresh_tables(doc)
+    print("docs/results/mujoco_summary.md, docs/results/throughput.md; README.md refreshed")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
