@@ -23,6 +23,7 @@ from torch import nn
 from rewdecomp.algos.obs_norm import ObsNormalizer
 from rewdecomp.envs import step_reward_vectors
 from rewdecomp.envs.snapshot import SnapshotUnsupportedError, restore_env, snapshot_env
+from rewdecomp.envs.vector import LeanSyncVectorEnv, lean_supported
 from rewdecomp.losses import hybrid_advantage, multihead_critic_loss, ppo_clip_loss
 from rewdecomp.networks import MultiHeadValue, mlp
 from rewdecomp.returns import gae
@@ -279,12 +280,16 @@ class OnPolicyAgent(Agent):
         self.optimizer = cfg.adam(params, cfg.lr)
         self.obs_norm = ObsNormalizer(self.obs_dim, cfg.obs_norm)
         self.ret_norm = ObsNormalizer(k, cfg.return_norm)
-        vector = (
-            gym.vector.SyncVectorEnv if cfg.vectorization == "sync" else gym.vector.AsyncVectorEnv
-        )
-        self.envs = vector(
-            [self._make_env] * cfg.num_envs, autoreset_mode=gym.vector.AutoresetMode.SAME_STEP
-        )
+        fns = [self._make_env] * cfg.num_envs
+        if cfg.vectorization == "sync" and lean_supported(self.env):
+            self.envs = LeanSyncVectorEnv(fns)
+        else:
+            vector = (
+                gym.vector.SyncVectorEnv
+                if cfg.vectorization == "sync"
+                else gym.vector.AsyncVectorEnv
+            )
+            self.envs = vector(fns, autoreset_mode=gym.vector.AutoresetMode.SAME_STEP)
         self._episodes = np.zeros((cfg.num_envs, self.num_components + 2))  # return, length, comps
         self._last_metrics: dict[str, Any] = {}
         self._pending_snapshots: dict[str, Any] | None = None
