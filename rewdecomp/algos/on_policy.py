@@ -21,6 +21,7 @@ import torch
 from torch import nn
 
 from rewdecomp.algos.obs_norm import ObsNormalizer
+from rewdecomp.algos.ppo_lean import LeanPPOStep
 from rewdecomp.envs import step_reward_vectors
 from rewdecomp.envs.snapshot import SnapshotUnsupportedError, restore_env, snapshot_env
 from rewdecomp.envs.vector import LeanSyncVectorEnv, lean_supported
@@ -78,6 +79,9 @@ class OnPolicyConfig(AgentConfig):
     """Normalise the hybrid advantage per minibatch."""
     recompute_advantage: bool = True
     """Recompute values and advantages before each repeat."""
+    lean_update: bool = True
+    """The minibatch step with its gradients written out (rewdecomp.algos.ppo_lean), equal to
+    autograd's to float rounding and faster; False: autograd."""
     eval_every: int = 10_000
     """Evaluate at the first rollout end after every this many env steps."""
     checkpoint_every: int = 50_000
@@ -479,11 +483,22 @@ class OnPolicyAgent(Agent):
             for start in range(0, T * n, cfg.minibatch_size):
                 end = start + cfg.minibatch_size
                 batch = {k: v[start:end] for k, v in shuffled.items()}
-                losses = ppo_update(self.policy, self.value, self.optimizer, batch, cfg)
+                losses = self._minibatch_step(batch)
                 sums += torch.stack(losses).cpu()
                 count += 1
             self._check_finite(sums / count, repeat)
         self._after_training(flat, raw_returns, sums / count)
+
+    def _minibatch_step(self, batch: dict[str, torch.Tensor]) -> tuple[torch.Tensor, torch.Tensor]:
+        """One gradient step on ``batch``: :class:`LeanPPOStep` where the config and networks
+        allow it, else :func:`ppo_update` through autograd."""
+        cfg = self.config
+        if not (cfg.lean_update and LeanPPOStep.supported(self.policy, self.value)):
+            return ppo_update(self.policy, self.value, self.optimizer, batch, cfg)
+        lean = getattr(self, "_lean_step", None)
+        if lean is None or not lean.serves(self.policy, self.value, self.optimizer, cfg):
+            lean = self._lean_step = LeanPPOStep(self.policy, self.value, self.optimizer, cfg)
+        return lean(batch)
 
     def _check_finite(self, mean_losses: torch.Tensor, repeat: int) -> None:
         """Stop on a non-finite (policy, value) loss; the last good checkpoint stays."""
