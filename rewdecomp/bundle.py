@@ -134,6 +134,8 @@ class BundleController:
         recipe = env["recipe"]
         env_id = recipe["id"] if isinstance(recipe, dict) else recipe
         merged = {**env["env_kwargs"], **kwargs, **self.env_overrides}
+        # the loop's faults are this runner's, never those the policy was trained through
+        merged.pop("loop_faults", None)
         if self.faults.active:
             merged["loop_faults"] = self.faults.to_dict()
         if self.control_hz is not None:

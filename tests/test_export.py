@@ -232,3 +232,17 @@ def test_loop_faults_are_checked_and_snapshots_keep_them():
         oa, *_ = a.step(np.full(10, -0.1))
         ob, *_ = b.step(np.full(10, -0.1))
         np.testing.assert_array_equal(oa, ob)
+
+
+def test_the_runner_applies_its_own_loop_faults_not_the_training_ones(tmp_path):
+    """A policy trained through loop faults (env_kwargs["loop_faults"]) runs through exactly the
+    faults the runner is given: none unless asked."""
+    manifest = export_policy(CLONE, tmp_path / "b", "onnx")
+    m = json.loads(manifest.read_text())
+    m["env"]["env_kwargs"]["loop_faults"] = {"latency": 1, **SENSOR_NOISE}
+    manifest.write_text(json.dumps(m))
+    bundle = PolicyBundle(tmp_path / "b")
+    _, kwargs = BundleController(bundle).env_id_and_kwargs({})
+    assert "loop_faults" not in kwargs
+    _, kwargs = BundleController(bundle, {"latency": 2}).env_id_and_kwargs({})
+    assert kwargs["loop_faults"]["latency"] == 2 and kwargs["loop_faults"]["gyro_noise"] == 0
