@@ -5,6 +5,8 @@ VENV   ?= .venv
 TORCH  ?= torch==2.13.0
 EXTRAS ?= dev,mo,ray,bench,deploy
 BIN     = $(VENV)/bin
+# pytest worker processes (pytest-xdist); 1 runs the suite in one process
+WORKERS ?= 2
 
 .PHONY: install table demo test test-all lint format clean
 
@@ -24,10 +26,10 @@ demo: install  ## the core alone: per-component returns and dynamic weights on H
 	$(BIN)/rewdecomp demo $(ARGS)
 
 test: install  ## the default (fast) test suite
-	$(BIN)/python -m pytest -q $(ARGS)
+	$(BIN)/python -m pytest -q -n $(WORKERS) $(ARGS)
 
 test-all: install  ## every test, the slow ones included
-	$(BIN)/python -m pytest -q -m "slow or not slow" $(ARGS)
+	$(BIN)/python -m pytest -q -n $(WORKERS) -m "slow or not slow" $(ARGS)
 
 lint: install
 	$(BIN)/ruff check .

@@ -144,6 +144,7 @@ def main(argv: list[str] | None = None) -> int:
                 new = list(pool.map(_trial, jobs, chunksize=4))
             records = [r for r in records if r["policy"] != name]
             records += [{"policy": name, "robot": robot, **r} for r in new]
+            records.sort(key=lambda r: r["policy"])  # stable: a policy's rows keep their order
             latency[name] = inference_times(checkpoint, bundle)
             write_text_atomic(out / "trials.csv", trials_csv(records))
             write_text_atomic(latency_path, json.dumps(latency, indent=2))

@@ -74,6 +74,8 @@ def build_config(args: argparse.Namespace) -> ReplayConfig | OnPolicyConfig:
     if args.action_scale > 0:
         env_kwargs["action_scale"] = args.action_scale
     env_kwargs["sole_scale"] = [args.sole_length, args.sole_width]
+    if args.loop_faults:
+        env_kwargs["loop_faults"] = _loop_faults(args.loop_faults)
     cls = algorithm_class(args.algo)
     schedule = {
         "eval_every": args.eval_every,
@@ -91,6 +93,19 @@ def build_config(args: argparse.Namespace) -> ReplayConfig | OnPolicyConfig:
         )
     config = cls.Config.preset(preset, env_kwargs=env_kwargs, **schedule)
     return config.with_overrides(args.set or [])
+
+
+def _loop_faults(text: str) -> dict:
+    """--loop-faults: a JSON object of rewdecomp.envs.loop_faults.LoopFaults's fields, or
+    "deploy" for the deployment table's one period of latency and sensor noise."""
+    from rewdecomp.envs.loop_faults import SENSOR_NOISE, LoopFaults
+
+    if text == "deploy":
+        return LoopFaults(latency=1, **SENSOR_NOISE).to_dict()
+    try:
+        return LoopFaults.of(json.loads(text)).to_dict()
+    except (json.JSONDecodeError, TypeError, ValueError) as exc:
+        raise ConfigError(f"--loop-faults {text!r}: {exc}") from exc
 
 
 def start_from_zmp(agent, args: argparse.Namespace, out: Path) -> None:
@@ -205,6 +220,12 @@ def main(argv: list[str] | None = None) -> int:
         help="scale of the soles' width (1: 7 cm)",
     )
     parser.add_argument("--duration", type=float, default=10.0, help="episode length (s)")
+    parser.add_argument(
+        "--loop-faults",
+        metavar="JSON",
+        help='train through a real loop\'s faults: {"latency": 1, "gyro_noise": 0.02, ...} '
+        "(rewdecomp.envs.loop_faults.LoopFaults), or deploy: one period and the sensor noise",
+    )
     parser.add_argument("--start-steps", type=int, default=10_000)
     parser.add_argument("--eval-every", type=int, default=10_000)
     parser.add_argument("--eval-episodes", type=int, default=5)
@@ -337,9 +358,10 @@ def finish(agent, out: Path, args: argparse.Namespace) -> dict:
         title=f"{agent.algo.upper()} on AIDA, seed {agent.seed}: per-component episode returns",
         data=data,
     )
-    rise = component_rise(out, names, data=data)
-    write_text_atomic(out / "rise.json", json.dumps(rise, indent=2))
-    write_text_atomic(out / "curves.json", json.dumps(curve_summary(data, names)))
+    if all(len(data[f"train/component_return/{n}"]) for n in names):  # an episode ended
+        rise = component_rise(out, names, data=data)
+        write_text_atomic(out / "rise.json", json.dumps(rise, indent=2))
+        write_text_atomic(out / "curves.json", json.dumps(curve_summary(data, names)))
     critic = critic_report(agent, data)
     if critic is not None:
         write_text_atomic(out / "critic.json", json.dumps(critic))
@@ -356,7 +378,7 @@ def finish(agent, out: Path, args: argparse.Namespace) -> dict:
         "metrics": str(out / "metrics.json"),
         "policy": str(policy),
         "curves": str(curves),
-        "rise": str(out / "rise.json"),
+        **({"rise": str(out / "rise.json")} if (out / "rise.json").exists() else {}),
     }
 
 
