@@ -21,7 +21,7 @@ import torch
 from torch import nn
 
 from rewdecomp.algos.obs_norm import ObsNormalizer
-from rewdecomp.algos.ppo_lean import LeanPPOStep
+from rewdecomp.algos.ppo_lean import LOG_SQRT_2PI, LeanPPOStep
 from rewdecomp.envs import step_reward_vectors
 from rewdecomp.envs.snapshot import SnapshotUnsupportedError, restore_env, snapshot_env
 from rewdecomp.envs.vector import LeanSyncVectorEnv, lean_supported
@@ -136,7 +136,7 @@ class OnPolicyConfig(AgentConfig):
     }
 
 
-_LOG_SQRT_2PI = 0.5 * math.log(2.0 * math.pi)
+_LOG_SQRT_2PI = LOG_SQRT_2PI
 
 
 class GaussianPolicy(nn.Module):

@@ -12,15 +12,16 @@ float rounding (tests/test_ppo_lean.py); ``lean_update=False`` selects autograd.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+import math
+from typing import Any
 
 import torch
 from torch import nn
 
-if TYPE_CHECKING:
-    from rewdecomp.algos.on_policy import OnPolicyConfig
+__all__ = ["LOG_SQRT_2PI", "LeanPPOStep", "tanh_mlp_linears"]
 
-__all__ = ["LeanPPOStep", "tanh_mlp_linears"]
+#: log sqrt(2 pi), the Gaussian log-density's constant.
+LOG_SQRT_2PI = 0.5 * math.log(2.0 * math.pi)
 
 
 def tanh_mlp_linears(seq: nn.Sequential) -> list[nn.Linear] | None:
@@ -81,14 +82,11 @@ class LeanPPOStep:
         policy: nn.Module,
         value: nn.Module,
         optimizer: torch.optim.Optimizer,
-        cfg: OnPolicyConfig,
+        cfg: Any,
     ) -> None:
         pi, trunk = tanh_mlp_linears(policy.mu), tanh_mlp_linears(value.trunk)
         if pi is None or trunk is None:
             raise ValueError("LeanPPOStep needs tanh MLPs (use lean_update=False)")
-        from rewdecomp.algos.on_policy import _LOG_SQRT_2PI
-
-        self.log_sqrt_2pi = _LOG_SQRT_2PI
         self.policy, self.value, self.optimizer, self.cfg = policy, value, optimizer, cfg
         self.pi_layers = pi
         self.v_layers = [*trunk, value.heads]
@@ -139,7 +137,7 @@ class LeanPPOStep:
             log_std = self.policy.log_std
             inv_std = torch.exp(-log_std)
             z = (actions - acts[-1]) * inv_std
-            log_prob = (-0.5 * z.pow(2) - log_std - self.log_sqrt_2pi).sum(-1)
+            log_prob = (-0.5 * z.pow(2) - log_std - LOG_SQRT_2PI).sum(-1)
             adv = batch["advantage"]
             if cfg.adv_norm:
                 adv = (adv - adv.mean()) / (adv.std() + 1e-8)
