@@ -8,7 +8,7 @@ BIN     = $(VENV)/bin
 # pytest worker processes (pytest-xdist); 1 runs the suite in one process
 WORKERS ?= 2
 
-.PHONY: install table demo test test-all lint format clean
+.PHONY: install table demo test test-heavy test-all lint format clean
 
 $(BIN)/.installed: pyproject.toml Makefile
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -28,8 +28,11 @@ demo: install  ## the core alone: per-component returns and dynamic weights on H
 test: install  ## the default (fast) test suite
 	$(BIN)/python -m pytest -q -n $(WORKERS) $(ARGS)
 
-test-all: install  ## every test, the slow ones included
-	$(BIN)/python -m pytest -q -n $(WORKERS) -m "slow or not slow" $(ARGS)
+test-heavy: install  ## the long trainings, killed-and-resumed runs and Ray clusters (CI runs them)
+	$(BIN)/python -m pytest -q -n $(WORKERS) -m heavy $(ARGS)
+
+test-all: install  ## every test, the slow and heavy ones included
+	$(BIN)/python -m pytest -q -n $(WORKERS) -m "slow or heavy or not slow" $(ARGS)
 
 lint: install
 	$(BIN)/ruff check .

@@ -27,6 +27,7 @@ def hold(env, targets, steps):
     return steps, False, info
 
 
+@pytest.mark.heavy
 def test_registered_and_check_env():
     env = gym.make(ENV_ID)
     check_env(env.unwrapped, skip_render_check=True)

@@ -117,6 +117,7 @@ def _aida_cmd(logdir, resume=False):
     return train_cmd("hdppo", logdir, 2_048, 2, overrides, resume, env_id=ENV_ID)
 
 
+@pytest.mark.heavy
 def test_a_killed_hdppo_aida_run_resumes_to_the_uninterrupted_result(tmp_path):
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     full, killed = tmp_path / "full", tmp_path / "killed"

@@ -69,6 +69,7 @@ def test_flat_walk_records_the_distance_and_summary_averages_it():
     assert "| zmp | flat |" in summary_markdown(rows)
 
 
+@pytest.mark.heavy
 def test_record_video_writes_a_gif(tmp_path, monkeypatch):
     monkeypatch.setenv("MUJOCO_GL", "egl")
     try:

@@ -97,6 +97,7 @@ def _train_cmd(logdir, steps=2_400, resume=False, algo="hdpg"):
     return train_cmd(algo, logdir, steps, 5, overrides, resume)
 
 
+@pytest.mark.heavy
 @pytest.mark.parametrize("algo", ["hdpg", "hdtd3", "hdsac"])
 def test_sigkill_and_resume_equals_uninterrupted(tmp_path, algo):
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
@@ -131,6 +132,7 @@ def test_sigkill_and_resume_equals_uninterrupted(tmp_path, algo):
     )
 
 
+@pytest.mark.heavy
 def test_resume_refuses_other_settings_and_fresh_run_refuses_existing(tmp_path):
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     subprocess.run(_train_cmd(tmp_path, steps=400), check=True, env=env, capture_output=True)

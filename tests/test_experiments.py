@@ -103,6 +103,7 @@ def smoke_out(tmp_path_factory):
     return out, specs, records, lines
 
 
+@pytest.mark.heavy
 def test_smoke_grid_runs_locally_and_records_failures(smoke_out):
     out, specs, records, lines = smoke_out
     assert len(records) == 6
@@ -296,6 +297,7 @@ def test_mujoco_table_variants_and_overrides_that_do_not_fit(tmp_path, capsys):
     assert not (tmp_path / "runs").exists()
 
 
+@pytest.mark.heavy
 def test_interrupted_run_resumes_from_its_checkpoint(tmp_path):
     spec = RunSpec("ddpg", "Hopper-v5", 3, 3_000, SMOKE.overrides("ddpg"))
     code = (
@@ -354,6 +356,7 @@ def test_td3_and_sac_rows_carry_tianshous_published_figures():
     assert "3472.2 $\\pm$ 116.8$^\\dagger$" in latex_table(results)
 
 
+@pytest.mark.heavy
 def test_smoke_grid_on_a_local_ray_instance(tmp_path):
     pytest.importorskip("ray")
     specs = make_grid(SMOKE, algos=["hdpg", "hdppo"], envs=["Hopper-v5"])
@@ -365,6 +368,7 @@ def test_smoke_grid_on_a_local_ray_instance(tmp_path):
         assert (spec.folder(tmp_path) / "metrics.json").exists()
 
 
+@pytest.mark.heavy
 def test_batched_seeds_on_a_local_ray_instance(tmp_path):
     pytest.importorskip("ray")
     specs = make_grid(SMOKE, algos=["hdpg", "hdppo"], envs=["Hopper-v5"], seeds=[0, 1])

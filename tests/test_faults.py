@@ -189,6 +189,7 @@ def test_python_api_raises_training_stopped_after_its_checkpoint(tmp_path):
     assert not (tmp_path / run_lock.RUN_LOCK).exists()
 
 
+@pytest.mark.heavy
 def test_a_stopped_batch_and_a_killed_batch_resume_as_the_uninterrupted_batch(tmp_path):
     """--batch-seeds: SIGKILL at a periodic checkpoint, then SIGTERM, then a rerun to the end;
     each seed's final networks equal those of the same batch run without interruption."""
@@ -370,6 +371,7 @@ def _fill(disk: Path, leave: int) -> None:
         f.write(b"\0" * max(free - leave, 0))
 
 
+@pytest.mark.heavy
 def test_a_full_disk_gives_one_line_exit_1_and_keeps_the_checkpoint(small_disk):
     run = small_disk / "run"
     first = subprocess.run(train_cmd("ddpg", run, 400, 0, OFF), env=ENV, capture_output=True)

@@ -215,6 +215,7 @@ def _cmd(logdir, steps, resume=False):
     return train_cmd("hdppo", logdir, steps, 4, overrides, resume)
 
 
+@pytest.mark.heavy
 def test_sigkill_and_resume_equals_uninterrupted(tmp_path):
     """With 3-frame stacking: the checkpoints hold every env's frames (and physics)."""
     env = {**os.environ, "PYTHONPATH": str(ROOT)}

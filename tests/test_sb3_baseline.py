@@ -36,6 +36,7 @@ def _final_policy(folder):
     return state["sb3"]["policy"], state["sb3"]["buffer"]["observations"]
 
 
+@pytest.mark.heavy
 @pytest.mark.parametrize("algo", ["td3", "sac"])
 def test_sb3_run_resumes_exactly_after_a_crash(tmp_path, monkeypatch, algo):
     example = load_example("sb3_baseline")

@@ -23,6 +23,7 @@ def test_trial_seeds_start_where_asked():
     assert [t.seed for t in trials_for("stand", ["flat"], 3, first_seed=1000)] == [1000, 1001, 1002]
 
 
+@pytest.mark.heavy
 def test_kept_policies_are_chosen_on_held_out_flat_trials(tmp_path, capsys):
     out = tmp_path / "run"
     assert train_aida.main([*TINY, "--out", str(out), "--set", "keep_policies=true"]) == 0
@@ -136,6 +137,7 @@ def test_evaluations_and_checkpoints_do_not_change_what_is_learned(tmp_path, alg
     assert all(torch.equal(a, b) for a, b in zip(*params))
 
 
+@pytest.mark.heavy
 def test_a_later_selection_runs_only_the_policies_it_has_not_measured(tmp_path, capsys):
     out = tmp_path / "run"
     keep = ["--set", "keep_policies=true"]

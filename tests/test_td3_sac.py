@@ -311,6 +311,7 @@ def test_loading_another_learners_checkpoint_is_refused(cls, tmp_path):
 
 
 # ------------------------------------------------------------------ learning
+@pytest.mark.heavy
 @pytest.mark.parametrize("cls", [SAC, HDSAC])
 def test_sac_learns_pendulum(cls):
     cfg = SACConfig(
