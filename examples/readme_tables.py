@@ -57,8 +57,8 @@ THROUGHPUT_ROWS = (
         *("onpolicy_throughput_1thread", "ppo", "sb3_ppo", "1.3x"),
     ),
     (
-        "HD-PPO, 1 thread",
-        "same run",
+        "HD-PPO, 1 thread, same run",
+        "",
         *("onpolicy_throughput_1thread", "hdppo", "sb3_ppo", "1.3x"),
     ),
     ("HD-PPO vs our PPO, same run", "", "onpolicy_throughput_1thread", "hdppo", "ppo", "within 5%"),

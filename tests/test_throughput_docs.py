@@ -101,3 +101,14 @@ def test_batched_seeds_table_is_the_committed_runs(monkeypatch):
     hopper = result("batched_seeds_hopper_cpu")["ratios"]["batched / alone"]
     text = " ".join((ROOT / "docs" / "experiments.md").read_text().split())
     assert f"HDPG on AIDA {aida:.2f}x and on Hopper {hopper:.2f}x" in text
+
+
+def test_ppo_prose_quotes_the_committed_run():
+    text = " ".join((ROOT / "docs" / "throughput.md").read_text().split())
+    name = "onpolicy_throughput_1thread"
+    r = result(name)["ratios"]
+    assert (
+        f"PPO and HD-PPO run at {r['ppo / sb3_ppo']:.2f}x SB3's PPO at one thread (per round "
+        f"{per_round(name, 'ppo', 'sb3_ppo')}; HD-PPO {r['hdppo / ppo']:.2f}x of our PPO)" in text
+    )
+    assert abs(r["ppo / sb3_ppo"] - r["hdppo / sb3_ppo"]) < 0.01  # "PPO and HD-PPO run at"
