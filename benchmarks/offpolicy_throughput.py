@@ -52,7 +52,7 @@ def sb3(family: str, warmup: int, steps: int, seed: int) -> float:
     from stable_baselines3 import DDPG, SAC, TD3
     from stable_baselines3.common.noise import NormalActionNoise
 
-    from rewdecomp.experiments.sb3_logging import without_log_folder
+    from rewdecomp.studies.mujoco_table.sb3_logging import without_log_folder
 
     env = gym.make("Hopper-v5")
     common = {

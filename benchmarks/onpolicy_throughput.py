@@ -38,7 +38,7 @@ def sb3(steps: int, seed: int) -> float:
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import VecNormalize
 
-    from rewdecomp.experiments.sb3_logging import without_log_folder
+    from rewdecomp.studies.mujoco_table.sb3_logging import without_log_folder
 
     env = VecNormalize(make_vec_env("Hopper-v5", n_envs=8, seed=seed), gamma=0.99)
     model = PPO(

@@ -13,7 +13,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from rewdecomp.control.challenges import (
+from rewdecomp.studies.aida.challenges import (
     CHALLENGES,
     Trial,
     display_name,

@@ -9,12 +9,12 @@ sidestepping (beside the straight walk of the same gait) and an early fall for 1
 ``rewdecomp/AidaWalk-v0`` (the paper's reward as written), on the single changes that lead to v1,
 on ``rewdecomp/AidaWalk-v1`` (the walking variant) and on ``rewdecomp/AidaWalk-v2`` (the
 straight-walking variant), and tabulates each component's return, raw and min-max normalised
-(rewdecomp.control.reward_analysis). The Markdown is generated from the
+(rewdecomp.studies.aida.reward_analysis). The Markdown is generated from the
 JSON; tests/test_reward_analysis.py checks both against fresh rollouts.
 
 ``--noise`` instead counts how often the stand pose and the ZMP walkers fall in 10 s under the
 learners' exploration noises, i.i.d. Gaussian and the paper's Ornstein-Uhlenbeck, at several
-scales (rewdecomp.control.noise_tolerance; 20 seeds per setting, about 5 min on one core).
+scales (rewdecomp.studies.aida.noise_tolerance; 20 seeds per setting, about 5 min on one core).
 """
 
 from __future__ import annotations
@@ -23,8 +23,8 @@ import argparse
 import sys
 from pathlib import Path
 
-from rewdecomp.control.noise_tolerance import noise_tolerance, write_tolerance
-from rewdecomp.control.reward_analysis import write_analysis
+from rewdecomp.studies.aida.noise_tolerance import noise_tolerance, write_tolerance
+from rewdecomp.studies.aida.reward_analysis import write_analysis
 
 #: label -> (env id, env kwargs): v0, each change on its own, v1, v2.
 VARIANTS = {

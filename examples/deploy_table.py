@@ -5,7 +5,7 @@ and 10 N pushes; and its inference time, torch against onnxruntime.
     python examples/deploy_table.py --trials 20 --workers 1 --out docs/results/deploy
 
 Writes OUT/trials.csv (one row per trial), OUT/latency.json and OUT/table.md (generated from
-both by rewdecomp.control.deploy_report.deploy_markdown). Policies already in trials.csv are
+both by rewdecomp.studies.aida.deploy_report.deploy_markdown). Policies already in trials.csv are
 kept (rerun to go on after an interruption).
 """
 
@@ -24,9 +24,15 @@ from pathlib import Path
 import numpy as np
 
 from rewdecomp.bundle import BundleController, PolicyBundle, latency_summary
-from rewdecomp.control.challenges import TRIAL_ENV, Trial, read_trials_csv, run_trial, trials_csv
-from rewdecomp.control.deploy_report import SETTINGS, deploy_markdown, deploy_trials
 from rewdecomp.export import export_policy
+from rewdecomp.studies.aida.challenges import (
+    TRIAL_ENV,
+    Trial,
+    read_trials_csv,
+    run_trial,
+    trials_csv,
+)
+from rewdecomp.studies.aida.deploy_report import SETTINGS, deploy_markdown, deploy_trials
 from rewdecomp.training.checkpoint import write_text_atomic
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -29,9 +29,9 @@ import dataclasses
 import sys
 
 from rewdecomp.errors import TrainingStoppedError, WriteError
-from rewdecomp.experiments import BUDGETS, make_grid, run_grid, write_report
-from rewdecomp.experiments.grid import ALGOS, ENVS, Budget
-from rewdecomp.experiments.merge import import_results
+from rewdecomp.studies.mujoco_table import BUDGETS, make_grid, run_grid, write_report
+from rewdecomp.studies.mujoco_table.grid import ALGOS, ENVS, Budget
+from rewdecomp.studies.mujoco_table.merge import import_results
 from rewdecomp.training.config import ConfigError
 from rewdecomp.training.registry import algorithm_names
 

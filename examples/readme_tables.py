@@ -14,8 +14,8 @@ import json
 import sys
 from pathlib import Path
 
-from rewdecomp.control.challenges import refresh_tables
-from rewdecomp.experiments.report import markdown_table
+from rewdecomp.studies.aida.challenges import refresh_tables
+from rewdecomp.studies.mujoco_table.report import markdown_table
 from rewdecomp.training.checkpoint import write_text_atomic
 
 ROOT = Path(__file__).resolve().parents[1]

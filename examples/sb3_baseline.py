@@ -19,7 +19,7 @@ exploration 0.1, policy delay 2, target noise 0.2 clipped at 0.5, 25,000 random 
 
 Every ``--checkpoint-every`` steps a run writes ``sb3_checkpoint.pt`` into its folder (networks,
 optimizers, replay buffer, counters, every RNG and the env's simulator state, without pickle:
-``rewdecomp.experiments.sb3_resume``). Run the command again after an interruption and each
+``rewdecomp.studies.mujoco_table.sb3_resume``). Run the command again after an interruption and each
 unfinished run continues from its last checkpoint exactly as if it had not stopped; a finished
 run is skipped.
 """
@@ -36,9 +36,9 @@ from typing import Any
 import numpy as np
 
 import rewdecomp
-from rewdecomp.experiments.grid import RESULT_NAME, read_result
-from rewdecomp.experiments.sb3_logging import without_log_folder
-from rewdecomp.experiments.sb3_resume import load_sb3_state, sb3_state
+from rewdecomp.studies.mujoco_table.grid import RESULT_NAME, read_result
+from rewdecomp.studies.mujoco_table.sb3_logging import without_log_folder
+from rewdecomp.studies.mujoco_table.sb3_resume import load_sb3_state, sb3_state
 from rewdecomp.training.checkpoint import load_checkpoint, save_checkpoint, write_text_atomic
 from rewdecomp.training.evaluation import run_episodes
 

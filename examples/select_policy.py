@@ -11,7 +11,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from rewdecomp.control.selection import SELECTION_SEED, select_policy
+from rewdecomp.studies.aida.selection import SELECTION_SEED, select_policy
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -10,7 +10,7 @@ randomisation. Rerunning with the same ``--out`` resumes from its checkpoint (al
 At the end it writes, under ``--out``: ``components.png`` (the six per-component training
 curves), ``rise.json`` (the episode at which each component's return rose:
 ``rewdecomp.training.curves.component_rise``), ``curves.json`` (their moving averages, for
-``python -m rewdecomp.control.training_report --compare``), ``walk.json`` (distance walked in
+``python -m rewdecomp.studies.aida.training_report --compare``), ``walk.json`` (distance walked in
 10 s over seeded episodes) and ``policy.pt`` (a small checkpoint without the replay buffer, for
 ``aida_benchmark.py`` and ``rewdecomp eval``).
 
@@ -34,9 +34,9 @@ import torch
 from rewdecomp.algos.ddpg import DDPGAgent
 from rewdecomp.algos.off_policy import ReplayConfig, continued_run
 from rewdecomp.algos.on_policy import OnPolicyAgent, OnPolicyConfig
-from rewdecomp.control.challenges import Trial, run_trial
 from rewdecomp.envs.aida_model import BENCHMARK_SOLE_SCALE
 from rewdecomp.errors import CheckpointError
+from rewdecomp.studies.aida.challenges import Trial, run_trial
 from rewdecomp.training.agent import CHECKPOINT_NAME, algorithm_class, resume_mismatch
 from rewdecomp.training.checkpoint import atomic_file, write_text_atomic
 from rewdecomp.training.config import ConfigError, parse_items

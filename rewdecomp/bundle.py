@@ -6,7 +6,7 @@ drives an env built from the bundle's manifest, through the loop faults of
 :class:`rewdecomp.envs.loop_faults.LoopFaults` (latency, IMU noise, encoder quantisation,
 dropped frames) and optionally another control rate, timing every inference; it has the
 methods the AIDA challenge harness asks of a controller (``make_env``, ``reset``, ``act``), so
-``rewdecomp.control.challenges.run_trial(trial, BundleController(...))`` scores it as it scores
+``rewdecomp.studies.aida.challenges.run_trial(trial, BundleController(...))`` scores it as it scores
 any controller. With ``realtime`` it keeps the control period on the wall clock, as a robot's
 loop does, and counts the periods it overran.
 """

@@ -316,7 +316,7 @@ def _run_bundle(args: argparse.Namespace) -> int:
 
 
 def _bundle_trials(args: argparse.Namespace, controller) -> dict:
-    from rewdecomp.control.challenges import TRIAL_ENV, run_trial, trials_for
+    from rewdecomp.studies.aida.challenges import TRIAL_ENV, run_trial, trials_for
 
     controller.env_overrides = {**TRIAL_ENV, **controller.env_overrides}
     trials = trials_for(str(args.bundle), [args.challenge], args.trials, args.seed)

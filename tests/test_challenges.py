@@ -4,7 +4,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rewdecomp.control.challenges import (
+from rewdecomp.studies.aida.challenges import (
     PUSH_WINDOW,
     Trial,
     comparison_markdown,
@@ -22,7 +22,7 @@ from rewdecomp.control.challenges import (
     wilson_interval,
     write_report,
 )
-from rewdecomp.control.training_report import (
+from rewdecomp.studies.aida.training_report import (
     algorithm_table,
     critic_table,
     rise_table,
@@ -224,7 +224,7 @@ def test_committed_trials_score_as_the_harness_scores_today(name):
     """Every committed trial carries the gait metrics, and its stored success is what
     trial_success gives its record now (straight walking included); the folder's tables are
     what its trials give."""
-    from rewdecomp.control.challenges import gait_markdown, headline_markdown
+    from rewdecomp.studies.aida.challenges import gait_markdown, headline_markdown
 
     folder = RESULTS / name
     records = read_trials_csv(folder / "trials.csv")
@@ -263,9 +263,9 @@ def test_committed_training_tables_match_their_runs():
 def test_zmp_walker_names_and_the_earlier_closed_loops_reproduce_their_committed_trials(walker):
     """The first and second closed loops give their committed flat-ground trials on the
     12 x 7 cm robot (three checked each), gait metrics included."""
-    from rewdecomp.control.challenges import CLASSICAL, ZMP_WALKERS
-    from rewdecomp.control.gait_metrics import METRIC_KEYS
     from rewdecomp.control.zmp import WALKERS
+    from rewdecomp.studies.aida.challenges import CLASSICAL, ZMP_WALKERS
+    from rewdecomp.studies.aida.gait_metrics import METRIC_KEYS
 
     assert set(WALKERS) == set(ZMP_WALKERS) and set(CLASSICAL) == {*ZMP_WALKERS, "stand"}
     name = f"{walker}@sole_length=1"
@@ -280,8 +280,8 @@ def test_zmp_walker_names_and_the_earlier_closed_loops_reproduce_their_committed
 
 
 def test_trial_com_offsets_are_the_ones_the_trials_draw():
-    from rewdecomp.control.challenges import Controller, trial_env_kwargs
-    from rewdecomp.control.failures import trial_com_offset
+    from rewdecomp.studies.aida.challenges import Controller, trial_env_kwargs
+    from rewdecomp.studies.aida.failures import trial_com_offset
 
     offsets = np.array([trial_com_offset("flat", 0.0, "", s) for s in range(40)])
     assert np.abs(offsets).max() <= 0.01 and np.abs(offsets).max() > 0.008
@@ -297,7 +297,7 @@ def test_trial_com_offsets_are_the_ones_the_trials_draw():
 
 
 def test_success_by_com_offset_bins_each_axis():
-    from rewdecomp.control.failures import (
+    from rewdecomp.studies.aida.failures import (
         com_offset_markdown,
         success_by_com_offset,
         trial_com_offset,
@@ -320,7 +320,7 @@ def test_success_by_com_offset_bins_each_axis():
 def test_robot_options_in_a_controller_name():
     """``NAME@sole_length=L,sole_width=W``: the env's soles and the walker's estimator are
     scaled; the table names keep the options; bad options say what is wrong."""
-    from rewdecomp.control.challenges import Controller, display_name, parse_controller
+    from rewdecomp.studies.aida.challenges import Controller, display_name, parse_controller
 
     assert parse_controller("zmp") == ("zmp", {})
     assert parse_controller("zmp@sole_length=1.5,sole_width=1.2") == (
@@ -355,7 +355,7 @@ def test_a_name_without_robot_options_is_the_benchmark_robot():
     trained on the benchmark robot is not."""
     from helpers import ROOT
 
-    from rewdecomp.control.challenges import (
+    from rewdecomp.studies.aida.challenges import (
         Controller,
         resolve_controller,
         robot_suffix,
@@ -378,7 +378,7 @@ def test_a_name_without_robot_options_is_the_benchmark_robot():
 
 
 def test_robots_table_has_one_line_per_controller_and_robot(tmp_path):
-    from rewdecomp.control.challenges import robots_markdown
+    from rewdecomp.studies.aida.challenges import robots_markdown
 
     def record(controller, challenge, value, direction, success):
         return {
@@ -412,7 +412,7 @@ def test_robots_table_has_one_line_per_controller_and_robot(tmp_path):
 
 
 def test_plot_styles_tell_every_controller_apart():
-    from rewdecomp.control.challenges import line_styles
+    from rewdecomp.studies.aida.challenges import line_styles
 
     styles = line_styles(40)
     assert len(set(styles)) == 40
@@ -422,7 +422,7 @@ def test_plot_styles_tell_every_controller_apart():
 
 
 def test_v2_report_lists_the_paper_deviations_and_the_landed_runs(tmp_path):
-    from rewdecomp.control.training_report import paper_deviations, v2_markdown
+    from rewdecomp.studies.aida.training_report import paper_deviations, v2_markdown
 
     text = v2_markdown(tmp_path)
     assert "| hdpg | actor_lr | 1e-05 | 0.0003 |" in text
@@ -444,6 +444,6 @@ def test_v2_report_lists_the_paper_deviations_and_the_landed_runs(tmp_path):
 
 
 def test_committed_v2_report_is_what_its_runs_give():
-    from rewdecomp.control.training_report import v2_markdown
+    from rewdecomp.studies.aida.training_report import v2_markdown
 
     assert (RESULTS / "v2_runs.md").read_text() == v2_markdown(RESULTS)

@@ -5,7 +5,7 @@ from pathlib import Path
 
 import pytest
 
-from rewdecomp.experiments.report import (
+from rewdecomp.studies.mujoco_table.report import (
     METRICS,
     comparison_table,
     iqm_table,

@@ -6,8 +6,8 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from rewdecomp.control.challenges import read_trials_csv, readme_with_tables, trial_success
-from rewdecomp.control.deploy_report import SETTINGS, deploy_markdown
+from rewdecomp.studies.aida.challenges import read_trials_csv, readme_with_tables, trial_success
+from rewdecomp.studies.aida.deploy_report import SETTINGS, deploy_markdown
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "docs/results/deploy"

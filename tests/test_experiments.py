@@ -12,10 +12,18 @@ import numpy as np
 import pytest
 from helpers import ROOT, alive, kill_once_checkpointed, load_example
 
-from rewdecomp.experiments import BUDGETS, RunSpec, iqm, iqm_ci, make_grid, run_grid, write_report
-from rewdecomp.experiments.grid import Progress, batch_groups, read_result
-from rewdecomp.experiments.merge import import_results
-from rewdecomp.experiments.report import (
+from rewdecomp.studies.mujoco_table import (
+    BUDGETS,
+    RunSpec,
+    iqm,
+    iqm_ci,
+    make_grid,
+    run_grid,
+    write_report,
+)
+from rewdecomp.studies.mujoco_table.grid import Progress, batch_groups, read_result
+from rewdecomp.studies.mujoco_table.merge import import_results
+from rewdecomp.studies.mujoco_table.report import (
     algorithm_families,
     comparison_pairs,
     comparison_table,
@@ -301,7 +309,7 @@ def test_mujoco_table_variants_and_overrides_that_do_not_fit(tmp_path, capsys):
 def test_interrupted_run_resumes_from_its_checkpoint(tmp_path):
     spec = RunSpec("ddpg", "Hopper-v5", 3, 3_000, SMOKE.overrides("ddpg"))
     code = (
-        "import sys; from rewdecomp.experiments import run_grid, RunSpec; "
+        "import sys; from rewdecomp.studies.mujoco_table import run_grid, RunSpec; "
         f"run_grid([RunSpec(*{('ddpg', 'Hopper-v5', 3, 3_000)!r}, {spec.overrides!r})], "
         f"{str(tmp_path)!r}, workers=1)"
     )

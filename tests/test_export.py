@@ -100,7 +100,7 @@ def test_the_aida_bundle_says_what_goes_in_and_out_and_matches_the_policy(tmp_pa
 
 def test_a_harness_trial_from_the_bundle_is_the_policy_trial(tmp_path):
     """The same trial driven by the torch policy and by its bundle: the same walk."""
-    from rewdecomp.control.challenges import TRIAL_ENV, Controller, Trial, run_trial
+    from rewdecomp.studies.aida.challenges import TRIAL_ENV, Controller, Trial, run_trial
 
     export_policy(CLONE, tmp_path / "b", "onnx")
     trial = Trial(str(CLONE), "flat", 0.0, "", 1234)
@@ -119,7 +119,7 @@ def test_the_runner_works_without_torch(tmp_path):
         import sys
         sys.modules["torch"] = None  # any import of torch fails
         from rewdecomp.bundle import BundleController, PolicyBundle
-        from rewdecomp.control.challenges import TRIAL_ENV, Trial, run_trial
+        from rewdecomp.studies.aida.challenges import TRIAL_ENV, Trial, run_trial
         controller = BundleController(
             PolicyBundle({str(tmp_path / "b")!r}), {{"latency": 1}}, env_overrides=TRIAL_ENV
         )

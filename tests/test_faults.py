@@ -197,7 +197,7 @@ def test_a_stopped_batch_and_a_killed_batch_resume_as_the_uninterrupted_batch(tm
     code = textwrap.dedent(
         f"""
         import sys
-        from rewdecomp.experiments import RunSpec, run_grid
+        from rewdecomp.studies.mujoco_table import RunSpec, run_grid
         from rewdecomp.errors import TrainingStoppedError
         specs = [RunSpec("hdpg", "Hopper-v5", s, 1_800, {small!r}) for s in (0, 1)]
         try:
@@ -305,7 +305,7 @@ def test_two_fresh_runs_on_one_folder_one_trains_and_one_is_refused(tmp_path):
 
 
 def test_the_table_runner_records_a_folder_in_use(tmp_path):
-    from rewdecomp.experiments import RunSpec, run_grid
+    from rewdecomp.studies.mujoco_table import RunSpec, run_grid
 
     spec = RunSpec("ddpg", "Hopper-v5", 0, 300, tuple(OFF))
     proc = _holder(spec.folder(tmp_path))
@@ -323,7 +323,7 @@ def test_the_table_runner_records_a_folder_in_use(tmp_path):
 @pytest.mark.slow
 def test_the_table_runner_on_ray_records_a_folder_in_use(tmp_path):
     pytest.importorskip("ray")
-    from rewdecomp.experiments import RunSpec, run_grid
+    from rewdecomp.studies.mujoco_table import RunSpec, run_grid
 
     spec = RunSpec("ddpg", "Hopper-v5", 0, 300, tuple(OFF))
     proc = _holder(spec.folder(tmp_path))

@@ -9,8 +9,9 @@ import math
 import numpy as np
 import pytest
 
-from rewdecomp.control.challenges import Controller, Trial, run_trial, trial_success
-from rewdecomp.control.gait_metrics import (
+from rewdecomp.control.zmp import CLOSED_LOOP_GAIT, ZMPWalker
+from rewdecomp.studies.aida.challenges import Controller, Trial, run_trial, trial_success
+from rewdecomp.studies.aida.gait_metrics import (
     METRIC_KEYS,
     STRAIGHT_LIMITS,
     airborne_fraction,
@@ -19,7 +20,6 @@ from rewdecomp.control.gait_metrics import (
     start_frame_offsets,
     straight_walk,
 )
-from rewdecomp.control.zmp import CLOSED_LOOP_GAIT, ZMPWalker
 
 
 def test_heading_deviation_wraps_across_pi():

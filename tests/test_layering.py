@@ -71,3 +71,49 @@ def test_lower_layers_do_not_import_higher_ones():
     core = ("rewdecomp.decomposition", "rewdecomp.normalization", "rewdecomp.weights")
     for name in core:
         assert all(m in (*core, "rewdecomp.errors") for m in graph[name]), (name, graph[name])
+
+
+def _aliases() -> set[str]:
+    """The modules that keep the studies' former names working (each replaces itself in
+    sys.modules by the moved module)."""
+    found = {"rewdecomp.experiments"}
+    for path in [*(ROOT / "control").glob("*.py"), *(ROOT / "experiments").glob("*.py")]:
+        if "sys.modules[__name__] = _moved" in path.read_text():
+            found.add(_module_name(path))
+    return found
+
+
+def test_the_library_does_not_import_the_studies():
+    """The studies (rewdecomp.studies) build on the library; nothing in the library needs them
+    but the command line (its `run` drives the AIDA harness) and the former names' aliases."""
+    allowed = {"rewdecomp.cli", *_aliases()}
+    assert "rewdecomp.control.challenges" in allowed and "rewdecomp.control.zmp" not in allowed
+    for name, deps in _graph().items():
+        if name.startswith("rewdecomp.studies") or name in allowed:
+            continue
+        assert not {d for d in deps if d.startswith("rewdecomp.studies")}, (name, deps)
+
+
+def test_the_studies_use_no_private_name_of_the_library():
+    for path in (ROOT / "studies").rglob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom) and (node.module or "").startswith("rewdecomp"):
+                if node.module.startswith("rewdecomp.studies"):
+                    continue
+                private = [a.name for a in node.names if a.name.startswith("_")]
+                assert not private, (path.name, node.module, private)
+
+
+def test_the_former_module_names_are_the_moved_modules():
+    import importlib
+
+    for old, new in (
+        ("rewdecomp.control.challenges", "rewdecomp.studies.aida.challenges"),
+        ("rewdecomp.control.selection", "rewdecomp.studies.aida.selection"),
+        ("rewdecomp.experiments.grid", "rewdecomp.studies.mujoco_table.grid"),
+    ):
+        assert importlib.import_module(old) is importlib.import_module(new)
+    import rewdecomp.experiments as former
+    import rewdecomp.studies.mujoco_table as moved
+
+    assert former.run_grid is moved.run_grid

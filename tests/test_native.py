@@ -17,7 +17,7 @@ from helpers import pendulum_env, require_native, small_config
 from rewdecomp import native_build
 from rewdecomp.algos import DDPG, HDPG, MHDDPG, native
 from rewdecomp.algos.ddpg import DDPGAgent
-from rewdecomp.control.challenges import readme_with_tables
+from rewdecomp.studies.aida.challenges import readme_with_tables
 
 
 @pytest.fixture(scope="module")

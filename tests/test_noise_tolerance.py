@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from rewdecomp.control.noise_tolerance import (
+from rewdecomp.studies.aida.noise_tolerance import (
     noise_tolerance,
     noisy_rollout,
     tolerance_markdown,

@@ -5,7 +5,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from rewdecomp.control.challenges import readme_with_tables
+from rewdecomp.studies.aida.challenges import readme_with_tables
 
 ROOT = Path(__file__).resolve().parents[1]
 README = ROOT / "README.md"

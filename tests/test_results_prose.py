@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rewdecomp.experiments.report import METRICS, comparison_table
+from rewdecomp.studies.mujoco_table.report import METRICS, comparison_table
 
 ROOT = Path(__file__).resolve().parents[1]
 MEDIUM = ROOT / "docs" / "results" / "medium-hopper-v5"

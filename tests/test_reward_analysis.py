@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from rewdecomp.algos.off_policy import OffPolicyConfig
-from rewdecomp.control.challenges import readme_with_tables
-from rewdecomp.control.reward_analysis import (
+from rewdecomp.studies.aida.challenges import readme_with_tables
+from rewdecomp.studies.aida.reward_analysis import (
     ANALYSED_BEHAVIOURS,
     DEVIATING_BEHAVIOURS,
     REFERENCE_BEHAVIOURS,

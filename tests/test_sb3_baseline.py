@@ -7,7 +7,7 @@ import pytest
 import torch
 from helpers import load_example
 
-from rewdecomp.experiments.report import write_report
+from rewdecomp.studies.mujoco_table.report import write_report
 from rewdecomp.training.checkpoint import load_checkpoint
 
 pytest.importorskip("stable_baselines3")

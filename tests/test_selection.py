@@ -1,4 +1,4 @@
-"""keep_policies and rewdecomp.control.selection: a run's policies kept at every evaluation,
+"""keep_policies and rewdecomp.studies.aida.selection: a run's policies kept at every evaluation,
 and the one chosen on held-out flat-ground trials."""
 
 import json
@@ -7,9 +7,9 @@ import pytest
 import torch
 from helpers import TINY_AIDA, load_example
 
-from rewdecomp.control.challenges import trials_for
-from rewdecomp.control.selection import CRITERION, SELECTION_SEED, select_policy
-from rewdecomp.control.training_report import selection_table
+from rewdecomp.studies.aida.challenges import trials_for
+from rewdecomp.studies.aida.selection import CRITERION, SELECTION_SEED, select_policy
+from rewdecomp.studies.aida.training_report import selection_table
 from rewdecomp.training.agent import policy_snapshots
 from rewdecomp.training.checkpoint import load_checkpoint
 

@@ -63,7 +63,7 @@ def test_the_table_is_generated_and_included(monkeypatch):
     monkeypatch.syspath_prepend(str(ROOT / "examples"))
     from readme_tables import throughput_table
 
-    from rewdecomp.control.challenges import readme_with_tables
+    from rewdecomp.studies.aida.challenges import readme_with_tables
 
     assert (RESULTS / "throughput.md").read_text() == throughput_table(RESULTS)
     for doc, name in (
@@ -91,7 +91,7 @@ def test_batched_seeds_table_is_the_committed_runs(monkeypatch):
     monkeypatch.syspath_prepend(str(ROOT / "benchmarks"))
     from batched_seeds import seeds_table
 
-    from rewdecomp.control.challenges import readme_with_tables
+    from rewdecomp.studies.aida.challenges import readme_with_tables
 
     assert (RESULTS / "batched_seeds_cpu.md").read_text() == seeds_table(RESULTS)
     doc = ROOT / "docs" / "algorithms.md"

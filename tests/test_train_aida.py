@@ -9,7 +9,7 @@ from helpers import TINY_AIDA, load_example, pendulum_env, small_config
 
 import rewdecomp
 from rewdecomp.algos import DDPG, HDPG
-from rewdecomp.control.gait_metrics import STRAIGHT_LIMITS
+from rewdecomp.studies.aida.gait_metrics import STRAIGHT_LIMITS
 from rewdecomp.training.checkpoint import load_checkpoint
 from rewdecomp.training.config import ConfigError
 from rewdecomp.training.curves import (
@@ -161,7 +161,7 @@ def test_read_scalars_names_a_missing_folder(tmp_path):
 def test_committed_aida_policies_load_and_keep_their_balance(name):
     from helpers import ROOT
 
-    from rewdecomp.control.challenges import Trial, run_trial
+    from rewdecomp.studies.aida.challenges import Trial, run_trial
 
     path = ROOT / "examples" / "checkpoints" / f"{name}.pt"
     policy = load_checkpoint(path)
@@ -177,7 +177,7 @@ def test_committed_hdsac_policy_walks_from_scratch_but_turns():
     from helpers import ROOT
 
     from rewdecomp.algos.sac import SACConfig
-    from rewdecomp.control.challenges import Trial, run_trial
+    from rewdecomp.studies.aida.challenges import Trial, run_trial
 
     path = ROOT / "examples" / "checkpoints" / "aida_hdsac_v1.pt"
     policy = load_checkpoint(path)
@@ -209,7 +209,7 @@ def test_committed_hdpg_policy_with_clamped_targets_moves_forward_turning_and_ho
     so the trial is no success."""
     from helpers import ROOT
 
-    from rewdecomp.control.challenges import Trial, run_trial
+    from rewdecomp.studies.aida.challenges import Trial, run_trial
 
     path = ROOT / "examples" / "checkpoints" / f"{name}.pt"
     policy = load_checkpoint(path)
@@ -232,7 +232,7 @@ def test_committed_hdpg_policy_trained_on_18_cm_soles_moves_forward_there_turnin
 
     from helpers import ROOT
 
-    from rewdecomp.control.challenges import Controller, Trial, resolve_controller, run_trial
+    from rewdecomp.studies.aida.challenges import Controller, Trial, resolve_controller, run_trial
 
     path = ROOT / "examples" / "checkpoints" / "aida_hdpg_clip_v1_18x7_selected.pt"
     policy = load_checkpoint(path)
@@ -278,7 +278,7 @@ def test_comparison_figure_overlays_runs_and_checks_components(tmp_path):
 
 
 def test_training_report_compare_cli(tmp_path, capsys):
-    from rewdecomp.control import training_report
+    from rewdecomp.studies.aida import training_report
 
     committed = "docs/results/aida/training"
     runs = [f"{committed}/v1_hdsac", f"{committed}/v1_hdsac_seed1"]
@@ -291,7 +291,7 @@ def test_training_report_compare_cli(tmp_path, capsys):
 
 
 def test_committed_curves_agree_with_the_runs_records():
-    from rewdecomp.control.training_report import run_row, v1_runs
+    from rewdecomp.studies.aida.training_report import run_row, v1_runs
 
     for folder in v1_runs("docs/results/aida"):
         curves = json.loads((folder / "curves.json").read_text())
@@ -325,7 +325,7 @@ def _fake_run(folder, algo, seed, steps, best, falls, distance):
 
 
 def test_algorithm_table_groups_seeds_at_equal_budgets(tmp_path):
-    from rewdecomp.control.training_report import algorithm_table, budget
+    from rewdecomp.studies.aida.training_report import algorithm_table, budget
 
     assert budget(300_861) == 300_000 and budget(150_597) == 150_000
     assert budget(225_635) == 225_000
@@ -362,7 +362,7 @@ def test_train_aida_on_other_soles_and_the_harness_runs_it_there(tmp_path, capsy
     """--sole-length / --sole-width train on the sole study's robots (docs/zmp.md); the
     harness then runs the policy on the soles it was trained on and names them, unless the
     name asks for others."""
-    from rewdecomp.control.challenges import Controller, display_name, resolve_controller
+    from rewdecomp.studies.aida.challenges import Controller, display_name, resolve_controller
 
     export = tmp_path / "sole.pt"
     args = [*TINY, "--walk-episodes", "0", "--sole-length", "1.5", "--sole-width", "1.2"]

@@ -6,8 +6,8 @@ import pytest
 import rewdecomp  # noqa: F401
 from rewdecomp.control import GaitParams, ZMPWalker, leg_ik, preview_gains, solve_dare
 from rewdecomp.control import zmp_feedback as fb
-from rewdecomp.control.challenges import Trial, run_trial
 from rewdecomp.envs.aida import AidaWalkEnv
+from rewdecomp.studies.aida.challenges import Trial, run_trial
 
 
 def test_dare_solves_the_riccati_equation():

@@ -485,7 +485,7 @@ class ZMPWalker:
         return env.unwrapped.targets_to_action(self.act(frame))
 
 
-#: The walkers by the challenge harness's names (rewdecomp.control.challenges.ZMP_WALKERS).
+#: The walkers by the challenge harness's names (rewdecomp.studies.aida.challenges.ZMP_WALKERS).
 WALKERS = {
     "zmp": ZMPWalker.closed_loop,
     "zmp-tall": ZMPWalker.second_closed_loop,

@@ -1,17 +1,5 @@
-"""Experiment grids: many (algorithm, env, seed) runs, locally or on a Ray cluster, and reports."""
+"""Moved to :mod:`rewdecomp.studies.mujoco_table` (the MuJoCo-table study: grids of runs,
+locally or on Ray, and reports); this package stays an alias of it."""
 
-from rewdecomp.experiments.grid import BUDGETS, Budget, RunSpec, make_grid, run_grid, run_one
-from rewdecomp.experiments.report import iqm, iqm_ci, load_results, write_report
-
-__all__ = [
-    "BUDGETS",
-    "Budget",
-    "RunSpec",
-    "iqm",
-    "iqm_ci",
-    "load_results",
-    "make_grid",
-    "run_grid",
-    "run_one",
-    "write_report",
-]
+from rewdecomp.studies.mujoco_table import *  # noqa: F403
+from rewdecomp.studies.mujoco_table import __all__  # noqa: F401
