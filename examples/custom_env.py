@@ -18,7 +18,8 @@ import torch
 
 import rewdecomp
 from rewdecomp import Component, Decomposition, DynamicWeights, MultiHeadValue, gae
-from rewdecomp.envs import make_vec, step_reward_vectors
+from rewdecomp.envs import make_vec
+from rewdecomp.wrappers import reward_vector
 
 
 def angle_cost(obs, action, next_obs, info):
@@ -68,7 +69,7 @@ def main(num_envs: int = 4, steps: int = 400, seed: int = 0) -> None:
     for _ in range(steps):
         action = envs.action_space.sample()
         next_obs, reward, terminated, truncated, info = envs.step(action)
-        vec = step_reward_vectors(info)  # (num_envs, 3), sums to reward
+        vec = reward_vector(info)  # (num_envs, 3), sums to reward
         assert np.allclose(vec.sum(axis=1), reward, atol=1e-4)
         # 2. The dynamic weights m_k, recomputed every 4 episodes.
         if weights.observe(vec, terminated | truncated):

@@ -20,6 +20,7 @@ _LAZY = {
     "ScalarizeVectorReward": "rewdecomp.wrappers",
     "from_vector_reward": "rewdecomp.wrappers",
     "INFO_KEY": "rewdecomp.wrappers",
+    "reward_vector": "rewdecomp.wrappers",
     "EnvRecipe": "rewdecomp.envs.recipe",
     "make": "rewdecomp.envs",
     "make_vec": "rewdecomp.envs",

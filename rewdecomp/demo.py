@@ -13,7 +13,7 @@ import numpy as np
 
 from rewdecomp.envs import component_names, make_vec
 from rewdecomp.weights import DynamicWeights
-from rewdecomp.wrappers import INFO_KEY
+from rewdecomp.wrappers import reward_vector
 
 
 def run_demo(
@@ -45,7 +45,7 @@ def run_demo(
     while done_episodes < episodes:
         _, reward, terminated, truncated, info = envs.step(envs.action_space.sample())
         live = np.flatnonzero(~resetting)
-        vec, done = info[INFO_KEY][live], (terminated | truncated)[live]
+        vec, done = reward_vector(info)[live], (terminated | truncated)[live]
         if not np.allclose(vec.sum(axis=1), reward[live], atol=1e-5, rtol=1e-5):
             raise AssertionError("components do not sum to the reward")
         returns[live] += vec

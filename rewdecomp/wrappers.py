@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any, SupportsFloat
 
 import gymnasium as gym
@@ -23,6 +23,33 @@ RTOL = 1e-5
 VECTOR_KEY = "vector_reward"
 #: When :class:`RewardVector` checks that the components sum to the reward.
 CHECK_SUM = ("always", "first", "never")
+
+
+def reward_vector(info: Mapping[str, Any]) -> np.ndarray:
+    """The reward vector of the step an env just took, read from the step's ``info``: (K,) for
+    one env, (n_envs, K) for a vector env. Every learner reads its rewards through this.
+
+    A vector env under ``AutoresetMode.SAME_STEP`` puts a finished env's reset info (a zero
+    vector) in ``info`` and its last step's vector in ``info["final_info"]``; the rows come from
+    there. Under NEXT_STEP (Gymnasium's default) ``info[INFO_KEY]`` is already the step's, and
+    the rows of envs that were only reset in this step are zero.
+
+    Raises :class:`DecompositionError` when ``info`` has no ``INFO_KEY`` (an env not wrapped in
+    :class:`RewardVector`).
+    """
+    if INFO_KEY not in info:
+        keys = ", ".join(sorted(map(str, info))) or "none"
+        raise DecompositionError(
+            f"the step's info has no {INFO_KEY!r} (its keys: {keys}); expected an env wrapped in "
+            "rewdecomp.RewardVector, as rewdecomp.make / make_vec build them"
+        )
+    vec = np.asarray(info[INFO_KEY], dtype=np.float64)
+    final = info.get("final_info")
+    if vec.ndim == 2 and final is not None and INFO_KEY in final:
+        vec = vec.copy()
+        mask = np.asarray(info["_final_info"], dtype=bool)
+        vec[mask] = np.asarray(final[INFO_KEY])[mask]
+    return vec
 
 
 class RewardVector(gym.Wrapper):

@@ -19,7 +19,7 @@ import numpy as np
 import torch
 
 from rewdecomp.algos.ddpg import DDPGAgent, DeterministicActorAgent
-from rewdecomp.wrappers import INFO_KEY
+from rewdecomp.wrappers import reward_vector
 
 #: controller(env) -> the env's action for this step; reset(env) after every env reset.
 Controller = Callable[[gym.Env], np.ndarray]
@@ -51,7 +51,7 @@ def collect_demonstrations(
         a = (np.asarray(controller(env), np.float64) - centre) / half
         a = np.clip(a + noise_sigma * rng.standard_normal(agent.act_dim), -1.0, 1.0)
         next_obs, _, terminated, truncated, info = env.step(agent.to_env_action(a))
-        vec = info[INFO_KEY]
+        vec = reward_vector(info)
         agent.buffer.add(obs, a, agent._rewards_for_heads(vec), next_obs, terminated)
         agent.obs_norm.update(next_obs)
         obs_out[t], act_out[t] = obs, a

@@ -44,7 +44,7 @@ from rewdecomp.training.loading import (
 )
 from rewdecomp.training.ranges import COUNT, NON_NEGATIVE, POSITIVE, STEPS, UNIT, Range
 from rewdecomp.training.stopping import stop_requested, stop_signals
-from rewdecomp.wrappers import INFO_KEY
+from rewdecomp.wrappers import reward_vector
 
 #: The paper's AIDA networks and learning settings, shared by every learner's "aida" presets.
 AIDA_NETWORKS: dict[str, Any] = {
@@ -432,7 +432,7 @@ class OffPolicyAgent(Agent):
         observation statistics, the counters, the episode's returns and the weights m_k.
         Returns (next_obs, terminated, truncated)."""
         next_obs, _, terminated, truncated, info = self.env.step(self.to_env_action(action))
-        vec = info[INFO_KEY]
+        vec = reward_vector(info)
         self.buffer.add(obs, action, self._rewards_for_heads(vec), next_obs, terminated)
         self.obs_norm.update(next_obs)
         self.num_steps += 1

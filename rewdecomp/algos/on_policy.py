@@ -22,7 +22,6 @@ from torch import nn
 
 from rewdecomp.algos.obs_norm import ObsNormalizer
 from rewdecomp.algos.ppo_lean import LOG_SQRT_2PI, LeanPPOStep
-from rewdecomp.envs import step_reward_vectors
 from rewdecomp.envs.snapshot import SnapshotUnsupportedError, restore_env, snapshot_env
 from rewdecomp.envs.vector import LeanSyncVectorEnv, lean_supported
 from rewdecomp.losses import hybrid_advantage, multihead_critic_loss, ppo_clip_loss
@@ -33,6 +32,7 @@ from rewdecomp.training.checkpoint import to_storable
 from rewdecomp.training.config import AgentConfig, ConfigError
 from rewdecomp.training.ranges import COUNT, FINITE, NON_NEGATIVE, POSITIVE, UNIT, Range
 from rewdecomp.training.stopping import stop_requested, stop_signals
+from rewdecomp.wrappers import reward_vector
 
 
 @dataclasses.dataclass
@@ -355,7 +355,7 @@ class OnPolicyAgent(Agent):
         n = self.config.num_envs
         a = action.cpu().numpy().astype(np.float64)
         next_obs, _, terminated, truncated, info = self.envs.step(self.to_env_action(a))
-        vec = step_reward_vectors(info)
+        vec = reward_vector(info)
         done = terminated | truncated
         real_next = np.array(next_obs, dtype=np.float32, copy=True)
         for i in np.flatnonzero(done):

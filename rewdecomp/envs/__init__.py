@@ -14,10 +14,10 @@ from rewdecomp.envs.importing import import_env_module, import_object
 from rewdecomp.envs.mujoco import MUJOCO_DECOMPOSITIONS
 from rewdecomp.errors import DecompositionError, EnvError
 from rewdecomp.wrappers import (
-    INFO_KEY,
     RewardVector,
     ScalarizeVectorReward,
     has_vector_reward,
+    reward_vector,
     vector_reward_decomposition,
 )
 
@@ -175,16 +175,6 @@ def component_names(env: gym.Env | gym.vector.VectorEnv) -> tuple[str, ...]:
 
 
 def step_reward_vectors(info: dict[str, Any]) -> np.ndarray:
-    """The (n_envs, K) reward vectors of the step a vector env just took, in either autoreset mode.
-
-    Under ``AutoresetMode.SAME_STEP`` a finished env's info is the reset's (a zero vector) and its
-    last step's vector is in ``info["final_info"]``; this takes it from there. Under NEXT_STEP
-    (Gymnasium's default) ``info["reward_vector"]`` is already the step's, and the rows of envs
-    that were only reset in this step are zero.
-    """
-    vec = np.array(info[INFO_KEY], dtype=np.float64)
-    final = info.get("final_info")
-    if final is not None and INFO_KEY in final:
-        mask = np.asarray(info["_final_info"], dtype=bool)
-        vec[mask] = final[INFO_KEY][mask]
-    return vec
+    """The (n_envs, K) reward vectors of the step a vector env just took: the former name of
+    :func:`rewdecomp.wrappers.reward_vector`, which reads one env's info too."""
+    return reward_vector(info)

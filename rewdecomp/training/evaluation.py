@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import gymnasium as gym
 import numpy as np
 
-from rewdecomp.wrappers import INFO_KEY
+from rewdecomp.wrappers import reward_vector
 
 
 @dataclass
@@ -52,7 +52,7 @@ def run_episodes(
         while True:
             obs, reward, terminated, truncated, info = env.step(act(obs))
             returns[i] += float(reward)
-            comps[i] += info[INFO_KEY]
+            comps[i] += reward_vector(info)
             lengths[i] += 1
             if frame_hook is not None:
                 frame_hook(env.render())
