@@ -67,8 +67,10 @@ class LeanHDPG(HDPG):
 class AutogradHDPG(LeanHDPG):
     """HDPG with the autograd update (the path before rewdecomp.algos.lean)."""
 
-    def _update(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
-        return self.autograd_update(batch)
+    def _update(
+        self, batch: dict[str, torch.Tensor], weights: torch.Tensor
+    ) -> dict[str, torch.Tensor]:
+        return self.autograd_update(batch, weights)
 
 
 class BeforeReplayBuffer(ReplayBuffer):

@@ -99,8 +99,8 @@ def test_agents_learn_the_same_parameters_with_either_update():
             return None
 
     class AutogradHDPG(LeanHDPG):
-        def _update(self, batch):
-            return self.autograd_update(batch)
+        def _update(self, batch, weights):
+            return self.autograd_update(batch, weights)
 
     cfg = small_config(start_steps=200, batch_size=32)
     runs = [

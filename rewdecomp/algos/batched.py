@@ -127,11 +127,13 @@ class SeedBatch:
             self.critic_opt,
         )
 
-    def _update(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+    def _update(
+        self, batch: dict[str, torch.Tensor], weights: torch.Tensor
+    ) -> dict[str, torch.Tensor]:
         """One update of all N networks on the stacked batch; metrics with a leading N axis
         (but the critic loss, summed over agents)."""
         cfg, bounds = self.config, self.agents[0].target_bounds
-        return update(self.nets, batch, self._weights(), cfg.gamma, cfg.tau, target_bounds=bounds)
+        return update(self.nets, batch, weights, cfg.gamma, cfg.tau, target_bounds=bounds)
 
     def _explore(self, x: torch.Tensor) -> list[np.ndarray]:
         """Each agent's exploration action for its normalised observation ``x[i]`` (N, 1, obs),
@@ -195,7 +197,7 @@ class SeedBatch:
             return self._explore(x)
 
     def _weights(self) -> torch.Tensor:
-        return torch.stack([a._weights_t for a in self.agents]).unsqueeze(1)
+        return torch.stack([a.weights_tensor for a in self.agents]).unsqueeze(1)
 
     def _train_step(self) -> None:
         cfg = self.config
@@ -207,7 +209,7 @@ class SeedBatch:
                     b["obs"], b["next_obs"] = a.obs_norm(b["obs"]), a.obs_norm(b["next_obs"])
                 batches.append(b)
             batch = {k: torch.stack([b[k] for b in batches]) for k in batches[0]}
-            metrics = self._update(batch)
+            metrics = self._update(batch, self._weights())
             for i, a in enumerate(self.agents):
                 a.num_updates += 1
                 m = {k: v[i] for k, v in metrics.items() if k != "critic_loss"}
@@ -308,14 +310,16 @@ class TD3SeedBatch(SeedBatch):
             self.critic_target,
         )
 
-    def _update(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+    def _update(
+        self, batch: dict[str, torch.Tensor], weights: torch.Tensor
+    ) -> dict[str, torch.Tensor]:
         agents = self.agents
         delayed = (agents[0].num_updates + 1) % self.config.policy_delay == 0
         generators = [a.torch_gen for a in agents]
         metrics = td3.update(
             self.nets,
             batch,
-            self._weights(),
+            weights,
             self.config,
             delayed,
             generators,
@@ -359,12 +363,14 @@ class SACSeedBatch(SeedBatch):
             self.critic_target,
         )
 
-    def _update(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+    def _update(
+        self, batch: dict[str, torch.Tensor], weights: torch.Tensor
+    ) -> dict[str, torch.Tensor]:
         cfg, first = self.config, self.agents[0]
         return sac.update(
             self.nets,
             batch,
-            self._weights(),
+            weights,
             cfg.gamma,
             cfg.tau,
             cfg.twin_target,

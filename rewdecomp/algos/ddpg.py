@@ -297,31 +297,36 @@ class DDPGAgent(DeterministicActorAgent):
             self.torch_gen,
             self.obs_norm.tensors() if cfg.obs_norm else None,
             self.obs_norm.clip,
-            self._weights_t,
+            self.weights_tensor,
             cfg.gamma,
             cfg.tau,
             self.target_bounds,
         )
 
-    def _update(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+    def _update(
+        self, batch: dict[str, torch.Tensor], weights: torch.Tensor
+    ) -> dict[str, torch.Tensor]:
         """:func:`rewdecomp.algos.lean.lean_update` (the same numbers as :func:`update`, in
         less time); with ``bc_weight`` > 0, :meth:`autograd_update` with the behaviour-cloning
         loss."""
         cfg = self.config
         if cfg.bc_weight == 0:
             return lean_update(
-                self.lean_nets, batch, self._weights_t, cfg.gamma, cfg.tau, self.target_bounds
+                self.lean_nets, batch, weights, cfg.gamma, cfg.tau, self.target_bounds
             )
-        return self.autograd_update(batch)
+        return self.autograd_update(batch, weights)
 
-    def autograd_update(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+    def autograd_update(
+        self, batch: dict[str, torch.Tensor], weights: torch.Tensor | None = None
+    ) -> dict[str, torch.Tensor]:
         """This agent's update through autograd (:func:`update`), the reference that
-        :func:`rewdecomp.algos.lean.lean_update` equals."""
+        :func:`rewdecomp.algos.lean.lean_update` equals; ``weights`` (K,) default to the
+        current m_k."""
         cfg = self.config
         return update(
             self.nets,
             batch,
-            self._weights_t,
+            self.weights_tensor if weights is None else weights,
             cfg.gamma,
             cfg.tau,
             self._actor_loss(),

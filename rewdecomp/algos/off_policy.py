@@ -191,6 +191,9 @@ class OffPolicyAgent(Agent):
     Config: ClassVar[type[ReplayConfig]] = ReplayConfig
     config: ReplayConfig
 
+    weights_tensor: torch.Tensor
+    """The weights m_k (K,) as the update takes them, made again whenever they change."""
+
     @classmethod
     def continue_from(
         cls,
@@ -248,8 +251,11 @@ class OffPolicyAgent(Agent):
         (1, obs_dim), after the random start steps."""
 
     @abc.abstractmethod
-    def _update(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
-        """One gradient update on ``batch`` (observations normalised). Returns detached metrics
+    def _update(
+        self, batch: dict[str, torch.Tensor], weights: torch.Tensor
+    ) -> dict[str, torch.Tensor]:
+        """One gradient update on ``batch`` (observations normalised) with the weights m_k,
+        ``weights`` (K,) (:attr:`weights_tensor` when training). Returns detached metrics
         with at least ``critic_loss``, ``actor_loss`` (scalars), ``critic_loss_per_head`` and
         ``q_per_head`` (K,)."""
 
@@ -293,7 +299,7 @@ class OffPolicyAgent(Agent):
         return return_bounds(low, high, self.config.gamma)
 
     def _refresh_weights(self) -> None:
-        self._weights_t = torch.as_tensor(self.weights, dtype=torch.float32, device=self.device)
+        self.weights_tensor = torch.as_tensor(self.weights, dtype=torch.float32, device=self.device)
 
     def _act(self, obs: np.ndarray) -> np.ndarray:
         """The exploration action in [-1, 1] for the current training step."""
@@ -323,7 +329,7 @@ class OffPolicyAgent(Agent):
         if cfg.obs_norm:
             batch["obs"] = self.obs_norm(batch["obs"])
             batch["next_obs"] = self.obs_norm(batch["next_obs"])
-        metrics = self._update(batch)
+        metrics = self._update(batch, self.weights_tensor)
         losses = torch.stack([metrics["critic_loss"], metrics["actor_loss"]])
         return metrics, bool(torch.isfinite(losses).all())
 

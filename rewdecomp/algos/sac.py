@@ -200,12 +200,14 @@ class SACAgent(OffPolicyAgent):
     def _explore(self, obs: torch.Tensor) -> np.ndarray:
         return self.actor.sample(obs, self.torch_gen)[0][0].cpu().numpy().astype(np.float64)
 
-    def _update(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+    def _update(
+        self, batch: dict[str, torch.Tensor], weights: torch.Tensor
+    ) -> dict[str, torch.Tensor]:
         cfg = self.config
         return update(
             self.nets,
             batch,
-            self._weights_t,
+            weights,
             cfg.gamma,
             cfg.tau,
             cfg.twin_target,

@@ -181,12 +181,14 @@ class TD3Agent(DeterministicActorAgent):
         self.actor_target, self.critic_target = self.nets.actor_target, self.nets.critic_target
         self._last_actor_loss = torch.tensor(0.0)
 
-    def _update(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+    def _update(
+        self, batch: dict[str, torch.Tensor], weights: torch.Tensor
+    ) -> dict[str, torch.Tensor]:
         delayed = self.num_updates % self.config.policy_delay == 0
         metrics = update(
             self.nets,
             batch,
-            self._weights_t,
+            weights,
             self.config,
             delayed,
             self.torch_gen,
