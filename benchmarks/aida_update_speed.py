@@ -60,17 +60,13 @@ from rewdecomp.training.checkpoint import write_text_atomic
 class LeanHDPG(HDPG):
     """HDPG with the Python hand-written update (rewdecomp.algos.lean)."""
 
-    def _native_step(self) -> None:
-        return None
+    update_path = "lean"
 
 
-class AutogradHDPG(LeanHDPG):
+class AutogradHDPG(HDPG):
     """HDPG with the autograd update (the path before rewdecomp.algos.lean)."""
 
-    def _update(
-        self, batch: dict[str, torch.Tensor], weights: torch.Tensor
-    ) -> dict[str, torch.Tensor]:
-        return self.autograd_update(batch, weights)
+    update_path = "autograd"
 
 
 class BeforeReplayBuffer(ReplayBuffer):
@@ -207,7 +203,7 @@ def main() -> None:
             agent.learn(agent.num_steps + args.calls, progress=False)
             learn[name].append(args.calls / (time.perf_counter() - t0))
             episodes[name].append(agent.num_episodes - ended)
-    assert agents["native"]._native is not None
+    assert agents["native"].accelerated.native is not None
     ref = agents["autograd"]
     same = {
         name: all(

@@ -13,6 +13,7 @@ from rewdecomp.algos import DDPG, HDPG
 from rewdecomp.algos.ddpg import Actor, ActorCritic, DDPGAgent, update
 from rewdecomp.algos.lean import LeanNets, dense_layers, lean_update
 from rewdecomp.networks import MultiHeadCritic
+from rewdecomp.training.config import ConfigError
 
 OBS, ACT = 7, 3
 
@@ -95,12 +96,10 @@ def test_agents_learn_the_same_parameters_with_either_update():
     autograd update gives identical networks."""
 
     class LeanHDPG(HDPG):
-        def _native_step(self):
-            return None
+        update_path = "lean"
 
-    class AutogradHDPG(LeanHDPG):
-        def _update(self, batch, weights):
-            return self.autograd_update(batch, weights)
+    class AutogradHDPG(HDPG):
+        update_path = "autograd"
 
     cfg = small_config(start_steps=200, batch_size=32)
     runs = [
@@ -128,3 +127,11 @@ def test_unsupported_layers_are_named():
         dense_layers(nn.Sequential(nn.Linear(2, 3), nn.Tanh()))
     with pytest.raises(TypeError, match="bias"):
         dense_layers(nn.Linear(2, 3, bias=False))
+
+
+def test_an_unknown_update_path_is_refused():
+    class Odd(HDPG):
+        update_path = "fused"
+
+    with pytest.raises(ConfigError, match=r"update_path is one of native, lean, autograd.*'fused'"):
+        Odd(pendulum_env, small_config())

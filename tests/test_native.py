@@ -27,8 +27,7 @@ def built():
 
 def python_path(cls: type[DDPGAgent]) -> type[DDPGAgent]:
     class Python(cls):
-        def _native_step(self):
-            return None
+        update_path = "lean"
 
     return Python
 
@@ -73,7 +72,7 @@ def test_native_training_equals_the_python_update_bit_for_bit(built, cls, overri
     cfg = small_config(start_steps=150, **overrides)
     fast = cls(pendulum_env, cfg, seed=3).learn(450, progress=False)
     ref = python_path(cls)(pendulum_env, cfg, seed=3).learn(450, progress=False)
-    assert fast._native is not None and ref._native is None
+    assert fast.accelerated.native is not None and ref.accelerated.native is None
     assert_same(fast, ref)
 
 
@@ -86,22 +85,22 @@ def test_native_update_is_rebuilt_when_a_checkpoint_replaces_the_optimiser_state
         agent = cls(pendulum_env, cfg, seed=1).learn(250, progress=False, finalize=False)
         saved = copy.deepcopy(agent.state_dict())
         agent.learn(400, progress=False, finalize=False)
-        bound = agent._native
+        bound = agent.accelerated.native
         agent.load_state_dict(saved)
         if bound is not None:
             assert not bound.current()
         agent.learn(400, progress=False)
-        assert agent._native is None or agent._native is not bound
+        assert agent.accelerated.native is None or agent.accelerated.native is not bound
         runs.append(agent)
     assert_same(*runs)
 
 
 def test_behaviour_cloning_and_the_switch_keep_the_python_update(built, monkeypatch):
     cfg = small_config(start_steps=40, batch_size=16)
-    assert DDPG(pendulum_env, cfg).learn(60, progress=False)._native is not None
+    assert DDPG(pendulum_env, cfg).learn(60, progress=False).accelerated.native is not None
     monkeypatch.setenv("REWDECOMP_NATIVE", "0")
     agent = DDPG(pendulum_env, cfg).learn(60, progress=False)
-    assert agent._native is None and agent.num_updates > 0
+    assert agent.accelerated.native is None and agent.num_updates > 0
 
 
 def test_a_failed_build_warns_once_and_training_goes_on(monkeypatch, request):
@@ -114,7 +113,7 @@ def test_a_failed_build_warns_once_and_training_goes_on(monkeypatch, request):
     agent = HDPG(pendulum_env, small_config(start_steps=40, batch_size=16))
     with pytest.warns(RuntimeWarning, match="Ninja is required.*Python update"):
         agent.learn(80, progress=False)
-    assert agent._native is None and agent.num_updates > 0
+    assert agent.accelerated.native is None and agent.num_updates > 0
     assert "Ninja" in native.failure()
     with warnings.catch_warnings():
         warnings.simplefilter("error")

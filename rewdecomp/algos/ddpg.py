@@ -18,8 +18,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from rewdecomp.algos import native
-from rewdecomp.algos.lean import LeanNets, lean_update
+from rewdecomp.algos.accelerated import UPDATE_PATHS, AcceleratedUpdate, UpdatePath
 from rewdecomp.algos.noise import GaussianNoise, OUNoise
 from rewdecomp.algos.off_policy import OffPolicyAgent, OffPolicyConfig, module_params
 from rewdecomp.losses import (
@@ -244,6 +243,12 @@ class DDPGAgent(DeterministicActorAgent):
     #: rewdecomp.algos.batched.SeedBatch can stack several seeds of it.
     seed_batch: ClassVar[bool] = True
 
+    update_path: UpdatePath = "native"
+    """Which update trains it: ``"native"`` (the fastest that applies), ``"lean"`` (the
+    hand-written gradients) or ``"autograd"`` (:func:`update`, the reference), all the same
+    numbers (:mod:`rewdecomp.algos.accelerated`). A behaviour-cloning loss (``bc_weight`` > 0)
+    always takes ``"autograd"``."""
+
     def _build_networks(self, num_heads: int) -> None:
         self._build_actor()
         self.critic = self._critic_module(num_heads)
@@ -257,46 +262,30 @@ class DDPGAgent(DeterministicActorAgent):
             self.actor_opt,
             self.critic_opt,
         )
-        self.lean_nets = LeanNets.of(self.nets)
-        self._native: native.NativeTrainStep | None = None
-
-    def _native_step(self) -> native.NativeTrainStep | None:
-        """The native update bound to this agent, where it applies: no behaviour-cloning
-        loss, the CPU, fused Adam whose state exists (after the first update), and an
-        extension that builds (:mod:`rewdecomp.algos.native`); else None."""
-        if self.config.bc_weight != 0 or self.device.type != "cpu" or not native.enabled():
-            self._native = None
-            return None
-        if self._native is not None and self._native.current():
-            return self._native
-        self._native = None
-        if not (native.supported(self.actor_opt) and native.supported(self.critic_opt)):
-            return None
-        module = native.load()
-        if module is not None:
-            self._native = native.NativeTrainStep(module, self.lean_nets)
-        return self._native
+        if self.update_path not in UPDATE_PATHS:
+            raise ConfigError(
+                f"update_path is one of {', '.join(UPDATE_PATHS)}, got {self.update_path!r}"
+            )
+        path = "lean" if self.update_path == "autograd" else self.update_path
+        self.accelerated = AcceleratedUpdate(self.nets, path)
 
     def _policy_of_one(self, obs: torch.Tensor) -> torch.Tensor:
         """With the native update bound (from the first update on), pi(s) in its module."""
-        if self._native is None:
-            return super()._policy_of_one(obs)
-        return self._native.policy(obs)
+        a = self.accelerated.policy(obs)
+        return super()._policy_of_one(obs) if a is None else a
 
     def _sampled_update(self) -> tuple[dict[str, torch.Tensor], bool]:
-        """The sample, normalisation and update in one native call
-        (:mod:`rewdecomp.algos.native`, the same numbers as the Python ones) where it applies;
-        else in Python."""
-        step = self._native_step()
-        if step is None:
-            return super()._sampled_update()
+        """One update on a fresh replay batch: :class:`AcceleratedUpdate`, or with
+        ``update_path="autograd"`` or a behaviour-cloning loss the sample in Python and
+        :meth:`autograd_update`."""
         cfg = self.config
-        return step(
+        if self.update_path == "autograd" or cfg.bc_weight != 0:
+            return super()._sampled_update()
+        return self.accelerated(
             self.buffer,
             cfg.batch_size,
             self.torch_gen,
-            self.obs_norm.tensors() if cfg.obs_norm else None,
-            self.obs_norm.clip,
+            self.obs_norm if cfg.obs_norm else None,
             self.weights_tensor,
             cfg.gamma,
             cfg.tau,
@@ -306,22 +295,13 @@ class DDPGAgent(DeterministicActorAgent):
     def _update(
         self, batch: dict[str, torch.Tensor], weights: torch.Tensor
     ) -> dict[str, torch.Tensor]:
-        """:func:`rewdecomp.algos.lean.lean_update` (the same numbers as :func:`update`, in
-        less time); with ``bc_weight`` > 0, :meth:`autograd_update` with the behaviour-cloning
-        loss."""
-        cfg = self.config
-        if cfg.bc_weight == 0:
-            return lean_update(
-                self.lean_nets, batch, weights, cfg.gamma, cfg.tau, self.target_bounds
-            )
         return self.autograd_update(batch, weights)
 
     def autograd_update(
         self, batch: dict[str, torch.Tensor], weights: torch.Tensor | None = None
     ) -> dict[str, torch.Tensor]:
-        """This agent's update through autograd (:func:`update`), the reference that
-        :func:`rewdecomp.algos.lean.lean_update` equals; ``weights`` (K,) default to the
-        current m_k."""
+        """This agent's update through autograd (:func:`update`), the reference that the
+        accelerated paths equal; ``weights`` (K,) default to the current m_k."""
         cfg = self.config
         return update(
             self.nets,

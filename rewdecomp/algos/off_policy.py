@@ -179,6 +179,26 @@ class OffPolicyConfig(ReplayConfig):
     }
 
 
+def sample_batch(
+    buffer: ReplayBuffer,
+    batch_size: int,
+    generator: torch.Generator,
+    obs_norm: ObsNormalizer | None,
+) -> dict[str, torch.Tensor]:
+    """A replay batch with ``obs`` and ``next_obs`` normalised by ``obs_norm`` (if given)."""
+    batch = buffer.sample(batch_size, generator)
+    if obs_norm is not None:
+        batch["obs"] = obs_norm(batch["obs"])
+        batch["next_obs"] = obs_norm(batch["next_obs"])
+    return batch
+
+
+def losses_finite(metrics: dict[str, torch.Tensor]) -> bool:
+    """Whether an update's critic and actor losses are both finite."""
+    losses = torch.stack([metrics["critic_loss"], metrics["actor_loss"]])
+    return bool(torch.isfinite(losses).all())
+
+
 def module_params(*modules: nn.Module) -> list[torch.Tensor]:
     """The parameters of ``modules`` as one list (cached by the learners: walking the module tree
     on every update costs more than the soft update itself)."""
@@ -325,13 +345,10 @@ class OffPolicyAgent(Agent):
         """One update on a fresh replay batch (normalised with ``obs_norm``): its metrics and
         whether both losses are finite."""
         cfg = self.config
-        batch = self.buffer.sample(cfg.batch_size, self.torch_gen)
-        if cfg.obs_norm:
-            batch["obs"] = self.obs_norm(batch["obs"])
-            batch["next_obs"] = self.obs_norm(batch["next_obs"])
+        norm = self.obs_norm if cfg.obs_norm else None
+        batch = sample_batch(self.buffer, cfg.batch_size, self.torch_gen, norm)
         metrics = self._update(batch, self.weights_tensor)
-        losses = torch.stack([metrics["critic_loss"], metrics["actor_loss"]])
-        return metrics, bool(torch.isfinite(losses).all())
+        return metrics, losses_finite(metrics)
 
     def learn(
         self, total_steps: int, progress: bool = True, finalize: bool = True
