@@ -9,6 +9,7 @@ from helpers import TINY_AIDA, load_example, pendulum_env, small_config
 
 import rewdecomp
 from rewdecomp.algos import DDPG, HDPG
+from rewdecomp.errors import TrainingStoppedError
 from rewdecomp.studies.aida.gait_metrics import STRAIGHT_LIMITS
 from rewdecomp.training.checkpoint import load_checkpoint
 from rewdecomp.training.config import ConfigError
@@ -405,3 +406,14 @@ def test_keep_records_copies_a_runs_small_files_and_writes_its_weights(tmp_path)
         1.2
     )
     assert keep.main([str(tmp_path / "nothing"), str(dest)]) == 2
+
+
+def test_a_stop_signal_is_one_line_and_its_exit_status(monkeypatch, capsys, tmp_path):
+    def stopped(agent, out, args):
+        raise TrainingStoppedError(15, 997, out)
+
+    monkeypatch.setattr(train_aida, "train_and_report", stopped)
+    assert train_aida.main([*TINY, "--out", str(tmp_path / "run")]) == 143
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err[-1].startswith("train_aida.py: stopped by SIGTERM at step 997; `--resume` continues")
+    assert "Traceback" not in "\n".join(err)
