@@ -1,6 +1,7 @@
 """The MuJoCo tables committed under docs/results are what their committed run records give."""
 
 import json
+import re
 from pathlib import Path
 
 import pytest
@@ -31,3 +32,20 @@ def test_committed_table_matches_its_runs(folder):
 
 def test_there_are_committed_tables():
     assert FOLDERS, "no docs/results/*/runs.json found"
+
+
+PAPER_PPO = RESULTS / "paper-ppo-hopper-v5"
+
+
+@pytest.mark.skipif(not PAPER_PPO.exists(), reason="no paper-budget PPO results committed")
+def test_the_paper_budget_prose_quotes_its_table():
+    """Every decimal figure that docs/results/README.md's paper-budget section quotes is one of
+    its generated table's."""
+    readme = (RESULTS / "README.md").read_text()
+    start = readme.index("## `paper-ppo-hopper-v5/`")
+    section = readme[start : readme.find("\n## ", start + 1)]
+    table = (PAPER_PPO / "table.md").read_text()
+    quoted = re.findall(r"\d[\d,]*\.\d", section)
+    assert quoted, "the section quotes no figure"
+    for figure in quoted:
+        assert figure.replace(",", "") in table.replace(",", ""), figure
