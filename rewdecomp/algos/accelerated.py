@@ -35,20 +35,18 @@ UPDATE_PATHS: tuple[UpdatePath, ...] = ("native", "lean", "autograd")
 class AcceleratedUpdate:
     """One agent's networks bound to the accelerated update.
 
-    ``path="native"`` tries the native call at every update and binds it once it applies; a
+    With ``native`` it tries the native call at every update and binds it once it applies; a
     checkpoint load that replaces the optimisers' state unbinds it (:meth:`NativeTrainStep.current`)
-    and the next update binds it again. ``path="lean"`` never tries it."""
+    and the next update binds it again. Without, it never tries it."""
 
-    def __init__(self, nets: Any, path: UpdatePath = "native") -> None:
-        if path not in ("native", "lean"):
-            raise ValueError(f"an accelerated path is 'native' or 'lean', got {path!r}")
+    def __init__(self, nets: Any, native: bool = True) -> None:
         self.lean_nets = LeanNets.of(nets)
-        self.path = path
+        self.use_native = native
         self.native: native.NativeTrainStep | None = None
         """The native update while it is bound, else None."""
 
     def _bind_native(self, device: torch.device) -> native.NativeTrainStep | None:
-        if self.path != "native" or device.type != "cpu" or not native.enabled():
+        if not self.use_native or device.type != "cpu" or not native.enabled():
             self.native = None
             return None
         if self.native is not None and self.native.current():

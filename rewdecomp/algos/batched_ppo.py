@@ -15,7 +15,6 @@ the same seed trained alone, to float rounding (tests/test_batched.py).
 
 from __future__ import annotations
 
-import math
 import os
 from collections.abc import Sequence
 from typing import Any
@@ -38,12 +37,11 @@ from rewdecomp.algos.on_policy import (
     flat_rollout,
     ppo_update,
 )
+from rewdecomp.algos.ppo_lean import LOG_SQRT_2PI
 from rewdecomp.networks import MultiHeadValue
 from rewdecomp.training.agent import algorithm_class
 from rewdecomp.training.config import ConfigError
 from rewdecomp.training.stopping import stop_requested, stop_signals
-
-_LOG_SQRT_2PI = 0.5 * math.log(2.0 * math.pi)
 
 
 class EnsembleGaussianPolicy(nn.Module):
@@ -75,11 +73,11 @@ class EnsembleGaussianPolicy(nn.Module):
     def log_prob_of(self, mu: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
         log_std = self.log_std.unsqueeze(1)
         z = (action - mu) * torch.exp(-log_std)
-        return (-0.5 * z.pow(2) - log_std - _LOG_SQRT_2PI).sum(-1)
+        return (-0.5 * z.pow(2) - log_std - LOG_SQRT_2PI).sum(-1)
 
     def entropy(self) -> torch.Tensor:
         """Each agent's entropy, shape (N,)."""
-        return (self.log_std + _LOG_SQRT_2PI + 0.5).sum(-1)
+        return (self.log_std + LOG_SQRT_2PI + 0.5).sum(-1)
 
 
 class EnsembleValue(nn.Module):

@@ -266,8 +266,7 @@ class DDPGAgent(DeterministicActorAgent):
             raise ConfigError(
                 f"update_path is one of {', '.join(UPDATE_PATHS)}, got {self.update_path!r}"
             )
-        path = "lean" if self.update_path == "autograd" else self.update_path
-        self.accelerated = AcceleratedUpdate(self.nets, path)
+        self.accelerated = AcceleratedUpdate(self.nets, native=self.update_path == "native")
 
     def _policy_of_one(self, obs: torch.Tensor) -> torch.Tensor:
         """With the native update bound (from the first update on), pi(s) in its module."""
@@ -298,15 +297,15 @@ class DDPGAgent(DeterministicActorAgent):
         return self.autograd_update(batch, weights)
 
     def autograd_update(
-        self, batch: dict[str, torch.Tensor], weights: torch.Tensor | None = None
+        self, batch: dict[str, torch.Tensor], weights: torch.Tensor
     ) -> dict[str, torch.Tensor]:
-        """This agent's update through autograd (:func:`update`), the reference that the
-        accelerated paths equal; ``weights`` (K,) default to the current m_k."""
+        """This agent's update through autograd (:func:`update`) with the weights m_k
+        ``weights`` (K,): the reference that the accelerated paths equal."""
         cfg = self.config
         return update(
             self.nets,
             batch,
-            self.weights_tensor if weights is None else weights,
+            weights,
             cfg.gamma,
             cfg.tau,
             self._actor_loss(),

@@ -136,9 +136,6 @@ class OnPolicyConfig(AgentConfig):
     }
 
 
-_LOG_SQRT_2PI = LOG_SQRT_2PI
-
-
 class GaussianPolicy(nn.Module):
     """pi(a|s) = N(mu(s), diag(exp(log_std))^2), log_std a free parameter; actions in [-1, 1]
     units (clipped to the bounds when sent to the env). The log-density and entropy are written
@@ -166,11 +163,11 @@ class GaussianPolicy(nn.Module):
     def log_prob_of(self, mu: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
         """sum_i log N(a_i; mu_i, sigma_i^2), shape (B,)."""
         z = (action - mu) * torch.exp(-self.log_std)
-        return (-0.5 * z.pow(2) - self.log_std - _LOG_SQRT_2PI).sum(-1)
+        return (-0.5 * z.pow(2) - self.log_std - LOG_SQRT_2PI).sum(-1)
 
     def entropy(self) -> torch.Tensor:
         """Entropy of the (state-independent) Gaussian: sum_i (log sigma_i + 0.5 log(2 pi e))."""
-        return (self.log_std + _LOG_SQRT_2PI + 0.5).sum()
+        return (self.log_std + LOG_SQRT_2PI + 0.5).sum()
 
 
 def orthogonal_init(module: nn.Module, last_gain: float | None = None) -> None:
@@ -298,6 +295,7 @@ class OnPolicyAgent(Agent):
         self._last_metrics: dict[str, Any] = {}
         self._pending_snapshots: dict[str, Any] | None = None
         self._warned_inexact = False
+        self._lean_step: LeanPPOStep | None = None
 
     def _policy_actions(self, obs: torch.Tensor, generator: torch.Generator | None) -> torch.Tensor:
         obs = self.obs_norm(obs)
@@ -495,7 +493,7 @@ class OnPolicyAgent(Agent):
         cfg = self.config
         if not (cfg.lean_update and LeanPPOStep.supported(self.policy, self.value)):
             return ppo_update(self.policy, self.value, self.optimizer, batch, cfg)
-        lean = getattr(self, "_lean_step", None)
+        lean = self._lean_step
         if lean is None or not lean.serves(self.policy, self.value, self.optimizer, cfg):
             lean = self._lean_step = LeanPPOStep(self.policy, self.value, self.optimizer, cfg)
         return lean(batch)

@@ -176,5 +176,6 @@ def component_names(env: gym.Env | gym.vector.VectorEnv) -> tuple[str, ...]:
 
 def step_reward_vectors(info: dict[str, Any]) -> np.ndarray:
     """The (n_envs, K) reward vectors of the step a vector env just took: the former name of
-    :func:`rewdecomp.wrappers.reward_vector`, which reads one env's info too."""
-    return reward_vector(info)
+    :func:`rewdecomp.wrappers.reward_vector`, which reads one env's info too; a copy, never
+    the info's own array."""
+    return np.array(reward_vector(info))

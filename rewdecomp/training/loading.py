@@ -5,6 +5,7 @@ it reads."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 from collections.abc import Mapping
@@ -59,8 +60,6 @@ ENV_PREFIX = "env."
 _ENV_EXPECTED = {
     "distance": "a distance of at least 0 (m)",
     "range": "null or a range [low, high] with 0 <= low <= high",
-    "faults": "null or an object of rewdecomp.envs.loop_faults.LoopFaults's fields "
-    "(latency, gyro_noise, acc_noise, orientation_noise, encoder_counts, drop_rate)",
 }
 
 
@@ -108,7 +107,11 @@ def _loop_faults_value(key: str, value: Any) -> dict[str, Any] | None:
     if value is None:
         return None
     if not isinstance(value, dict):
-        raise ConfigError(f"{ENV_PREFIX}{key}={value!r}: expected {_ENV_EXPECTED['faults']}")
+        fields = ", ".join(f.name for f in dataclasses.fields(LoopFaults))
+        raise ConfigError(
+            f"{ENV_PREFIX}{key}={value!r}: expected null or an object of "
+            f"rewdecomp.envs.loop_faults.LoopFaults's fields ({fields})"
+        )
     try:
         return LoopFaults.of(value).to_dict()
     except (TypeError, ValueError) as exc:
