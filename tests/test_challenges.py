@@ -443,6 +443,37 @@ def test_v2_report_lists_the_paper_deviations_and_the_landed_runs(tmp_path):
     assert row in v2_markdown(tmp_path)
 
 
+def _v2_run(root, algo, seed, returns, straight, distance):
+    run = root / "training" / f"v2_{algo}_s{seed}"
+    run.mkdir(parents=True)
+    (run / "config.json").write_text(json.dumps({"algo": algo, "seed": seed}))
+    evaluations = [{"step": 25_000 * (i + 1), "mean": r} for i, r in enumerate(returns)]
+    metrics = {"num_steps": 800_000, "num_episodes": 5_000, "evaluations": evaluations}
+    (run / "metrics.json").write_text(json.dumps(metrics))
+    chosen = {"step": 775_000, "success_rate": max(straight), "distance_mean": 9.0}
+    chosen["confirm_distance_mean"] = distance
+    policies = [{"step": 25_000 * (i + 1), "success_rate": x} for i, x in enumerate(straight)]
+    (run / "selection.json").write_text(json.dumps({"selected": chosen, "policies": policies}))
+
+
+def test_v2_report_compares_the_learners_over_seeds(tmp_path):
+    from rewdecomp.studies.aida.training_report import v2_markdown
+
+    # late return: the mean of the last four evaluations (the first one is left out)
+    _v2_run(tmp_path, "mhddpg", 0, [-90, -10, -10, -10, -10], [0.0, 0.1], 0.5)
+    _v2_run(tmp_path, "mhddpg", 1, [-90, -20, -20, -20, -20], [0.2, 0.0], 0.7)
+    _v2_run(tmp_path, "hdpg", 0, [-90, 10, 10, 10, 10], [0.92, 0.5], 1.5)
+    text = v2_markdown(tmp_path)
+    assert "| mhddpg | 2 | -15.0 ± 7.1 | 0 of 2 | 0.60 ± 0.14 |" in text
+    assert "| hdpg | 1 | 10.0 | 1 of 1 | 1.50 |" in text
+    assert "not yet two seeds on both sides" in text
+    _v2_run(tmp_path, "hdpg", 1, [-90, 20, 20, 20, 20], [0.1], 1.7)
+    text = v2_markdown(tmp_path)
+    # 2 seeds against 2: 6 splits, the observed one and its mirror the most extreme
+    assert "| mhddpg | hdpg | +30.0 | 0.33 (0.33) | +1.00 | 0.33 (0.33) | 2 / 2 |" in text
+    assert "| ddpg |" not in text.split("Between learners")[-1]
+
+
 def test_committed_v2_report_is_what_its_runs_give():
     from rewdecomp.studies.aida.training_report import v2_markdown
 

@@ -460,7 +460,100 @@ def v2_markdown(results: str | os.PathLike[str]) -> str:
             f"| {folder.name} | {config['algo']} | {config['seed']} | {metrics['num_steps']:,} | "
             f"{metrics['num_episodes']:,} | {band} | {chosen} |"
         )
-    return "\n".join(lines) + "\n"
+    return "\n".join([*lines, *v2_seed_summary(runs)]) + "\n"
+
+
+#: Evaluations averaged into a run's late return: the last 100,000 steps at 25,000 apart.
+LATE_EVALUATIONS = 4
+#: The pairs of learners compared over seeds: the weights' question first.
+V2_PAIRS = (("mhddpg", "hdpg"), ("ddpg", "mhddpg"), ("ddpg", "hdpg"), ("hdpg", "hdsac"))
+
+
+def v2_seed_figures(folder: Path) -> dict[str, Any] | None:
+    """One landed run's figures for the comparison over seeds, or None before its selection:
+    ``late_return`` (the mean test return of its last :data:`LATE_EVALUATIONS` evaluations),
+    ``best_straight`` (the largest share of straight walks any kept policy made in the
+    selection's trials) and ``distance`` (the selected policy's mean distance in its
+    confirmation trials, m)."""
+    metrics = json.loads((folder / "metrics.json").read_text())
+    evaluations = metrics.get("evaluations") or []
+    if not evaluations or not (folder / "selection.json").exists():
+        return None
+    selection = json.loads((folder / "selection.json").read_text())
+    chosen = selection["selected"]
+    late = [e["mean"] for e in evaluations[-LATE_EVALUATIONS:]]
+    return {
+        "algo": json.loads((folder / "config.json").read_text())["algo"],
+        "late_return": sum(late) / len(late),
+        "best_straight": max(p["success_rate"] for p in selection["policies"]),
+        "distance": chosen.get("confirm_distance_mean", chosen["distance_mean"]),
+    }
+
+
+def _mean_sd(values: Sequence[float], digits: int) -> str:
+    n = len(values)
+    mean = sum(values) / n
+    if n < 2:
+        return f"{mean:.{digits}f}"
+    sd = math.sqrt(sum((v - mean) ** 2 for v in values) / (n - 1))
+    return f"{mean:.{digits}f} ± {sd:.{digits}f}"
+
+
+def v2_seed_summary(runs: Sequence[Path]) -> list[str]:
+    """The comparison's lines over seeds: per learner the late return, the seeds with a policy
+    that walks straight in >= 90% of its selection trials, the selected policies' distance
+    (mean ± sd over seeds); and for each pair of :data:`V2_PAIRS` with two seeds or more on
+    both sides, the difference of means and the two-sided permutation p over seeds."""
+    from rewdecomp.studies.mujoco_table.report import permutation_p
+
+    by_algo: dict[str, list[dict[str, Any]]] = {}
+    for folder in runs:
+        figures = v2_seed_figures(folder)
+        if figures is not None:
+            by_algo.setdefault(figures["algo"], []).append(figures)
+    if not by_algo:
+        return []
+    lines = [
+        "",
+        f"Per learner over seeds (mean ± sd; late return: the mean test return of the last "
+        f"{LATE_EVALUATIONS} evaluations; straight: seeds with a kept policy that walks straight "
+        "in >= 90% of its 50 selection trials; distance: the selected policy's mean distance in "
+        "its 200 confirmation trials):",
+        "",
+        "| learner | seeds | late return | straight | distance (m) |",
+        "|---|---|---|---|---|",
+    ]
+    for algo in [a for a in V2_ALGOS if a in by_algo]:
+        seeds = by_algo[algo]
+        straight = sum(s["best_straight"] >= 0.9 for s in seeds)
+        lines.append(
+            f"| {algo} | {len(seeds)} | {_mean_sd([s['late_return'] for s in seeds], 1)} | "
+            f"{straight} of {len(seeds)} | {_mean_sd([s['distance'] for s in seeds], 2)} |"
+        )
+    pairs = [
+        (a, b) for a, b in V2_PAIRS if len(by_algo.get(a, [])) >= 2 and len(by_algo.get(b, [])) >= 2
+    ]
+    if not pairs:
+        return [*lines, "", "Between learners: not yet two seeds on both sides of any pair."]
+    lines += [
+        "",
+        "Between learners over seeds (B − A; two-sided permutation p, with the smallest p the "
+        "seed counts allow):",
+        "",
+        "| A | B | late return: B − A | p (smallest) | distance: B − A (m) | p (smallest) "
+        "| seeds |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for a, b in pairs:
+        cells = []
+        for key, digits in (("late_return", 1), ("distance", 2)):
+            xa = [s[key] for s in by_algo[a]]
+            xb = [s[key] for s in by_algo[b]]
+            p, smallest = permutation_p(xa, xb)
+            diff = sum(xb) / len(xb) - sum(xa) / len(xa)
+            cells += [f"{diff:+.{digits}f}", f"{p:.2f} ({smallest:.2f})"]
+        lines.append(f"| {a} | {b} | {' | '.join(cells)} | {len(by_algo[a])} / {len(by_algo[b])} |")
+    return lines
 
 
 if __name__ == "__main__":
