@@ -22,10 +22,8 @@ from typing import Any, Literal
 import torch
 
 from rewdecomp.algos import native
-from rewdecomp.algos.buffer import ReplayBuffer
 from rewdecomp.algos.lean import LeanNets, lean_update
-from rewdecomp.algos.obs_norm import ObsNormalizer
-from rewdecomp.algos.off_policy import losses_finite, sample_batch
+from rewdecomp.algos.off_policy import Replay, losses_finite
 
 #: Which update an agent runs: the fastest that applies, the hand-written one, or autograd's.
 UpdatePath = Literal["native", "lean", "autograd"]
@@ -67,23 +65,23 @@ class AcceleratedUpdate:
 
     def __call__(
         self,
-        buffer: ReplayBuffer,
-        batch_size: int,
-        generator: torch.Generator,
-        obs_norm: ObsNormalizer | None,
+        replay: Replay,
         weights: torch.Tensor,
         gamma: float,
         tau: float,
         bounds: tuple[torch.Tensor, torch.Tensor] | None,
     ) -> tuple[dict[str, torch.Tensor], bool]:
-        """One update on a fresh batch of ``buffer``, normalised with ``obs_norm`` if given,
-        with the weights m_k ``weights`` (K,) and TD targets clamped to ``bounds``: the
-        metrics of :func:`rewdecomp.algos.ddpg.update` and whether both losses are finite."""
+        """One update on a fresh batch of ``replay`` with the weights m_k ``weights`` (K,) and
+        TD targets clamped to ``bounds``: the metrics of :func:`rewdecomp.algos.ddpg.update`
+        and whether both losses are finite."""
         step = self._bind_native(weights.device)
         if step is not None:
-            norm = obs_norm.tensors() if obs_norm is not None else None
-            clip = obs_norm.clip if obs_norm is not None else 0.0
-            return step(buffer, batch_size, generator, norm, clip, weights, gamma, tau, bounds)
-        batch = sample_batch(buffer, batch_size, generator, obs_norm)
-        metrics = lean_update(self.lean_nets, batch, weights, gamma, tau, bounds)
+            norm = replay.obs_norm
+            tensors = norm.tensors() if norm is not None else None
+            clip = norm.clip if norm is not None else 0.0
+            return step(
+                replay.buffer, replay.batch_size, replay.generator, tensors, clip, weights,
+                gamma, tau, bounds,
+            )  # fmt: skip
+        metrics = lean_update(self.lean_nets, replay.sample(), weights, gamma, tau, bounds)
         return metrics, losses_finite(metrics)

@@ -20,7 +20,13 @@ from torch import nn
 
 from rewdecomp.algos.accelerated import UPDATE_PATHS, AcceleratedUpdate, UpdatePath
 from rewdecomp.algos.noise import GaussianNoise, OUNoise
-from rewdecomp.algos.off_policy import OffPolicyAgent, OffPolicyConfig, module_params
+from rewdecomp.algos.off_policy import (
+    OffPolicyAgent,
+    OffPolicyConfig,
+    Replay,
+    losses_finite,
+    module_params,
+)
 from rewdecomp.losses import (
     bc_regularised_actor_loss,
     hybrid_actor_loss,
@@ -273,23 +279,17 @@ class DDPGAgent(DeterministicActorAgent):
         a = self.accelerated.policy(obs)
         return super()._policy_of_one(obs) if a is None else a
 
-    def _sampled_update(self) -> tuple[dict[str, torch.Tensor], bool]:
-        """One update on a fresh replay batch: :class:`AcceleratedUpdate`, or with
-        ``update_path="autograd"`` or a behaviour-cloning loss the sample in Python and
-        :meth:`autograd_update`."""
+    def train_update(
+        self, replay: Replay, weights: torch.Tensor
+    ) -> tuple[dict[str, torch.Tensor], bool]:
+        """One training update with the weights m_k ``weights`` (K,): :class:`AcceleratedUpdate`
+        (it samples ``replay`` itself), or with ``update_path="autograd"`` or a
+        behaviour-cloning loss a batch of ``replay`` through :meth:`autograd_update`."""
+        if self.update_path == "autograd" or self.config.bc_weight != 0:
+            metrics = self.autograd_update(replay.sample(), weights)
+            return metrics, losses_finite(metrics)
         cfg = self.config
-        if self.update_path == "autograd" or cfg.bc_weight != 0:
-            return super()._sampled_update()
-        return self.accelerated(
-            self.buffer,
-            cfg.batch_size,
-            self.torch_gen,
-            self.obs_norm if cfg.obs_norm else None,
-            self.weights_tensor,
-            cfg.gamma,
-            cfg.tau,
-            self.target_bounds,
-        )
+        return self.accelerated(replay, weights, cfg.gamma, cfg.tau, self.target_bounds)
 
     def _update(
         self, batch: dict[str, torch.Tensor], weights: torch.Tensor

@@ -52,7 +52,7 @@ def collect_demonstrations(
         a = np.clip(a + noise_sigma * rng.standard_normal(agent.act_dim), -1.0, 1.0)
         next_obs, _, terminated, truncated, info = env.step(agent.to_env_action(a))
         vec = reward_vector(info)
-        agent.buffer.add(obs, a, agent._rewards_for_heads(vec), next_obs, terminated)
+        agent.buffer.add(obs, a, agent.heads.rewards(vec), next_obs, terminated)
         agent.obs_norm.update(next_obs)
         obs_out[t], act_out[t] = obs, a
         ep_return += float(vec.sum())

@@ -7,7 +7,9 @@ A learner is a subclass that fills four hooks:
 - :meth:`~OffPolicyAgent._build_networks`: its networks and optimisers;
 - :meth:`~OffPolicyAgent._explore`: its exploration action after the random start steps;
 - :meth:`~OffPolicyAgent._update`: one gradient update on a sampled batch (a pure function of
-  the learner's module, e.g. :func:`rewdecomp.algos.ddpg.update`);
+  the learner's module, e.g. :func:`rewdecomp.algos.ddpg.update`), which the loop runs through
+  :meth:`~OffPolicyAgent.train_update` (a learner whose update samples its own batch, as the
+  DDPG family's accelerated one, replaces that method instead);
 - :meth:`~OffPolicyAgent._saved_modules`: the modules and optimisers its checkpoints hold.
 
 The learners: :mod:`rewdecomp.algos.ddpg` (DDPG, MHDDPG, HDPG), :mod:`rewdecomp.algos.td3`
@@ -193,6 +195,21 @@ def sample_batch(
     return batch
 
 
+@dataclasses.dataclass
+class Replay:
+    """Where a training update draws its batch: the buffer, the batch size, the generator and
+    the observation normaliser (None: the observations as stored)."""
+
+    buffer: ReplayBuffer
+    batch_size: int
+    generator: torch.Generator
+    obs_norm: ObsNormalizer | None
+
+    def sample(self) -> dict[str, torch.Tensor]:
+        """A fresh batch (:func:`sample_batch`)."""
+        return sample_batch(self.buffer, self.batch_size, self.generator, self.obs_norm)
+
+
 def losses_finite(metrics: dict[str, torch.Tensor]) -> bool:
     """Whether an update's critic and actor losses are both finite."""
     losses = torch.stack([metrics["critic_loss"], metrics["actor_loss"]])
@@ -300,21 +317,24 @@ class OffPolicyAgent(Agent):
     # ----------------------------------------------------------------- shared
     def _build(self) -> None:
         cfg, dev = self.config, self.device
-        self._setup_heads_and_weights()
-        k = len(self.head_names)
+        k = len(self.heads)
         self._build_networks(k)
         self._refresh_weights()
         self.buffer = ReplayBuffer(cfg.buffer_size, self.obs_dim, self.act_dim, k, device=dev)
         self.obs_norm = ObsNormalizer(self.obs_dim, cfg.obs_norm)
+        self.replay = Replay(
+            self.buffer, cfg.batch_size, self.torch_gen, self.obs_norm if cfg.obs_norm else None
+        )
+        """What :meth:`train_update` samples from."""
         self._last_metrics: dict[str, torch.Tensor] = {}
         self._episode = {"return": 0.0, "components": np.zeros(self.num_components), "length": 0}
 
     def head_return_bounds(self) -> tuple[torch.Tensor, torch.Tensor]:
         """Per head, the range of discounted returns its rewards allow
-        (:func:`rewdecomp.returns.return_bounds` of :meth:`head_reward_bounds`), (K,), (K,)."""
+        (:func:`rewdecomp.returns.return_bounds` of ``Heads.reward_bounds``), (K,), (K,)."""
         low, high = (
             torch.as_tensor(b, dtype=torch.float32, device=self.device)
-            for b in self.head_reward_bounds()
+            for b in self.heads.reward_bounds()
         )
         return return_bounds(low, high, self.config.gamma)
 
@@ -332,7 +352,7 @@ class OffPolicyAgent(Agent):
     def _train_step(self) -> None:
         for _ in range(self.config.updates_per_step):
             self.num_updates += 1
-            metrics, finite = self._sampled_update()
+            metrics, finite = self.train_update(self.replay, self.weights_tensor)
             if not finite:
                 raise NonFiniteLossError(
                     f"non-finite loss at step {self.num_steps} (update {self.num_updates}): "
@@ -341,13 +361,12 @@ class OffPolicyAgent(Agent):
                 )
             self._last_metrics = metrics
 
-    def _sampled_update(self) -> tuple[dict[str, torch.Tensor], bool]:
-        """One update on a fresh replay batch (normalised with ``obs_norm``): its metrics and
-        whether both losses are finite."""
-        cfg = self.config
-        norm = self.obs_norm if cfg.obs_norm else None
-        batch = sample_batch(self.buffer, cfg.batch_size, self.torch_gen, norm)
-        metrics = self._update(batch, self.weights_tensor)
+    def train_update(
+        self, replay: Replay, weights: torch.Tensor
+    ) -> tuple[dict[str, torch.Tensor], bool]:
+        """One training update: a fresh batch of ``replay`` through :meth:`_update` with the
+        weights m_k ``weights`` (K,). Returns its metrics and whether both losses are finite."""
+        metrics = self._update(replay.sample(), weights)
         return metrics, losses_finite(metrics)
 
     def learn(
@@ -456,14 +475,14 @@ class OffPolicyAgent(Agent):
         Returns (next_obs, terminated, truncated)."""
         next_obs, _, terminated, truncated, info = self.env.step(self.to_env_action(action))
         vec = reward_vector(info)
-        self.buffer.add(obs, action, self._rewards_for_heads(vec), next_obs, terminated)
+        self.buffer.add(obs, action, self.heads.rewards(vec), next_obs, terminated)
         self.obs_norm.update(next_obs)
         self.num_steps += 1
         ep = self._episode
         ep["return"] += float(vec.sum())
         ep["components"] += vec
         ep["length"] += 1
-        if self.weight_scheduler.observe(vec, terminated or truncated):
+        if self.heads.observe(vec, terminated or truncated):
             self._refresh_weights()
         return next_obs, terminated, truncated
 

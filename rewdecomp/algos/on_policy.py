@@ -269,8 +269,7 @@ class OnPolicyAgent(Agent):
                 "an env id, an EnvRecipe or a factory (a function returning a new env), not an "
                 "env object"
             )
-        self._setup_heads_and_weights()
-        k = len(self.head_names)
+        k = len(self.heads)
         self.policy = GaussianPolicy(self.obs_dim, self.act_dim, cfg.actor_hidden, cfg.log_std_init)
         self.value = MultiHeadValue(self.obs_dim, k, hidden=cfg.critic_hidden, activation=nn.Tanh)
         orthogonal_init(self.policy.mu, last_gain=0.01)
@@ -362,10 +361,10 @@ class OnPolicyAgent(Agent):
         bufs["next_obs"][t] = torch.as_tensor(real_next)  # normalised after the rollout
         bufs["actions"][t] = action.cpu()
         bufs["log_prob"][t] = logp.cpu()
-        bufs["rewards"][t] = torch.as_tensor(self._rewards_for_heads(vec), dtype=torch.float32)
+        bufs["rewards"][t] = torch.as_tensor(self.heads.rewards(vec), dtype=torch.float32)
         bufs["terminated"][t] = torch.as_tensor(terminated)
         bufs["truncated"][t] = torch.as_tensor(truncated)
-        self.weight_scheduler.observe(vec, done)
+        self.heads.observe(vec, done)
         self.num_steps += n
         self._track_episodes(vec, done)
         self._advance_progress(n)

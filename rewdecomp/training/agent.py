@@ -35,11 +35,11 @@ from rewdecomp.errors import (
     TrainingStoppedError,
     WriteError,
 )
-from rewdecomp.normalization import minmax_normalize
 from rewdecomp.training.checkpoint import load_checkpoint, save_checkpoint, write_text_atomic
 from rewdecomp.training.config import BaseConfig
 from rewdecomp.training.envs import EnvSource, build_env, env_label, recipe_of, reward_vector_env
 from rewdecomp.training.evaluation import EvalResult, run_episodes
+from rewdecomp.training.heads import Heads
 from rewdecomp.training.loading import (
     class_for,
     resume_mismatch,
@@ -166,6 +166,8 @@ class Agent(abc.ABC):
         self._needs_reset = True
         #: Where a run made by ``continue_from`` started: checkpoint, step, changed settings.
         self.continued_from: dict[str, Any] | None = None
+        self.heads = Heads(cfg, self.decomposition, self.env_id)
+        """The heads, the rewards they learn from and the weights m_k that mix them."""
         self._build()
 
     # ----------------------------------------------------------------- to implement
@@ -190,59 +192,24 @@ class Agent(abc.ABC):
     def _load_algo_state(self, state: dict[str, Any]) -> None: ...
 
     # ----------------------------------------------------------------- heads and weights
-    def _setup_heads_and_weights(self) -> None:
-        """Heads: one on the summed reward (``heads="sum"``, K = 1) or one per component. Weights:
-        m_k = 1 (``"static"``) or the paper's :class:`DynamicWeights` (``"dynamic"``), which
-        always watch the K components, also for logging."""
-        cfg = self.config
-        self.head_names = ("total",) if cfg.heads == "sum" else self.component_names
-        if cfg.reward_scale == "normalized":
-            norm = self.decomposition.normalizer()
-            if not norm.declared.all():
-                missing = [n for n, d in zip(self.component_names, norm.declared) if not d]
-                raise ConfigError(
-                    f"reward_scale='normalized' needs declared bounds (low, high) for every "
-                    f"component; {missing} of {self.env_id} have none"
-                )
-            self._reward_low, self._reward_high = norm.low.copy(), norm.high.copy()
-        if cfg.weights == "dynamic":
-            self.weight_scheduler: DynamicWeights | StaticWeights = DynamicWeights(
-                self.num_components,
-                period=cfg.weight_period,
-                normalizer=self.decomposition.normalizer(),
-                sigma=cfg.weight_sigma,
-                names=self.component_names,
-                sharpness=cfg.weight_sharpness,
-            )
-        else:
-            self.weight_scheduler = StaticWeights(self.num_components)
+    @property
+    def head_names(self) -> tuple[str, ...]:
+        """One name per head (:attr:`Heads.names`)."""
+        return self.heads.names
+
+    @property
+    def weight_scheduler(self) -> DynamicWeights | StaticWeights:
+        """The weights' scheduler, which watches all K components (:attr:`Heads.scheduler`)."""
+        return self.heads.scheduler
 
     @property
     def weights(self) -> np.ndarray:
         """The m_k the loss uses now, one per head ([1] with a single summed head)."""
-        if self.config.heads == "sum":
-            return np.ones(1)
-        return self.weight_scheduler.weights
+        return self.heads.weights
 
     def head_reward_bounds(self) -> tuple[np.ndarray, np.ndarray]:
-        """Per head, the bounds of the rewards it learns from, in its scale: (0, 1) for each
-        normalised component, else the declared bounds (NaN where a component has none); the one
-        head of ``heads="sum"`` gets their sums. Shapes: (K,) and (K,)."""
-        if self.config.reward_scale == "normalized":
-            low, high = np.zeros(self.num_components), np.ones(self.num_components)
-        else:
-            norm = self.decomposition.normalizer()
-            low, high = norm.low.astype(np.float64), norm.high.astype(np.float64)
-        if self.config.heads == "sum":
-            return low.sum(keepdims=True), high.sum(keepdims=True)
-        return low, high
-
-    def _rewards_for_heads(self, vec: np.ndarray) -> np.ndarray:
-        """Component rewards (..., K) as the heads see them: normalised if ``reward_scale`` says
-        so, then (..., 1) summed (one head) or left per component."""
-        if self.config.reward_scale == "normalized":
-            vec = minmax_normalize(vec, self._reward_low, self._reward_high)
-        return vec.sum(axis=-1, keepdims=True) if self.config.heads == "sum" else vec
+        """Per head, the bounds of the rewards it learns from (:meth:`Heads.reward_bounds`)."""
+        return self.heads.reward_bounds()
 
     # ----------------------------------------------------------------- actions
     def to_env_action(self, action: np.ndarray) -> np.ndarray:
