@@ -4,15 +4,19 @@
 
 Copies what ``examples/train_aida.py`` and ``examples/select_policy.py`` wrote that is small and
 needs no checkpoint to read: ``config.json``, ``metrics.json``, ``walk.json``, ``curves.json``,
-``rise.json``, ``critic.json``, ``weights.json``, ``components.png`` and ``selection.json``. A
+``rise.json``, ``critic.json``, ``weights.json``, ``components.png``, ``selection.json`` and the
+selected policy, ``selected.pt`` (the actor and its observation statistics, about 2 MB, so that
+the benchmark can run it from the records; :func:`check_selected` checks it is the policy the
+selection names). A
 ``weights.json`` the run lacks is written from its TensorBoard event files
 (``rewdecomp.training.curves.weight_summary``: the m_k trajectory and its band). The checkpoints
-and kept policies stay in the run folder.
+and the other kept policies stay in the run folder.
 """
 
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import shutil
 import sys
@@ -31,14 +35,32 @@ RECORDS = (
     "weights.json",
     "components.png",
     "selection.json",
+    "selected.pt",
 )
+
+
+def check_selected(run: Path) -> None:
+    """Raise ValueError when ``run/selected.pt`` is not the policy ``selection.json`` chose
+    (its SHA-256 differs: a later selection or a copy by hand); nothing to check without both."""
+    policy, selection = run / "selected.pt", run / "selection.json"
+    if not (policy.exists() and selection.exists()):
+        return
+    wanted = json.loads(selection.read_text())["selected"].get("sha256")
+    found = hashlib.sha256(policy.read_bytes()).hexdigest()
+    if wanted is not None and found != wanted:
+        raise ValueError(
+            f"{policy} (sha256 {found[:12]}...) is not the policy {selection} selected "
+            f"({wanted[:12]}...): run examples/select_policy.py {run} again"
+        )
 
 
 def keep_records(run: Path, dest: Path) -> list[str]:
     """Copy :data:`RECORDS` of ``run`` that exist to ``dest`` (atomically); returns their
-    names. Raises FileNotFoundError when ``run`` has no config.json (not a run folder)."""
+    names. Raises FileNotFoundError when ``run`` has no config.json (not a run folder) and
+    ValueError when its ``selected.pt`` is not the selection's (:func:`check_selected`)."""
     if not (run / "config.json").exists():
         raise FileNotFoundError(f"{run} holds no config.json: not a run folder")
+    check_selected(run)
     dest.mkdir(parents=True, exist_ok=True)
     kept = []
     for name in RECORDS:
@@ -63,7 +85,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         kept = keep_records(args.run, args.dest)
-    except FileNotFoundError as exc:
+    except (FileNotFoundError, ValueError) as exc:
         print(f"aida_keep_records.py: error: {exc}", file=sys.stderr)
         return 2
     print(f"{args.dest}: {', '.join(kept)}")

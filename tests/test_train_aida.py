@@ -1,5 +1,6 @@
 """examples/train_aida.py end to end on a tiny budget, and reward_scale='normalized'."""
 
+import hashlib
 import json
 from pathlib import Path
 
@@ -385,7 +386,7 @@ def test_train_aida_on_other_soles_and_the_harness_runs_it_there(tmp_path, capsy
     assert resolve_controller(str(committed)) == f"{committed}@sole_length=1"  # 12 x 7 cm
 
 
-def test_keep_records_copies_a_runs_small_files_and_writes_its_weights(tmp_path):
+def test_keep_records_copies_a_runs_small_files_and_writes_its_weights(tmp_path, capsys):
     from torch.utils.tensorboard import SummaryWriter
 
     keep = load_example("aida_keep_records")
@@ -406,6 +407,16 @@ def test_keep_records_copies_a_runs_small_files_and_writes_its_weights(tmp_path)
         1.2
     )
     assert keep.main([str(tmp_path / "nothing"), str(dest)]) == 2
+    # the selected policy travels with the records, checked against the selection's hash
+    (run / "selected.pt").write_bytes(b"policy")
+    digest = hashlib.sha256(b"policy").hexdigest()
+    (run / "selection.json").write_text(json.dumps({"selected": {"sha256": digest}}))
+    assert keep.main([str(run), str(dest)]) == 0
+    assert (dest / "selected.pt").read_bytes() == b"policy"
+    (run / "selected.pt").write_bytes(b"another policy")
+    assert keep.main([str(run), str(dest)]) == 2
+    assert "is not the policy" in capsys.readouterr().err
+    assert (dest / "selected.pt").read_bytes() == b"policy"
 
 
 def test_a_stop_signal_is_one_line_and_its_exit_status(monkeypatch, capsys, tmp_path):
