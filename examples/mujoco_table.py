@@ -28,7 +28,7 @@ import argparse
 import dataclasses
 import sys
 
-from rewdecomp.errors import TrainingStoppedError, WriteError
+from rewdecomp.errors import TrainingStoppedError, WriteError, report_stop
 from rewdecomp.studies.mujoco_table import BUDGETS, make_grid, run_grid, write_report
 from rewdecomp.studies.mujoco_table.grid import ALGOS, ENVS, Budget
 from rewdecomp.studies.mujoco_table.merge import import_results
@@ -119,12 +119,8 @@ def main(argv: list[str] | None = None) -> int:
         except ConfigError as exc:
             print(f"mujoco_table.py: error: {exc}", file=sys.stderr)
             return 2
-        except TrainingStoppedError as exc:
-            print(f"mujoco_table.py: {exc}", file=sys.stderr)
-            return exc.exit_status
-        except WriteError as exc:
-            print(f"mujoco_table.py: error: {exc}", file=sys.stderr)
-            return 1
+        except (TrainingStoppedError, WriteError) as exc:
+            return report_stop("mujoco_table.py", exc)
     paths = write_report(out, title=args.title or f"MuJoCo comparison, budget {budget.name}")
     print(f"report: {paths['markdown']}")
     return 0

@@ -35,7 +35,7 @@ from rewdecomp.algos.ddpg import DDPGAgent
 from rewdecomp.algos.off_policy import ReplayConfig, continued_run
 from rewdecomp.algos.on_policy import OnPolicyAgent, OnPolicyConfig
 from rewdecomp.envs.aida_model import BENCHMARK_SOLE_SCALE
-from rewdecomp.errors import CheckpointError, TrainingStoppedError, WriteError
+from rewdecomp.errors import CheckpointError, TrainingStoppedError, WriteError, report_stop
 from rewdecomp.studies.aida.challenges import Trial, run_trial
 from rewdecomp.training.agent import CHECKPOINT_NAME, algorithm_class, resume_mismatch
 from rewdecomp.training.checkpoint import atomic_file, write_text_atomic
@@ -166,12 +166,8 @@ def main(argv: list[str] | None = None) -> int:
     """The command; a stop signal (after its checkpoint) or a failed write is one line."""
     try:
         return train(argv)
-    except TrainingStoppedError as exc:
-        print(f"train_aida.py: {exc}", file=sys.stderr)
-        return exc.exit_status
-    except WriteError as exc:
-        print(f"train_aida.py: error: {exc}", file=sys.stderr)
-        return 1
+    except (TrainingStoppedError, WriteError) as exc:
+        return report_stop("train_aida.py", exc)
 
 
 def train(argv: list[str] | None = None) -> int:

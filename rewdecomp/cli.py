@@ -12,7 +12,13 @@ import warnings
 from collections.abc import Iterator, Sequence
 from pathlib import Path
 
-from rewdecomp.errors import RewdecompError, RewdecompWarning, TrainingStoppedError, WriteError
+from rewdecomp.errors import (
+    RewdecompError,
+    RewdecompWarning,
+    TrainingStoppedError,
+    WriteError,
+    report_stop,
+)
 from rewdecomp.training.registry import algorithm_names
 
 #: Exit status after a closed pipe (``rewdecomp envs | head``): 128 + SIGPIPE, as shell tools.
@@ -520,12 +526,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         with warnings.catch_warnings():
             warnings.showwarning = _show_warning
             return args.func(args)
-    except TrainingStoppedError as exc:
-        print(f"rewdecomp: {exc}", file=sys.stderr)
-        return exc.exit_status
-    except WriteError as exc:
-        print(f"rewdecomp: error: {exc}", file=sys.stderr)
-        return 1
+    except (TrainingStoppedError, WriteError) as exc:
+        return report_stop("rewdecomp", exc)
     except RewdecompError as exc:
         print(f"rewdecomp: error: {exc}", file=sys.stderr)
         return 2

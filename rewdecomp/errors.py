@@ -61,6 +61,19 @@ class TrainingStoppedError(Exception):
         return 128 + self.signum
 
 
+def report_stop(prog: str, exc: TrainingStoppedError | WriteError) -> int:
+    """What a command does with a stop signal or a failed write that ended its run: print one
+    line to stderr, ``prog: stopped by SIGTERM at step N; ...`` or ``prog: error: ...``, and
+    return the exit status (128 + the signal, or 1)."""
+    import sys
+
+    if isinstance(exc, TrainingStoppedError):
+        print(f"{prog}: {exc}", file=sys.stderr)
+        return exc.exit_status
+    print(f"{prog}: error: {exc}", file=sys.stderr)
+    return 1
+
+
 def _signal_name(signum: int) -> str:
     import signal
 
