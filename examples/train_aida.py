@@ -95,17 +95,12 @@ def build_config(args: argparse.Namespace) -> ReplayConfig | OnPolicyConfig:
     return config.with_overrides(args.set or [])
 
 
-def _loop_faults(text: str) -> dict:
+def _loop_faults(text: str) -> dict | None:
     """--loop-faults: a JSON object of rewdecomp.envs.loop_faults.LoopFaults's fields, or
     "deploy" for the deployment table's one period of latency and sensor noise."""
-    from rewdecomp.envs.loop_faults import SENSOR_NOISE, LoopFaults
+    from rewdecomp.envs.loop_faults import loop_faults_setting
 
-    if text == "deploy":
-        return LoopFaults(latency=1, **SENSOR_NOISE).to_dict()
-    try:
-        return LoopFaults.of(json.loads(text)).to_dict()
-    except (json.JSONDecodeError, TypeError, ValueError) as exc:
-        raise ConfigError(f"--loop-faults {text!r}: {exc}") from exc
+    return loop_faults_setting(text, "--loop-faults")
 
 
 def start_from_zmp(agent, args: argparse.Namespace, out: Path) -> None:

@@ -246,3 +246,22 @@ def test_the_runner_applies_its_own_loop_faults_not_the_training_ones(tmp_path):
     assert "loop_faults" not in kwargs
     _, kwargs = BundleController(bundle, {"latency": 2}).env_id_and_kwargs({})
     assert kwargs["loop_faults"]["latency"] == 2 and kwargs["loop_faults"]["gyro_noise"] == 0
+
+
+def test_a_loop_faults_setting_reads_the_same_from_every_door():
+    from rewdecomp.envs.loop_faults import loop_faults_setting
+    from rewdecomp.errors import ConfigError
+
+    deploy = {**LoopFaults(latency=1, **SENSOR_NOISE).to_dict()}
+    assert loop_faults_setting("deploy") == deploy
+    assert loop_faults_setting('{"latency": 2}') == LoopFaults(latency=2).to_dict()
+    assert loop_faults_setting({"drop_rate": 0.1})["drop_rate"] == 0.1
+    assert loop_faults_setting(None) is None and loop_faults_setting("null") is None
+    for bad, why in [
+        ("{latency: 1}", "--loop-faults='{latency: 1}': not JSON"),
+        ("[1]", r"expected null or an object .*\(latency, gyro_noise"),
+        ('{"lag": 1}', r"unknown loop_faults keys \['lag'\]"),
+        ('{"latency": -1}', "latency must be a whole number"),
+    ]:
+        with pytest.raises(ConfigError, match=why):
+            loop_faults_setting(bad, "--loop-faults")

@@ -13,6 +13,7 @@ the loop. Which entries are joints and which the IMU's comes from the frame's la
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 from collections.abc import Mapping, Sequence
 from typing import Any
@@ -78,6 +79,34 @@ class LoopFaults:
 #: density over a 12.5 Hz band for the gyro (0.005 deg/s/sqrt(Hz)) and accelerometer
 #: (400 ug/sqrt(Hz)), and 0.5 deg of orientation error (a complementary filter's order).
 SENSOR_NOISE = {"gyro_noise": 0.02, "acc_noise": 0.15, "orientation_noise": math.radians(0.5)}
+
+
+def loop_faults_setting(value: Any, name: str = "loop_faults") -> dict[str, Any] | None:
+    """A ``loop_faults`` setting as the AIDA env takes it (``LoopFaults(...).to_dict()``), from
+    None, ``"deploy"`` (the deployment table's one period of latency and :data:`SENSOR_NOISE`),
+    a JSON object's text or a mapping of :class:`LoopFaults`'s fields. Anything else raises
+    ConfigError naming ``name`` (the option or setting it came from) and the fields."""
+    from rewdecomp.errors import ConfigError
+
+    if value == "deploy":
+        return LoopFaults(latency=1, **SENSOR_NOISE).to_dict()
+    if isinstance(value, str):
+        try:
+            value = json.loads(value)
+        except json.JSONDecodeError as exc:
+            raise ConfigError(f"{name}={value!r}: not JSON ({exc})") from exc
+    if value is None:
+        return None
+    if not isinstance(value, Mapping):
+        fields = ", ".join(f.name for f in dataclasses.fields(LoopFaults))
+        raise ConfigError(
+            f"{name}={value!r}: expected null or an object of "
+            f"rewdecomp.envs.loop_faults.LoopFaults's fields ({fields}), or 'deploy'"
+        )
+    try:
+        return LoopFaults.of(value).to_dict()
+    except (TypeError, ValueError) as exc:
+        raise ConfigError(f"{name}={value!r}: {exc}") from exc
 
 
 def quat_from_rpy(roll: float, pitch: float, yaw: float) -> np.ndarray:

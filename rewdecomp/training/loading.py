@@ -5,7 +5,6 @@ it reads."""
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import os
 from collections.abc import Mapping
@@ -102,20 +101,9 @@ def continued_changes(before: BaseConfig, after: BaseConfig) -> dict[str, list[A
 
 def _loop_faults_value(key: str, value: Any) -> dict[str, Any] | None:
     """A ``loop_faults`` value checked by :class:`~rewdecomp.envs.loop_faults.LoopFaults`."""
-    from rewdecomp.envs.loop_faults import LoopFaults
+    from rewdecomp.envs.loop_faults import loop_faults_setting
 
-    if value is None:
-        return None
-    if not isinstance(value, dict):
-        fields = ", ".join(f.name for f in dataclasses.fields(LoopFaults))
-        raise ConfigError(
-            f"{ENV_PREFIX}{key}={value!r}: expected null or an object of "
-            f"rewdecomp.envs.loop_faults.LoopFaults's fields ({fields})"
-        )
-    try:
-        return LoopFaults.of(value).to_dict()
-    except (TypeError, ValueError) as exc:
-        raise ConfigError(f"{ENV_PREFIX}{key}={value!r}: {exc}") from exc
+    return loop_faults_setting(value, f"{ENV_PREFIX}{key}")
 
 
 def _env_value(key: str, value: Any) -> Any:
