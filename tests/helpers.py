@@ -13,7 +13,7 @@ import numpy as np
 
 import rewdecomp
 from rewdecomp import Component, Decomposition
-from rewdecomp.algos import OffPolicyConfig
+from rewdecomp.algos import OffPolicyConfig, OnPolicyConfig
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -67,6 +67,10 @@ SMALL_OFF_POLICY = {
 
 def small_config(**overrides) -> OffPolicyConfig:
     return OffPolicyConfig(**{**SMALL_OFF_POLICY, **overrides})
+
+
+def small_ppo(**overrides) -> OnPolicyConfig:
+    return OnPolicyConfig(**{**SMALL_PPO, **overrides})
 
 
 def descendants(pid: int) -> list[int]:

@@ -9,10 +9,10 @@ import subprocess
 import numpy as np
 import pytest
 import torch
-from helpers import ROOT, SMALL_PPO, assert_same_next_rollout, kill_once_checkpointed, train_cmd
+from helpers import ROOT, assert_same_next_rollout, kill_once_checkpointed, small_ppo, train_cmd
 
 import rewdecomp
-from rewdecomp.algos import HDPPO, OnPolicyConfig
+from rewdecomp.algos import HDPPO
 from rewdecomp.envs.snapshot import SnapshotUnsupportedError, restore_env, snapshot_env
 from rewdecomp.training.checkpoint import load_checkpoint, save_checkpoint
 
@@ -90,7 +90,7 @@ def test_a_snapshot_of_another_aida_build_is_refused():
 
 
 def test_hdppo_aida_checkpoints_hold_the_episodes_and_resume_them(tmp_path, recwarn):
-    cfg = OnPolicyConfig(**{**SMALL_PPO, "frame_stack": 1})
+    cfg = small_ppo(frame_stack=1)
     agent = HDPPO(functools.partial(rewdecomp.make, ENV_ID, com_offset=0.01), cfg, seed=1)
     agent.learn(256, progress=False)
     path = agent.save(tmp_path / "aida.pt")

@@ -9,11 +9,11 @@ import pytest
 import torch
 from helpers import (
     ROOT,
-    SMALL_PPO,
     assert_same_next_rollout,
     kill_once_checkpointed,
     one_per_step_env,
     pendulum_env,
+    small_ppo,
     train_cmd,
 )
 
@@ -23,10 +23,6 @@ from rewdecomp.algos.on_policy import ppo_update
 from rewdecomp.errors import RewdecompWarning
 from rewdecomp.training.agent import Agent
 from rewdecomp.training.checkpoint import load_checkpoint
-
-
-def small_ppo(**overrides) -> OnPolicyConfig:
-    return OnPolicyConfig(**{**SMALL_PPO, **overrides})
 
 
 def test_presets():

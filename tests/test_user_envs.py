@@ -8,11 +8,11 @@ import sys
 
 import pytest
 import torch
-from helpers import ROOT, SMALL_PPO, assert_same_next_rollout
+from helpers import ROOT, assert_same_next_rollout, small_ppo
 
 import rewdecomp
 from rewdecomp import cli
-from rewdecomp.algos import DDPG, HDPG, HDPPO, OffPolicyConfig, OnPolicyAgent, OnPolicyConfig
+from rewdecomp.algos import DDPG, HDPG, HDPPO, OffPolicyConfig, OnPolicyAgent
 from rewdecomp.envs.recipe import EnvRecipe
 from rewdecomp.errors import CheckpointError, EnvError
 from rewdecomp.training.agent import Agent
@@ -55,7 +55,7 @@ def test_point_mass_decomposition_sums_and_stays_in_its_bounds(point_mass):
 
 
 def test_a_user_env_with_episode_state_resumes_its_ppo_episodes_exactly(point_mass, tmp_path):
-    agent = HDPPO(point_mass.make_env, OnPolicyConfig(**SMALL_PPO), seed=4)
+    agent = HDPPO(point_mass.make_env, small_ppo(), seed=4)
     agent.learn(256, progress=False)  # 64 steps per env: the 50-step episodes are mid-way
     snaps = load_checkpoint(agent.save(tmp_path / "pm.pt"))["algo_state"]["envs"]
     assert snaps is not None and "physics" not in snaps["envs"][0]
