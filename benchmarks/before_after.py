@@ -4,7 +4,9 @@ Each measurement is a fresh process with ``PYTHONPATH`` set to one tree (a clone
 before a change, and this one after it), running the measurement of
 ``benchmarks/offpolicy_throughput.py`` (replay learners) or ``benchmarks/onpolicy_throughput.py``
 (the PPO family) from *this* tree on Hopper-v5; rounds alternate the order, and the ratio
-after / before of the medians is printed (and written with ``--json``).
+after / before of the medians is printed (and written with ``--json``). ``--clock cpu`` times
+each measurement by the process's CPU time instead of the wall clock (steps per CPU second),
+which other jobs sharing the cores disturb far less.
 
     git clone -q . /tmp/before && git -C /tmp/before checkout -q HEAD~1
     python benchmarks/before_after.py --before /tmp/before --algos hdpg hdppo --rounds 3
@@ -30,16 +32,18 @@ FAMILY = {
 }
 
 
-def measure(tree: Path, algo: str, steps: int, threads: int, seed: int) -> float:
-    """Steps per second of ``algo`` in a fresh process importing rewdecomp from ``tree``."""
+def measure(tree: Path, algo: str, steps: int, threads: int, seed: int, clock: str) -> float:
+    """Steps per second of ``algo`` (per wall or CPU second, ``clock``) in a fresh process
+    importing rewdecomp from ``tree``."""
     if algo in ON_POLICY:
         call = f"onpolicy_throughput.ours({algo!r}, {steps}, {seed})"
         module = "onpolicy_throughput"
     else:
         call = f"offpolicy_throughput.ours({algo!r}, {FAMILY[algo]!r}, 1000, {steps}, {seed})"
         module = "offpolicy_throughput"
+    timer = "import time; time.perf_counter = time.process_time; " if clock == "cpu" else ""
     code = (
-        f"import sys; sys.path.insert(0, {str(HERE)!r}); import torch; "
+        f"import sys; sys.path.insert(0, {str(HERE)!r}); {timer}import torch; "
         f"torch.set_num_threads({threads}); import {module}; print({call})"
     )
     env = {**os.environ, "PYTHONPATH": str(tree), "REWDECOMP_QUIET": "1"}
@@ -59,6 +63,9 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=3000, help="timed steps per measurement")
     parser.add_argument("--rounds", type=int, default=3)
     parser.add_argument("--threads", type=int, default=1)
+    parser.add_argument(
+        "--clock", choices=("wall", "cpu"), default="wall", help="what a second is (see above)"
+    )
     parser.add_argument("--json", help="also write the figures to this file")
     args = parser.parse_args()
     trees = {"before": Path(args.before).resolve(), "after": Path(args.after).resolve()}
@@ -67,13 +74,15 @@ def main() -> None:
             parser.error(f"--{name} {tree} holds no rewdecomp package")
     runs = {
         f"{algo}-{name}": (
-            lambda r, t=tree, a=algo: measure(t, a, args.steps, args.threads, seed=r)
+            lambda r, t=tree, a=algo: measure(t, a, args.steps, args.threads, r, args.clock)
         )
         for algo in args.algos
         for name, tree in trees.items()
     }
     ratios = [(f"{a}-after", f"{a}-before") for a in args.algos]
-    run_rounds(runs, args.rounds, ratios, args.threads, args.json)
+    run_rounds(
+        runs, args.rounds, ratios, args.threads, args.json, f"Hopper-v5 ({args.clock} clock)"
+    )
 
 
 if __name__ == "__main__":

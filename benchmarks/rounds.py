@@ -36,6 +36,12 @@ def run_rounds(
     for k, v in out.items():
         print(f"  {k:<16} {v:5.2f}x")
     if json_path:
-        payload = {"threads": threads, "runs": results, "median": med, "ratios": out}
+        payload = {
+            "label": label,
+            "threads": threads,
+            "runs": results,
+            "median": med,
+            "ratios": out,
+        }
         write_text_atomic(json_path, json.dumps(payload, indent=2))
     return out

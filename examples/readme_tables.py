@@ -101,12 +101,52 @@ def throughput_table(results: Path = RESULTS) -> str:
     return "\n".join(lines) + "\n"
 
 
+#: A change's cost (benchmarks/before_after.py): result files, the change, its two commits.
+CHANGE = "the learners' heads and one train_update per gradient step"
+BEFORE_AFTER = tuple(
+    (f"before_after_{family}{clock}", CHANGE, "d8660f1", "ab5bc7f..ea7cd21")
+    for family in ("offpolicy", "onpolicy")
+    for clock in ("", "_cpu")
+)
+
+
+def before_after_table(results: Path = RESULTS) -> str:
+    """Each learner's env steps per second before and after a change, both trees side by side
+    in one run (medians of alternating rounds), and the ratio after / before with its range
+    over rounds."""
+    lines = [
+        "| change | learner | clock | rounds | before | after | after / before (per round) |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for name, change, before, after in BEFORE_AFTER:
+        if not (results / f"{name}.json").exists():
+            continue
+        run = json.loads((results / f"{name}.json").read_text())
+        clock = "cpu" if "cpu clock" in run.get("label", "") else "wall"
+        algos = [k.removesuffix("-after") for k in run["median"] if k.endswith("-after")]
+        for algo in algos:
+            b, a = run["runs"][f"{algo}-before"], run["runs"][f"{algo}-after"]
+            per_round = [y / x for x, y in zip(b, a)]
+            ratio = run["ratios"][f"{algo}-after / {algo}-before"]
+            lines.append(
+                f"| {change} ({before} → {after}) | {algo} | {clock} | {len(b)} | "
+                f"{_figure(run['median'][f'{algo}-before'])} | "
+                f"{_figure(run['median'][f'{algo}-after'])} | {ratio:.2f}x "
+                f"({min(per_round):.2f}-{max(per_round):.2f}) |"
+            )
+    return "\n".join(lines) + "\n"
+
+
 def main() -> int:
     write_text_atomic(RESULTS / "mujoco_summary.md", mujoco_summary())
     write_text_atomic(RESULTS / "throughput.md", throughput_table())
+    write_text_atomic(RESULTS / "before_after.md", before_after_table())
     for doc in (ROOT / "README.md", ROOT / "docs" / "throughput.md"):
         refresh_tables(doc)
-    print("docs/results/mujoco_summary.md, docs/results/throughput.md; README.md refreshed")
+    print(
+        "docs/results/mujoco_summary.md, throughput.md, before_after.md; README.md and "
+        "docs/throughput.md refreshed"
+    )
     return 0
 
 

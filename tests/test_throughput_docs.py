@@ -112,3 +112,23 @@ def test_ppo_prose_quotes_the_committed_run():
         f"{per_round(name, 'ppo', 'sb3_ppo')}; HD-PPO {r['hdppo / ppo']:.2f}x of our PPO)" in text
     )
     assert abs(r["ppo / sb3_ppo"] - r["hdppo / sb3_ppo"]) < 0.01  # "PPO and HD-PPO run at"
+
+
+def test_the_before_after_table_is_generated_and_included(monkeypatch):
+    monkeypatch.syspath_prepend(str(ROOT / "examples"))
+    from readme_tables import BEFORE_AFTER, before_after_table
+
+    from rewdecomp.studies.aida.challenges import readme_with_tables
+
+    table = (RESULTS / "before_after.md").read_text()
+    assert table == before_after_table(RESULTS)
+    for name, *_ in BEFORE_AFTER:  # every committed run has its rows
+        run = result(name)
+        for key, value in run["ratios"].items():
+            algo = key.split("-after")[0]
+            clock = "cpu" if name.endswith("_cpu") else "wall"
+            assert f"| {algo} | {clock} | {len(run['runs'][f'{algo}-before'])} |" in table
+            assert f"| {value:.2f}x (" in table
+    doc = ROOT / "docs" / "throughput.md"
+    assert "<!-- table: results/before_after.md -->" in doc.read_text()
+    assert doc.read_text() == readme_with_tables(doc.read_text(), doc.parent)

@@ -277,7 +277,7 @@ class DDPGAgent(DeterministicActorAgent):
     def _policy_of_one(self, obs: torch.Tensor) -> torch.Tensor:
         """With the native update bound (from the first update on), pi(s) in its module."""
         a = self.accelerated.policy(obs)
-        return super()._policy_of_one(obs) if a is None else a
+        return self.actor(obs)[0] if a is None else a
 
     def train_update(
         self, replay: Replay, weights: torch.Tensor
