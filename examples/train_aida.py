@@ -162,7 +162,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return train(argv)
     except (TrainingStoppedError, WriteError) as exc:
-        return report_stop("train_aida.py", exc)
+        return report_stop("train_aida.py", exc, continues="the same command continues")
 
 
 def train(argv: list[str] | None = None) -> int:

@@ -61,14 +61,20 @@ class TrainingStoppedError(Exception):
         return 128 + self.signum
 
 
-def report_stop(prog: str, exc: TrainingStoppedError | WriteError) -> int:
+def report_stop(
+    prog: str, exc: TrainingStoppedError | WriteError, continues: str | None = None
+) -> int:
     """What a command does with a stop signal or a failed write that ended its run: print one
     line to stderr, ``prog: stopped by SIGTERM at step N; ...`` or ``prog: error: ...``, and
-    return the exit status (128 + the signal, or 1)."""
+    return the exit status (128 + the signal, or 1). ``continues``: how this command continues
+    a stopped run, for a command without ``--resume`` (its run folder follows)."""
     import sys
 
     if isinstance(exc, TrainingStoppedError):
-        print(f"{prog}: {exc}", file=sys.stderr)
+        line = str(exc)
+        if continues is not None and exc.logdir is not None and type(exc) is TrainingStoppedError:
+            line = f"stopped by {exc.signal_name} at step {exc.step:,}; {continues} {exc.logdir}"
+        print(f"{prog}: {line}", file=sys.stderr)
         return exc.exit_status
     print(f"{prog}: error: {exc}", file=sys.stderr)
     return 1

@@ -426,5 +426,9 @@ def test_a_stop_signal_is_one_line_and_its_exit_status(monkeypatch, capsys, tmp_
     monkeypatch.setattr(train_aida, "train_and_report", stopped)
     assert train_aida.main([*TINY, "--out", str(tmp_path / "run")]) == 143
     err = capsys.readouterr().err.strip().splitlines()
-    assert err[-1].startswith("train_aida.py: stopped by SIGTERM at step 997; `--resume` continues")
+    # train_aida.py has no --resume: rerunning it with the same --out continues the run
+    assert err[-1] == (
+        f"train_aida.py: stopped by SIGTERM at step 997; the same command continues "
+        f"{tmp_path / 'run'}"
+    )
     assert "Traceback" not in "\n".join(err)
