@@ -412,7 +412,14 @@ def test_batch_groups_hold_seeds_of_one_run():
     ]
 
 
-@pytest.mark.parametrize("algo", ["ddpg", "hdtd3", "hdsac"])
+@pytest.mark.parametrize(
+    "algo",
+    [
+        "ddpg",
+        pytest.param("hdtd3", marks=pytest.mark.heavy),
+        pytest.param("hdsac", marks=pytest.mark.heavy),
+    ],
+)
 def test_batched_seeds_in_the_grid_equal_runs_alone(tmp_path, algo):
     """--batch-seeds: two seeds as one stacked network (each family with its own seed batch)
     give each seed's own result, and a rerun skips them."""

@@ -85,7 +85,9 @@ def _same_modules(a: Path, b: Path) -> None:
     ("algo", "overrides", "steps", "stop_after"),
     [("hdpg", OFF, 1_500, 700), ("hdppo", PPO, 2_048, 768)],
 )
-@pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGINT])
+@pytest.mark.parametrize(
+    "signum", [signal.SIGTERM, pytest.param(signal.SIGINT, marks=pytest.mark.heavy)]
+)
 def test_a_signal_checkpoints_says_so_and_resume_is_exact(
     tmp_path, algo, overrides, steps, stop_after, signum
 ):

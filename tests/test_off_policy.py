@@ -235,6 +235,7 @@ def test_env_object_needs_eval_env_and_a_decomposition():
     assert agent.env_id == "Hopper-v5"
 
 
+@pytest.mark.heavy
 def test_hdpg_learns_pendulum():
     """HDPG on Pendulum-v1 with its three cost terms: random play scores about -1,200 to
     -1,500; a learned swing-up scores above -400 (typically -150)."""

@@ -147,6 +147,7 @@ def test_frame_stacked_checkpoints_hold_the_frames_and_resume_them(tmp_path):
     assert_same_next_rollout(agent, loaded)
 
 
+@pytest.mark.heavy
 def test_hdppo_learns_pendulum():
     """HD-PPO on Pendulum-v1 with its three cost terms: random play scores about -1,200;
     a learned swing-up scores above -400 (typically about -170)."""
