@@ -515,3 +515,19 @@ def test_learning_curves_split_by_family_when_crowded(tmp_path):
     for records in (crowded, few):
         path = plot_learning_curves(records, tmp_path / "curves.png")
         assert path.stat().st_size > 10_000
+
+
+def test_a_pool_worker_whose_run_stopped_starts_nothing_more(tmp_path, monkeypatch):
+    """A local pool hands a worker its next group before the current one ends (it cannot be
+    cancelled then); once a run in that worker stopped on a signal, the next group is left to
+    do instead of training until a second signal."""
+    from rewdecomp.studies.mujoco_table import grid
+
+    spec = RunSpec("ddpg", "Hopper-v5", 3, 3_000, SMOKE.overrides("ddpg"))
+    monkeypatch.setattr(grid, "_IN_POOL_WORKER", True)
+    monkeypatch.setattr(grid, "_STOP_SEEN", True)
+    assert grid.run_group([spec], str(tmp_path)) == []
+    assert not spec.folder(str(tmp_path)).exists()
+    monkeypatch.setattr(grid, "_STOP_SEEN", False)  # the same worker before any stop trains
+    monkeypatch.setattr(grid, "run_one", lambda s, out, threads=1: {"status": "done"})
+    assert grid.run_group([spec], str(tmp_path)) == [{"status": "done"}]

@@ -247,6 +247,7 @@ def _run_one(spec: RunSpec, out: str, folder: Path) -> dict[str, Any]:
             agent.learn(spec.steps, progress=False)
         record.update(status="done", **agent.metrics())
     except TrainingStoppedError as exc:
+        _stop_seen()
         record.update(status="stopped", stopped_at_step=exc.step, error=str(exc))
     except Exception as exc:
         record.update(
@@ -274,12 +275,22 @@ def batch_groups(specs: Sequence[RunSpec], size: int) -> list[list[RunSpec]]:
     return chunks + alone
 
 
+#: Set in a local pool's worker process (:func:`_worker_start`), and once a run there stopped on
+#: a signal: the groups the pool had already handed that worker are then left to do.
+_IN_POOL_WORKER = False
+_STOP_SEEN = False
+
+
 def run_group(specs: Sequence[RunSpec], out: str, threads: int = 1) -> list[dict[str, Any]]:
     """Train ``specs`` (one :func:`batch_groups` group) as one SeedBatch, resuming when every run
     has a checkpoint at the same step; a group that cannot batch (one run, or runs resumed at
-    different steps) runs one by one. Never raises, like :func:`run_one`."""
+    different steps) runs one by one. Never raises, like :func:`run_one`. In a pool worker
+    whose run has stopped on a signal it starts nothing and returns no record (the group stays
+    to do, as one the pool had not handed out yet)."""
     import torch
 
+    if _IN_POOL_WORKER and _STOP_SEEN:
+        return []
     if len(specs) == 1:
         return [run_one(specs[0], out, threads)]
     torch.set_num_threads(threads)
@@ -334,6 +345,7 @@ def _run_group(
         for r, a in zip(records, batch.agents):
             r.update(status="done", batch_seeds=[b.seed for b in batch.agents], **a.metrics())
     except TrainingStoppedError as exc:
+        _stop_seen()
         for r in records:
             r.update(status="stopped", stopped_at_step=exc.step, error=str(exc))
     except Exception as exc:
@@ -583,9 +595,16 @@ def _local_records(future: Any, group: list[RunSpec], out: str, progress: Progre
     return done
 
 
+def _stop_seen() -> None:
+    global _STOP_SEEN
+    _STOP_SEEN = True
+
+
 def _worker_start() -> None:
     """A pool worker: in its own process group, so that a terminal's Ctrl-C reaches the runner
     alone, which passes it on (:func:`_pass_on`), and ending with the runner."""
+    global _IN_POOL_WORKER
+    _IN_POOL_WORKER = True
     os.setpgrp()
     exit_with_parent()
 
