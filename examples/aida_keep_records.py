@@ -16,12 +16,12 @@ and the other kept policies stay in the run folder.
 from __future__ import annotations
 
 import argparse
-import hashlib
 import json
 import shutil
 import sys
 from pathlib import Path
 
+from rewdecomp.studies.aida.selection import file_digest
 from rewdecomp.training.checkpoint import atomic_file, write_text_atomic
 from rewdecomp.training.curves import read_scalars, weight_summary
 
@@ -46,7 +46,7 @@ def check_selected(run: Path) -> None:
     if not (policy.exists() and selection.exists()):
         return
     wanted = json.loads(selection.read_text())["selected"].get("sha256")
-    found = hashlib.sha256(policy.read_bytes()).hexdigest()
+    found = file_digest(policy)
     if wanted is not None and found != wanted:
         raise ValueError(
             f"{policy} (sha256 {found[:12]}...) is not the policy {selection} selected "

@@ -49,8 +49,12 @@ class TrainingStoppedError(Exception):
 
     def __init__(self, signum: int, step: int, logdir: object = None) -> None:
         self.signum, self.step, self.logdir = int(signum), int(step), logdir
-        where = f"; `--resume` continues {logdir}" if logdir is not None else ""
-        super().__init__(f"stopped by {_signal_name(signum)} at step {step:,}{where}")
+        super().__init__(self.describe())
+
+    def describe(self, continues: str = "`--resume` continues") -> str:
+        """The stop in one line, with what ``continues`` the run folder where there is one."""
+        where = f"; {continues} {self.logdir}" if self.logdir is not None else ""
+        return f"stopped by {self.signal_name} at step {self.step:,}{where}"
 
     @property
     def signal_name(self) -> str:
@@ -71,9 +75,7 @@ def report_stop(
     import sys
 
     if isinstance(exc, TrainingStoppedError):
-        line = str(exc)
-        if continues is not None and exc.logdir is not None and type(exc) is TrainingStoppedError:
-            line = f"stopped by {exc.signal_name} at step {exc.step:,}; {continues} {exc.logdir}"
+        line = exc.describe(continues) if continues and exc.logdir is not None else str(exc)
         print(f"{prog}: {line}", file=sys.stderr)
         return exc.exit_status
     print(f"{prog}: error: {exc}", file=sys.stderr)

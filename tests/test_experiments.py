@@ -522,12 +522,16 @@ def test_a_pool_worker_whose_run_stopped_starts_nothing_more(tmp_path, monkeypat
     cancelled then); once a run in that worker stopped on a signal, the next group is left to
     do instead of training until a second signal."""
     from rewdecomp.studies.mujoco_table import grid
+    from rewdecomp.training.stopping import clear_stop, request_stop
 
     spec = RunSpec("ddpg", "Hopper-v5", 3, 3_000, SMOKE.overrides("ddpg"))
     monkeypatch.setattr(grid, "_IN_POOL_WORKER", True)
-    monkeypatch.setattr(grid, "_STOP_SEEN", True)
-    assert grid.run_group([spec], str(tmp_path)) == []
+    request_stop()  # what the worker's stopped run left recorded
+    try:
+        assert grid.run_group([spec], str(tmp_path)) == []
+    finally:
+        clear_stop()
     assert not spec.folder(str(tmp_path)).exists()
-    monkeypatch.setattr(grid, "_STOP_SEEN", False)  # the same worker before any stop trains
+    # the same worker before any stop trains
     monkeypatch.setattr(grid, "run_one", lambda s, out, threads=1: {"status": "done"})
     assert grid.run_group([spec], str(tmp_path)) == [{"status": "done"}]

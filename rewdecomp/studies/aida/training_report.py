@@ -490,15 +490,6 @@ def v2_seed_figures(folder: Path) -> dict[str, Any] | None:
     }
 
 
-def _mean_sd(values: Sequence[float], digits: int) -> str:
-    n = len(values)
-    mean = sum(values) / n
-    if n < 2:
-        return f"{mean:.{digits}f}"
-    sd = math.sqrt(sum((v - mean) ** 2 for v in values) / (n - 1))
-    return f"{mean:.{digits}f} ± {sd:.{digits}f}"
-
-
 def v2_seed_summary(runs: Sequence[Path]) -> list[str]:
     """The comparison's lines over seeds: per learner the late return, the seeds with a policy
     that walks straight in >= 90% of its selection trials, the selected policies' distance

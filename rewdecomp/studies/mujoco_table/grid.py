@@ -247,7 +247,6 @@ def _run_one(spec: RunSpec, out: str, folder: Path) -> dict[str, Any]:
             agent.learn(spec.steps, progress=False)
         record.update(status="done", **agent.metrics())
     except TrainingStoppedError as exc:
-        _stop_seen()
         record.update(status="stopped", stopped_at_step=exc.step, error=str(exc))
     except Exception as exc:
         record.update(
@@ -275,10 +274,10 @@ def batch_groups(specs: Sequence[RunSpec], size: int) -> list[list[RunSpec]]:
     return chunks + alone
 
 
-#: Set in a local pool's worker process (:func:`_worker_start`), and once a run there stopped on
-#: a signal: the groups the pool had already handed that worker are then left to do.
+#: Set in a local pool's worker process (:func:`_worker_start`): once a signal has stopped a run
+#: there (:func:`stop_requested` keeps it until the next run starts), the groups the pool had
+#: already handed that worker are left to do.
 _IN_POOL_WORKER = False
-_STOP_SEEN = False
 
 
 def run_group(specs: Sequence[RunSpec], out: str, threads: int = 1) -> list[dict[str, Any]]:
@@ -289,7 +288,7 @@ def run_group(specs: Sequence[RunSpec], out: str, threads: int = 1) -> list[dict
     to do, as one the pool had not handed out yet)."""
     import torch
 
-    if _IN_POOL_WORKER and _STOP_SEEN:
+    if _IN_POOL_WORKER and stop_requested() is not None:
         return []
     if len(specs) == 1:
         return [run_one(specs[0], out, threads)]
@@ -345,7 +344,6 @@ def _run_group(
         for r, a in zip(records, batch.agents):
             r.update(status="done", batch_seeds=[b.seed for b in batch.agents], **a.metrics())
     except TrainingStoppedError as exc:
-        _stop_seen()
         for r in records:
             r.update(status="stopped", stopped_at_step=exc.step, error=str(exc))
     except Exception as exc:
@@ -593,11 +591,6 @@ def _local_records(future: Any, group: list[RunSpec], out: str, progress: Progre
     for record in done:
         progress.finish(record)
     return done
-
-
-def _stop_seen() -> None:
-    global _STOP_SEEN
-    _STOP_SEEN = True
 
 
 def _worker_start() -> None:
