@@ -23,7 +23,7 @@ import torch
 
 from rewdecomp.algos import native
 from rewdecomp.algos.lean import LeanNets, lean_update
-from rewdecomp.algos.off_policy import Replay, losses_finite
+from rewdecomp.algos.learner import Replay, losses_finite
 
 #: Which update an agent runs: the fastest that applies, the hand-written one, or autograd's.
 UpdatePath = Literal["native", "lean", "autograd"]

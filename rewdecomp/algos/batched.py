@@ -327,9 +327,9 @@ class TD3SeedBatch(SeedBatch):
         )
         if delayed:
             for a, loss in zip(agents, metrics["actor_loss"]):
-                a._last_actor_loss = loss.clone()
+                a.learner._last_actor_loss = loss.clone()
         else:  # between actor updates each agent logs its last actor loss, as alone
-            metrics["actor_loss"] = torch.stack([a._last_actor_loss for a in agents])
+            metrics["actor_loss"] = torch.stack([a.learner._last_actor_loss for a in agents])
         return metrics
 
 

@@ -19,14 +19,15 @@ import torch
 from torch import nn
 
 from rewdecomp.algos.accelerated import UPDATE_PATHS, AcceleratedUpdate, UpdatePath
-from rewdecomp.algos.noise import GaussianNoise, OUNoise
-from rewdecomp.algos.off_policy import (
-    OffPolicyAgent,
-    OffPolicyConfig,
+from rewdecomp.algos.learner import (
+    LearnerSpec,
+    OffPolicyLearner,
     Replay,
     losses_finite,
     module_params,
 )
+from rewdecomp.algos.noise import GaussianNoise, OUNoise
+from rewdecomp.algos.off_policy import OffPolicyAgent, OffPolicyConfig
 from rewdecomp.losses import (
     bc_regularised_actor_loss,
     hybrid_actor_loss,
@@ -141,47 +142,44 @@ def critic_step(
     return critic_loss, per_head, q
 
 
-class DeterministicActorAgent(OffPolicyAgent):
-    """What DDPG and TD3 share: a tanh actor with additive exploration noise (Gaussian or OU),
-    and the optional behaviour-cloning term on demonstrations (config ``bc_weight``)."""
+class DeterministicActorLearner(OffPolicyLearner):
+    """What the DDPG and TD3 learners share: a tanh actor with additive exploration noise
+    (Gaussian or OU), the optional behaviour-cloning term on demonstrations (config
+    ``bc_weight``) and, with ``target_clip``, TD targets clamped to the heads' return range."""
 
-    Config: ClassVar[type[OffPolicyConfig]] = OffPolicyConfig
-    config: OffPolicyConfig
-
-    demos: dict[str, torch.Tensor] | None = None
-    """Demonstrated {"obs", "actions"} for ``bc_weight`` (see demos.keep_demonstrations)."""
-
-    target_bounds: tuple[torch.Tensor, torch.Tensor] | None = None
-    """With ``target_clip``, the range each head's TD targets are clamped to (K,), (K,)."""
-
-    def _build(self) -> None:
-        super()._build()
-        if self.config.target_clip:
-            self.target_bounds = self.head_return_bounds()
+    def __init__(self, spec: LearnerSpec) -> None:
+        super().__init__(spec)
+        self.config: OffPolicyConfig = spec.config  # type: ignore[assignment]
+        self.demos: dict[str, torch.Tensor] | None = None
+        """Demonstrated {"obs", "actions"} for ``bc_weight`` (see demos.keep_demonstrations)."""
+        self.target_bounds: tuple[torch.Tensor, torch.Tensor] | None = (
+            spec.return_bounds() if self.config.target_clip else None
+        )
+        """With ``target_clip``, the range each head's TD targets are clamped to (K,), (K,)."""
 
     def _build_actor(self) -> None:
-        cfg = self.config
-        self.actor = Actor(self.obs_dim, self.act_dim, cfg.actor_hidden).to(self.device)
+        cfg, spec = self.config, self.spec
+        self.actor = Actor(spec.obs_dim, spec.act_dim, cfg.actor_hidden).to(self.device)
         self.actor_target = copy.deepcopy(self.actor).requires_grad_(False)
         self.actor_opt = cfg.adam(self.actor.parameters(), cfg.actor_lr)
         noise_cls = OUNoise if cfg.noise == "ou" else GaussianNoise
         extra = {"theta": cfg.ou_theta, "dt": cfg.ou_dt} if cfg.noise == "ou" else {}
-        self.noise = noise_cls(self.act_dim, cfg.noise_sigma, self.rng, **extra)
+        self.noise = noise_cls(spec.act_dim, cfg.noise_sigma, spec.rng, **extra)
 
     def _critic_module(self, num_heads: int) -> MultiHeadCritic:
-        sizes = self.config.critic_sizes()
-        return MultiHeadCritic(self.obs_dim, self.act_dim, num_heads, **sizes).to(self.device)
+        sizes, spec = self.config.critic_sizes(), self.spec
+        return MultiHeadCritic(spec.obs_dim, spec.act_dim, num_heads, **sizes).to(self.device)
 
-    def _policy_actions(self, obs: torch.Tensor, generator: torch.Generator | None) -> torch.Tensor:
-        """Sampled actions: the actor's plus Gaussian noise of scale ``noise_sigma`` (the OU
-        process, whose state is training's, is left alone)."""
-        a = self.actor(self.obs_norm(obs))
+    def policy(self, obs: torch.Tensor, generator: torch.Generator | None) -> torch.Tensor:
+        """The actor's actions plus, with ``generator``, Gaussian noise of scale
+        ``noise_sigma`` (the OU process, whose state is training's, is left alone)."""
+        a = self.actor(obs)
         if generator is not None:
             eps = torch.randn(a.shape, generator=generator).to(a.device)
             a = a + self.config.noise_sigma * eps
         return a.clamp(-1.0, 1.0)
 
-    def _explore(self, obs: torch.Tensor) -> np.ndarray:
+    def explore(self, obs: torch.Tensor) -> np.ndarray:
         a = self._policy_of_one(obs).cpu().numpy().astype(np.float64)
         return np.clip(a + self.noise(), -1.0, 1.0)
 
@@ -189,10 +187,10 @@ class DeterministicActorAgent(OffPolicyAgent):
         """pi(s), (act_dim,), of one normalised observation (1, obs_dim)."""
         return self.actor(obs)[0]
 
-    def _on_reset(self) -> None:
+    def start_episode(self) -> None:
         self.noise.reset()
 
-    def _saved_modules(self) -> dict[str, nn.Module | torch.optim.Optimizer]:
+    def modules(self) -> dict[str, nn.Module | torch.optim.Optimizer]:
         """An actor, a critic, their targets and optimisers (the critic may be twins)."""
         return {
             "actor": self.actor,
@@ -203,7 +201,7 @@ class DeterministicActorAgent(OffPolicyAgent):
             "critic_opt": self.critic_opt,
         }
 
-    def _actor_loss(self) -> ActorLoss:
+    def actor_loss(self) -> ActorLoss:
         """The paper's hybrid actor loss, or with ``bc_weight`` > 0 the behaviour-regularised
         one on a fresh batch of demonstrations (:func:`bc_regularised_actor_loss`)."""
         cfg = self.config
@@ -224,40 +222,37 @@ class DeterministicActorAgent(OffPolicyAgent):
                 "keep_demonstrations(agent, obs, actions) before learn()"
             )
         n = len(self.demos["obs"])
-        idx = torch.randint(0, n, (self.config.batch_size,), generator=self.torch_gen)
+        idx = torch.randint(0, n, (self.config.batch_size,), generator=self.spec.torch_gen)
         obs, actions = self.demos["obs"][idx], self.demos["actions"][idx]
         if self.device.type != "cpu":
             obs, actions = obs.to(self.device), actions.to(self.device)
-        return self.obs_norm(obs), actions
+        return self.spec.obs_norm(obs), actions
 
-    def _extra_state(self, include_buffer: bool) -> dict[str, Any]:
+    def extra_state(self, include_buffer: bool) -> dict[str, Any]:
         return {
             "noise": to_storable(self.noise.state_dict()),
             "demos": self.demos if include_buffer else None,
         }
 
-    def _load_extra_state(self, state: dict[str, Any]) -> None:
+    def load_extra_state(self, state: dict[str, Any]) -> None:
         self.noise.load_state_dict(state["noise"])
         if state.get("demos") is not None:
             self.demos = dict(state["demos"])
 
 
-class DDPGAgent(DeterministicActorAgent):
-    """The shared implementation of the paper's learners; use the presets :class:`DDPG`,
-    :class:`MHDDPG`, :class:`HDPG`."""
+class DDPGLearner(DeterministicActorLearner):
+    """The paper's learner: an actor, a K-head critic, their targets, and :func:`update` (or
+    the same numbers in less time through :class:`AcceleratedUpdate`)."""
 
-    #: rewdecomp.algos.batched.SeedBatch can stack several seeds of it.
-    seed_batch: ClassVar[bool] = True
-
-    update_path: UpdatePath = "native"
-    """Which update trains it: ``"native"`` (the fastest that applies), ``"lean"`` (the
-    hand-written gradients) or ``"autograd"`` (:func:`update`, the reference), all the same
-    numbers (:mod:`rewdecomp.algos.accelerated`). A behaviour-cloning loss (``bc_weight`` > 0)
-    always takes ``"autograd"``."""
-
-    def _build_networks(self, num_heads: int) -> None:
+    def __init__(self, spec: LearnerSpec, update_path: UpdatePath = "native") -> None:
+        super().__init__(spec)
+        if update_path not in UPDATE_PATHS:
+            raise ConfigError(
+                f"update_path is one of {', '.join(UPDATE_PATHS)}, got {update_path!r}"
+            )
+        self.update_path = update_path
         self._build_actor()
-        self.critic = self._critic_module(num_heads)
+        self.critic = self._critic_module(spec.num_heads)
         self.critic_target = copy.deepcopy(self.critic).requires_grad_(False)
         self.critic_opt = self.config.adam(self.critic.parameters(), self.config.critic_lr)
         self.nets = ActorCritic(
@@ -268,39 +263,30 @@ class DDPGAgent(DeterministicActorAgent):
             self.actor_opt,
             self.critic_opt,
         )
-        if self.update_path not in UPDATE_PATHS:
-            raise ConfigError(
-                f"update_path is one of {', '.join(UPDATE_PATHS)}, got {self.update_path!r}"
-            )
-        self.accelerated = AcceleratedUpdate(self.nets, native=self.update_path == "native")
+        self.accelerated = AcceleratedUpdate(self.nets, native=update_path == "native")
 
     def _policy_of_one(self, obs: torch.Tensor) -> torch.Tensor:
         """With the native update bound (from the first update on), pi(s) in its module."""
         a = self.accelerated.policy(obs)
         return self.actor(obs)[0] if a is None else a
 
-    def train_update(
-        self, replay: Replay, weights: torch.Tensor
+    def update(
+        self, replay: Replay, weights: torch.Tensor, index: int
     ) -> tuple[dict[str, torch.Tensor], bool]:
-        """One training update with the weights m_k ``weights`` (K,): :class:`AcceleratedUpdate`
-        (it samples ``replay`` itself), or with ``update_path="autograd"`` or a
-        behaviour-cloning loss a batch of ``replay`` through :meth:`autograd_update`."""
+        """One update with the weights m_k ``weights`` (K,): :class:`AcceleratedUpdate` (it
+        samples ``replay`` itself), or with ``update_path="autograd"`` or a behaviour-cloning
+        loss a batch of ``replay`` through :meth:`autograd_update`."""
         if self.update_path == "autograd" or self.config.bc_weight != 0:
             metrics = self.autograd_update(replay.sample(), weights)
             return metrics, losses_finite(metrics)
         cfg = self.config
         return self.accelerated(replay, weights, cfg.gamma, cfg.tau, self.target_bounds)
 
-    def _update(
-        self, batch: dict[str, torch.Tensor], weights: torch.Tensor
-    ) -> dict[str, torch.Tensor]:
-        return self.autograd_update(batch, weights)
-
     def autograd_update(
         self, batch: dict[str, torch.Tensor], weights: torch.Tensor
     ) -> dict[str, torch.Tensor]:
-        """This agent's update through autograd (:func:`update`) with the weights m_k
-        ``weights`` (K,): the reference that the accelerated paths equal."""
+        """The update through autograd (:func:`update`) with the weights m_k ``weights`` (K,):
+        the reference that the accelerated paths equal."""
         cfg = self.config
         return update(
             self.nets,
@@ -308,7 +294,7 @@ class DDPGAgent(DeterministicActorAgent):
             weights,
             cfg.gamma,
             cfg.tau,
-            self._actor_loss(),
+            self.actor_loss(),
             self.target_bounds,
         )
 
@@ -318,6 +304,28 @@ class DDPGAgent(DeterministicActorAgent):
         loss, _, _ = critic_step(self.nets, batch, self.config.gamma, self.target_bounds)
         soft_update(self.nets.critic_target_params, self.nets.critic_params, self.config.tau)
         return loss
+
+
+class DDPGAgent(OffPolicyAgent):
+    """The shared implementation of the paper's learners: the off-policy loop around a
+    :class:`DDPGLearner`; use the presets :class:`DDPG`, :class:`MHDDPG`, :class:`HDPG`."""
+
+    Config: ClassVar[type[OffPolicyConfig]] = OffPolicyConfig
+    config: OffPolicyConfig
+    Learner: ClassVar[type[DDPGLearner]] = DDPGLearner
+    learner: DDPGLearner
+
+    #: rewdecomp.algos.batched.SeedBatch can stack several seeds of it.
+    seed_batch: ClassVar[bool] = True
+
+    update_path: UpdatePath = "native"
+    """Which update trains it: ``"native"`` (the fastest that applies), ``"lean"`` (the
+    hand-written gradients) or ``"autograd"`` (:func:`update`, the reference), all the same
+    numbers (:mod:`rewdecomp.algos.accelerated`). A behaviour-cloning loss (``bc_weight`` > 0)
+    always takes ``"autograd"``."""
+
+    def _make_learner(self, spec: LearnerSpec) -> DDPGLearner:
+        return self.Learner(spec, self.update_path)
 
 
 class DDPG(DDPGAgent):

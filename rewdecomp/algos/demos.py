@@ -18,7 +18,8 @@ import gymnasium as gym
 import numpy as np
 import torch
 
-from rewdecomp.algos.ddpg import DDPGAgent, DeterministicActorAgent
+from rewdecomp.algos.ddpg import DDPGAgent, DeterministicActorLearner
+from rewdecomp.algos.off_policy import OffPolicyAgent
 from rewdecomp.wrappers import reward_vector
 
 #: controller(env) -> the env's action for this step; reset(env) after every env reset.
@@ -26,7 +27,7 @@ Controller = Callable[[gym.Env], np.ndarray]
 
 
 def collect_demonstrations(
-    agent: DeterministicActorAgent,
+    agent: OffPolicyAgent,
     controller: Controller,
     steps: int,
     reset: Callable[[gym.Env], None] | None = None,
@@ -78,23 +79,26 @@ def collect_demonstrations(
     }
 
 
-def keep_demonstrations(
-    agent: DeterministicActorAgent, obs: np.ndarray, actions: np.ndarray
-) -> None:
+def keep_demonstrations(agent: OffPolicyAgent, obs: np.ndarray, actions: np.ndarray) -> None:
     """Keep (obs (N, obs_dim), actions (N, act_dim)) with the agent, saved in its checkpoints, for
     the behaviour-cloning term of the actor loss (config ``bc_weight`` > 0)."""
     if len(obs) != len(actions) or len(obs) == 0:
         raise ValueError(
             f"need as many observations as actions (> 0), got {len(obs)}, {len(actions)}"
         )
-    agent.demos = {
+    if not isinstance(agent.learner, DeterministicActorLearner):
+        raise TypeError(
+            f"demonstrations train a deterministic actor (DDPG and TD3 families); {agent.algo} "
+            "is not one"
+        )
+    agent.learner.demos = {
         "obs": torch.as_tensor(np.asarray(obs, np.float32)),
         "actions": torch.as_tensor(np.asarray(actions, np.float32)),
     }
 
 
 def behaviour_clone(
-    agent: DeterministicActorAgent,
+    agent: OffPolicyAgent,
     obs: np.ndarray,
     actions: np.ndarray,
     epochs: int = 20,
@@ -125,7 +129,7 @@ def behaviour_clone(
 
 
 def pretrain_critic(agent: DDPGAgent, updates: int, batch_size: int | None = None) -> float:
-    """``updates`` critic steps (:meth:`~rewdecomp.algos.ddpg.DDPGAgent.critic_update`) on
+    """``updates`` critic steps (:meth:`~rewdecomp.algos.ddpg.DDPGLearner.critic_update`) on
     batches of
     the replay buffer, the actor fixed, the target critic following with the config's tau.
     Returns the last critic loss."""

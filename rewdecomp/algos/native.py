@@ -1,6 +1,6 @@
 """The DDPG family's training update as one native call (``native_update.cpp``).
 
-:class:`NativeTrainStep` runs one training update (:meth:`DDPGAgent.train_update`) for DDPG, MHDDPG
+:class:`NativeTrainStep` runs one training update (:meth:`DDPGLearner.update`) for DDPG, MHDDPG
 and HDPG (replay sample, observation normalisation and :func:`rewdecomp.algos.lean.lean_update`)
 in C++, with the same ATen kernels in the same order, so its numbers equal the Python update's
 to the last bit (tests/test_native.py). It is built with ``torch.utils.cpp_extension`` the

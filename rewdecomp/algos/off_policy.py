@@ -1,24 +1,19 @@
-"""The collection loop every replay-buffer learner shares, and the settings they share.
+"""The collection loop every replay-buffer learner runs, and the settings they share.
 
 :class:`OffPolicyAgent` steps the env, fills the replay buffer with per-head rewards, keeps the
-observation statistics and the weights m_k, samples batches, evaluates, logs and checkpoints.
-A learner is a subclass that fills four hooks:
+observation statistics and the weights m_k, evaluates, logs and checkpoints. It holds one
+learner (:mod:`rewdecomp.algos.learner`: act, update, state), which it builds from its
+:attr:`~OffPolicyAgent.Learner` class and calls; the learner never calls back into the loop.
+The learners' own attributes read through the agent (``agent.actor`` is
+``agent.learner.actor``).
 
-- :meth:`~OffPolicyAgent._build_networks`: its networks and optimisers;
-- :meth:`~OffPolicyAgent._explore`: its exploration action after the random start steps;
-- :meth:`~OffPolicyAgent._update`: one gradient update on a sampled batch (a pure function of
-  the learner's module, e.g. :func:`rewdecomp.algos.ddpg.update`), which the loop runs through
-  :meth:`~OffPolicyAgent.train_update` (a learner whose update samples its own batch, as the
-  DDPG family's accelerated one, replaces that method instead);
-- :meth:`~OffPolicyAgent._saved_modules`: the modules and optimisers its checkpoints hold.
-
-The learners: :mod:`rewdecomp.algos.ddpg` (DDPG, MHDDPG, HDPG), :mod:`rewdecomp.algos.td3`
-(TD3, MHTD3, HDTD3) and :mod:`rewdecomp.algos.sac` (SAC, MHSAC, HDSAC).
+The families: :mod:`rewdecomp.algos.ddpg` (DDPG, MHDDPG, HDPG), :mod:`rewdecomp.algos.td3`
+(TD3, MHTD3, HDTD3) and :mod:`rewdecomp.algos.sac` (SAC, MHSAC, HDSAC), each an agent class
+naming its learner and three presets.
 """
 
 from __future__ import annotations
 
-import abc
 import dataclasses
 import os
 from collections.abc import Mapping
@@ -30,6 +25,7 @@ import torch
 from torch import nn
 
 from rewdecomp.algos.buffer import ReplayBuffer
+from rewdecomp.algos.learner import LearnerSpec, OffPolicyLearner, Replay
 from rewdecomp.algos.obs_norm import ObsNormalizer
 from rewdecomp.envs.snapshot import SnapshotUnsupportedError, restore_env, snapshot_env
 from rewdecomp.returns import return_bounds
@@ -181,52 +177,14 @@ class OffPolicyConfig(ReplayConfig):
     }
 
 
-def sample_batch(
-    buffer: ReplayBuffer,
-    batch_size: int,
-    generator: torch.Generator,
-    obs_norm: ObsNormalizer | None,
-) -> dict[str, torch.Tensor]:
-    """A replay batch with ``obs`` and ``next_obs`` normalised by ``obs_norm`` (if given)."""
-    batch = buffer.sample(batch_size, generator)
-    if obs_norm is not None:
-        batch["obs"] = obs_norm(batch["obs"])
-        batch["next_obs"] = obs_norm(batch["next_obs"])
-    return batch
-
-
-@dataclasses.dataclass
-class Replay:
-    """Where a training update draws its batch: the buffer, the batch size, the generator and
-    the observation normaliser (None: the observations as stored)."""
-
-    buffer: ReplayBuffer
-    batch_size: int
-    generator: torch.Generator
-    obs_norm: ObsNormalizer | None
-
-    def sample(self) -> dict[str, torch.Tensor]:
-        """A fresh batch (:func:`sample_batch`)."""
-        return sample_batch(self.buffer, self.batch_size, self.generator, self.obs_norm)
-
-
-def losses_finite(metrics: dict[str, torch.Tensor]) -> bool:
-    """Whether an update's critic and actor losses are both finite."""
-    losses = torch.stack([metrics["critic_loss"], metrics["actor_loss"]])
-    return bool(torch.isfinite(losses).all())
-
-
-def module_params(*modules: nn.Module) -> list[torch.Tensor]:
-    """The parameters of ``modules`` as one list (cached by the learners: walking the module tree
-    on every update costs more than the soft update itself)."""
-    return [p for m in modules for p in m.parameters()]
-
-
 class OffPolicyAgent(Agent):
-    """The shared collection loop; a learner fills the hooks (module docstring)."""
+    """The shared collection loop around one learner (module docstring)."""
 
     Config: ClassVar[type[ReplayConfig]] = ReplayConfig
     config: ReplayConfig
+    #: the learner class a family's agent builds (:meth:`_make_learner`)
+    Learner: ClassVar[type[OffPolicyLearner]]
+    learner: OffPolicyLearner
 
     weights_tensor: torch.Tensor
     """The weights m_k (K,) as the update takes them, made again whenever they change."""
@@ -277,55 +235,42 @@ class OffPolicyAgent(Agent):
         }
         return agent
 
-    # ----------------------------------------------------------------- the learner's hooks
-    @abc.abstractmethod
-    def _build_networks(self, num_heads: int) -> None:
-        """Create the networks (``self.actor`` at least) and their optimisers."""
+    # ----------------------------------------------------------------- the learner
+    def _make_learner(self, spec: LearnerSpec) -> OffPolicyLearner:
+        """This agent's learner (:attr:`Learner` built from ``spec``)."""
+        return self.Learner(spec)
 
-    @abc.abstractmethod
-    def _explore(self, obs: torch.Tensor) -> np.ndarray:
-        """The exploration action in [-1, 1], shape (act_dim,), for one normalised observation
-        (1, obs_dim), after the random start steps."""
+    def __getattr__(self, name: str) -> Any:
+        """The learner's attributes read through: ``agent.actor`` is ``agent.learner.actor``."""
+        learner = self.__dict__.get("learner")
+        if learner is not None and not name.startswith("__"):
+            try:
+                return getattr(learner, name)
+            except AttributeError:
+                pass
+        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
 
-    @abc.abstractmethod
-    def _update(
-        self, batch: dict[str, torch.Tensor], weights: torch.Tensor
-    ) -> dict[str, torch.Tensor]:
-        """One gradient update on ``batch`` (observations normalised) with the weights m_k,
-        ``weights`` (K,) (:attr:`weights_tensor` when training). Returns detached metrics
-        with at least ``critic_loss``, ``actor_loss`` (scalars), ``critic_loss_per_head`` and
-        ``q_per_head`` (K,)."""
-
-    @abc.abstractmethod
     def _saved_modules(self) -> dict[str, nn.Module | torch.optim.Optimizer]:
-        """Every module and optimiser a checkpoint holds, by name."""
-
-    def _extra_state(self, include_buffer: bool) -> dict[str, Any]:
-        """State of the learner beyond its modules (saved with them)."""
-        return {}
-
-    def _load_extra_state(self, state: dict[str, Any]) -> None:
-        """Restore what :meth:`_extra_state` saved."""
-
-    def _extra_logs(self, metrics: dict[str, torch.Tensor]) -> dict[str, float]:
-        """Learner-specific scalars to log beside the losses (TensorBoard tag -> value)."""
-        return {}
-
-    def _on_reset(self) -> None:
-        """Called at every episode start (e.g. to reset exploration noise)."""
+        """Every module and optimiser a checkpoint holds (the learner's), by name."""
+        return self.learner.modules()
 
     # ----------------------------------------------------------------- shared
     def _build(self) -> None:
         cfg, dev = self.config, self.device
         k = len(self.heads)
-        self._build_networks(k)
+        self.obs_norm = ObsNormalizer(self.obs_dim, cfg.obs_norm)
+        spec = LearnerSpec(
+            cfg, self.obs_dim, self.act_dim, k, dev, self.rng, self.torch_gen, self.obs_norm,
+            self.head_return_bounds,
+        )  # fmt: skip
+        self.learner = self._make_learner(spec)
+        """The networks, optimisers and update (:class:`OffPolicyLearner`)."""
         self._refresh_weights()
         self.buffer = ReplayBuffer(cfg.buffer_size, self.obs_dim, self.act_dim, k, device=dev)
-        self.obs_norm = ObsNormalizer(self.obs_dim, cfg.obs_norm)
         self.replay = Replay(
             self.buffer, cfg.batch_size, self.torch_gen, self.obs_norm if cfg.obs_norm else None
         )
-        """What :meth:`train_update` samples from."""
+        """What the learner's updates sample from."""
         self._last_metrics: dict[str, torch.Tensor] = {}
         self._episode = {"return": 0.0, "components": np.zeros(self.num_components), "length": 0}
 
@@ -347,12 +292,17 @@ class OffPolicyAgent(Agent):
             return self.rng.uniform(-1.0, 1.0, self.act_dim)
         t = torch.as_tensor(np.asarray(obs, dtype=np.float32), device=self.device).unsqueeze(0)
         with torch.no_grad():
-            return self._explore(self.obs_norm(t))
+            return self.learner.explore(self.obs_norm(t))
+
+    def _policy_actions(self, obs: torch.Tensor, generator: torch.Generator | None) -> torch.Tensor:
+        return self.learner.policy(self.obs_norm(obs), generator)
 
     def _train_step(self) -> None:
         for _ in range(self.config.updates_per_step):
             self.num_updates += 1
-            metrics, finite = self.train_update(self.replay, self.weights_tensor)
+            metrics, finite = self.learner.update(
+                self.replay, self.weights_tensor, self.num_updates
+            )
             if not finite:
                 raise NonFiniteLossError(
                     f"non-finite loss at step {self.num_steps} (update {self.num_updates}): "
@@ -360,14 +310,6 @@ class OffPolicyAgent(Agent):
                     f"{metrics['actor_loss'].item()}; the last good checkpoint is kept"
                 )
             self._last_metrics = metrics
-
-    def train_update(
-        self, replay: Replay, weights: torch.Tensor
-    ) -> tuple[dict[str, torch.Tensor], bool]:
-        """One training update: a fresh batch of ``replay`` through :meth:`_update` with the
-        weights m_k ``weights`` (K,). Returns its metrics and whether both losses are finite."""
-        metrics = self._update(replay.sample(), weights)
-        return metrics, losses_finite(metrics)
 
     def learn(
         self, total_steps: int, progress: bool = True, finalize: bool = True
@@ -488,7 +430,7 @@ class OffPolicyAgent(Agent):
 
     def _reset(self, first: bool = False) -> np.ndarray:
         obs, _ = self.env.reset(seed=self.seed if first else None)
-        self._on_reset()
+        self.learner.start_episode()
         self._episode = {"return": 0.0, "components": np.zeros(self.num_components), "length": 0}
         self.obs_norm.update(obs)
         self._needs_reset = False
@@ -504,7 +446,7 @@ class OffPolicyAgent(Agent):
                 {
                     "losses/critic": m["critic_loss"].item(),
                     "losses/actor": m["actor_loss"].item(),
-                    **self._extra_logs(m),
+                    **self.learner.logs(m),
                 },
                 step,
             )
@@ -520,7 +462,7 @@ class OffPolicyAgent(Agent):
             "obs_norm": to_storable(self.obs_norm.state_dict()),
             "buffer": self.buffer.state_dict() if include_buffer else None,
             "episode": to_storable(self._episode_snapshot()),
-            **self._extra_state(include_buffer),
+            **self.learner.extra_state(include_buffer),
         }
 
     def _load_algo_state(self, state: dict[str, Any]) -> None:
@@ -538,7 +480,7 @@ class OffPolicyAgent(Agent):
         self.obs_norm.load_state_dict(state["obs_norm"])
         if state["buffer"] is not None:
             self.buffer.load_state_dict(state["buffer"])
-        self._load_extra_state(state)
+        self.learner.load_extra_state(state)
         self._pending_episode = state.get("episode")
         self._refresh_weights()
 

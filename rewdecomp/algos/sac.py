@@ -21,7 +21,14 @@ import numpy as np
 import torch
 from torch import nn
 
-from rewdecomp.algos.off_policy import OffPolicyAgent, ReplayConfig, module_params
+from rewdecomp.algos.learner import (
+    LearnerSpec,
+    OffPolicyLearner,
+    Replay,
+    losses_finite,
+    module_params,
+)
+from rewdecomp.algos.off_policy import OffPolicyAgent, ReplayConfig
 from rewdecomp.losses import (
     TwinChoice,
     clipped_twin,
@@ -162,20 +169,17 @@ def update(
     return metrics
 
 
-class SACAgent(OffPolicyAgent):
-    """The shared implementation; use the presets :class:`SAC`, :class:`MHSAC`, :class:`HDSAC`."""
+class SACLearner(OffPolicyLearner):
+    """A squashed-Gaussian actor, twin K-head critics and their target, the temperature, and
+    :func:`update`."""
 
-    Config: ClassVar[type[SACConfig]] = SACConfig
-    config: SACConfig
-
-    #: rewdecomp.algos.batched.SeedBatch can stack several seeds of it.
-    seed_batch: ClassVar[bool] = True
-
-    def _build_networks(self, num_heads: int) -> None:
+    def __init__(self, spec: LearnerSpec) -> None:
+        super().__init__(spec)
+        self.config: SACConfig = spec.config  # type: ignore[assignment]
         cfg, dev = self.config, self.device
-        self.actor = SquashedGaussianActor(self.obs_dim, self.act_dim, cfg.actor_hidden).to(dev)
+        self.actor = SquashedGaussianActor(spec.obs_dim, spec.act_dim, cfg.actor_hidden).to(dev)
         self.critic = TwinMultiHeadCritic(
-            self.obs_dim, self.act_dim, num_heads, **cfg.critic_sizes()
+            spec.obs_dim, spec.act_dim, spec.num_heads, **cfg.critic_sizes()
         ).to(dev)
         self.log_alpha = torch.tensor(math.log(cfg.alpha), device=dev, requires_grad=True)
         self.actor_opt = cfg.adam(self.actor.parameters(), cfg.actor_lr)
@@ -188,34 +192,34 @@ class SACAgent(OffPolicyAgent):
         )
         self.critic_target = self.nets.critic_target
         self.target_entropy = (
-            float(cfg.target_entropy) if cfg.target_entropy is not None else -float(self.act_dim)
+            float(cfg.target_entropy) if cfg.target_entropy is not None else -float(spec.act_dim)
         )
 
-    def _policy_actions(self, obs: torch.Tensor, generator: torch.Generator | None) -> torch.Tensor:
-        x = self.obs_norm(obs)
+    def policy(self, obs: torch.Tensor, generator: torch.Generator | None) -> torch.Tensor:
         if generator is None:
-            return self.actor.deterministic(x)
-        return self.actor.sample(x, generator)[0]
+            return self.actor.deterministic(obs)
+        return self.actor.sample(obs, generator)[0]
 
-    def _explore(self, obs: torch.Tensor) -> np.ndarray:
-        return self.actor.sample(obs, self.torch_gen)[0][0].cpu().numpy().astype(np.float64)
+    def explore(self, obs: torch.Tensor) -> np.ndarray:
+        return self.actor.sample(obs, self.spec.torch_gen)[0][0].cpu().numpy().astype(np.float64)
 
-    def _update(
-        self, batch: dict[str, torch.Tensor], weights: torch.Tensor
-    ) -> dict[str, torch.Tensor]:
+    def update(
+        self, replay: Replay, weights: torch.Tensor, index: int
+    ) -> tuple[dict[str, torch.Tensor], bool]:
         cfg = self.config
-        return update(
+        metrics = update(
             self.nets,
-            batch,
+            replay.sample(),
             weights,
             cfg.gamma,
             cfg.tau,
             cfg.twin_target,
             self.target_entropy,
-            self.torch_gen,
+            self.spec.torch_gen,
         )
+        return metrics, losses_finite(metrics)
 
-    def _extra_logs(self, metrics: dict[str, torch.Tensor]) -> dict[str, float]:
+    def logs(self, metrics: dict[str, torch.Tensor]) -> dict[str, float]:
         logs = {"sac/alpha": metrics["alpha"].item(), "sac/entropy": metrics["entropy"].item()}
         if "alpha_loss" in metrics:
             logs["losses/alpha"] = metrics["alpha_loss"].item()
@@ -226,7 +230,7 @@ class SACAgent(OffPolicyAgent):
         """The current entropy temperature."""
         return float(self.log_alpha.detach().exp())
 
-    def _saved_modules(self) -> dict[str, nn.Module | torch.optim.Optimizer]:
+    def modules(self) -> dict[str, nn.Module | torch.optim.Optimizer]:
         modules: dict[str, nn.Module | torch.optim.Optimizer] = {
             "actor": self.actor,
             "critic": self.critic,
@@ -238,12 +242,30 @@ class SACAgent(OffPolicyAgent):
             modules["alpha_opt"] = self.alpha_opt
         return modules
 
-    def _extra_state(self, include_buffer: bool) -> dict[str, Any]:
+    def extra_state(self, include_buffer: bool) -> dict[str, Any]:
         return {"log_alpha": self.log_alpha.detach().clone()}
 
-    def _load_extra_state(self, state: dict[str, Any]) -> None:
+    def load_extra_state(self, state: dict[str, Any]) -> None:
         with torch.no_grad():
             self.log_alpha.copy_(state["log_alpha"])
+
+
+class SACAgent(OffPolicyAgent):
+    """The shared implementation: the off-policy loop around a :class:`SACLearner`; use the
+    presets :class:`SAC`, :class:`MHSAC`, :class:`HDSAC`."""
+
+    Config: ClassVar[type[SACConfig]] = SACConfig
+    config: SACConfig
+    Learner: ClassVar[type[SACLearner]] = SACLearner
+    learner: SACLearner
+
+    #: rewdecomp.algos.batched.SeedBatch can stack several seeds of it.
+    seed_batch: ClassVar[bool] = True
+
+    @property
+    def alpha(self) -> float:
+        """The current entropy temperature."""
+        return self.learner.alpha
 
 
 class SAC(SACAgent):

@@ -20,8 +20,9 @@ from typing import Any, ClassVar
 import torch
 from torch import nn
 
-from rewdecomp.algos.ddpg import ActorLoss, DeterministicActorAgent
-from rewdecomp.algos.off_policy import OffPolicyConfig, module_params
+from rewdecomp.algos.ddpg import ActorLoss, DeterministicActorLearner
+from rewdecomp.algos.learner import LearnerSpec, Replay, losses_finite, module_params
+from rewdecomp.algos.off_policy import OffPolicyAgent, OffPolicyConfig
 from rewdecomp.losses import (
     TwinChoice,
     clipped_twin,
@@ -161,50 +162,60 @@ def update(
     return metrics
 
 
-class TD3Agent(DeterministicActorAgent):
-    """The shared implementation; use the presets :class:`TD3`, :class:`MHTD3`, :class:`HDTD3`."""
+class TD3Learner(DeterministicActorLearner):
+    """An actor, twin K-head critics, their targets, and :func:`update` with the actor
+    updated every ``policy_delay``-th update."""
 
-    Config: ClassVar[type[TD3Config]] = TD3Config
-    config: TD3Config
-
-    #: rewdecomp.algos.batched.SeedBatch can stack several seeds of it.
-    seed_batch: ClassVar[bool] = True
-
-    def _build_networks(self, num_heads: int) -> None:
-        cfg = self.config
+    def __init__(self, spec: LearnerSpec) -> None:
+        super().__init__(spec)
+        cfg: TD3Config = self.config  # type: ignore[assignment]
         self._build_actor()
         self.critic = TwinMultiHeadCritic(
-            self.obs_dim, self.act_dim, num_heads, **cfg.critic_sizes()
+            spec.obs_dim, spec.act_dim, spec.num_heads, **cfg.critic_sizes()
         ).to(self.device)
         self.critic_opt = cfg.adam(self.critic.parameters(), cfg.critic_lr)
         self.nets = TwinNets(self.actor, self.critic, self.actor_opt, self.critic_opt)
         self.actor_target, self.critic_target = self.nets.actor_target, self.nets.critic_target
         self._last_actor_loss = torch.tensor(0.0)
 
-    def _update(
-        self, batch: dict[str, torch.Tensor], weights: torch.Tensor
-    ) -> dict[str, torch.Tensor]:
-        delayed = self.num_updates % self.config.policy_delay == 0
+    def update(
+        self, replay: Replay, weights: torch.Tensor, index: int
+    ) -> tuple[dict[str, torch.Tensor], bool]:
+        cfg: TD3Config = self.config  # type: ignore[assignment]
+        delayed = index % cfg.policy_delay == 0
         metrics = update(
             self.nets,
-            batch,
+            replay.sample(),
             weights,
-            self.config,
+            cfg,
             delayed,
-            self.torch_gen,
-            self._actor_loss() if delayed else hybrid_actor_loss,
+            self.spec.torch_gen,
+            self.actor_loss() if delayed else hybrid_actor_loss,
             self.target_bounds,
         )
         # Between actor updates, the logs show the last actor loss.
         self._last_actor_loss = metrics.setdefault("actor_loss", self._last_actor_loss)
-        return metrics
+        return metrics, losses_finite(metrics)
 
-    def _extra_state(self, include_buffer: bool) -> dict[str, Any]:
-        return {**super()._extra_state(include_buffer), "last_actor_loss": self._last_actor_loss}
+    def extra_state(self, include_buffer: bool) -> dict[str, Any]:
+        return {**super().extra_state(include_buffer), "last_actor_loss": self._last_actor_loss}
 
-    def _load_extra_state(self, state: dict[str, Any]) -> None:
-        super()._load_extra_state(state)
+    def load_extra_state(self, state: dict[str, Any]) -> None:
+        super().load_extra_state(state)
         self._last_actor_loss = state["last_actor_loss"]
+
+
+class TD3Agent(OffPolicyAgent):
+    """The shared implementation: the off-policy loop around a :class:`TD3Learner`; use the
+    presets :class:`TD3`, :class:`MHTD3`, :class:`HDTD3`."""
+
+    Config: ClassVar[type[TD3Config]] = TD3Config
+    config: TD3Config
+    Learner: ClassVar[type[TD3Learner]] = TD3Learner
+    learner: TD3Learner
+
+    #: rewdecomp.algos.batched.SeedBatch can stack several seeds of it.
+    seed_batch: ClassVar[bool] = True
 
 
 class TD3(TD3Agent):
