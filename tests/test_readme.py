@@ -13,7 +13,7 @@ README = ROOT / "README.md"
 
 def test_the_readme_is_short_and_starts_with_the_two_commands():
     text = README.read_text()
-    assert len(text.splitlines()) <= 170
+    assert len(text.splitlines()) <= 150
     quickstart = text[text.index("## Quickstart") : text.index("## The core")]
     assert "make table" in quickstart and "make test" in quickstart
 

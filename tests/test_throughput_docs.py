@@ -1,5 +1,5 @@
-"""The README's throughput table is generated from the committed benchmark runs, and the prose of
-docs/throughput.md quotes them."""
+"""The throughput table of docs/throughput.md is generated from the committed benchmark runs, and
+its prose quotes them."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "docs" / "results"
 
-#: README row label -> (result file, our run, the run it is compared with).
+#: table row label -> (result file, our run, the run it is compared with).
 ROWS = {
     "DDPG, 1 thread": ("offpolicy_throughput_1thread", "ddpg", "sb3_ddpg"),
     "HDPG vs our DDPG, same run": ("offpolicy_throughput_1thread", "hdpg", "ddpg"),
@@ -30,9 +30,9 @@ def result(name: str) -> dict:
     return json.loads((RESULTS / f"{name}.json").read_text())
 
 
-def readme_rows() -> dict[str, list[str]]:
+def table_rows() -> dict[str, list[str]]:
     rows = {}
-    for line in (ROOT / "README.md").read_text().splitlines():
+    for line in (ROOT / "docs" / "throughput.md").read_text().splitlines():
         cells = [c.strip() for c in line.strip().strip("|").split("|")]
         label = re.sub(r" \(`.*`\)$", "", cells[0])
         if label in ROWS:
@@ -43,7 +43,7 @@ def readme_rows() -> dict[str, list[str]]:
 @pytest.mark.parametrize("label", list(ROWS))
 def test_throughput_row_is_the_committed_run(label):
     name, ours, other = ROWS[label]
-    cells = readme_rows()[label]
+    cells = table_rows()[label]
     median = result(name)["median"]
     digits = 0 if median[ours] >= 1000 else 1
     assert cells[1] == f"{median[ours]:.{digits}f}"
@@ -66,12 +66,9 @@ def test_the_table_is_generated_and_included(monkeypatch):
     from rewdecomp.studies.aida.challenges import readme_with_tables
 
     assert (RESULTS / "throughput.md").read_text() == throughput_table(RESULTS)
-    for doc, name in (
-        (ROOT / "README.md", "docs/results"),
-        (ROOT / "docs/throughput.md", "results"),
-    ):
-        assert f"<!-- table: {name}/throughput.md -->" in doc.read_text()
-        assert doc.read_text() == readme_with_tables(doc.read_text(), doc.parent)
+    doc = ROOT / "docs" / "throughput.md"
+    assert "<!-- table: results/throughput.md -->" in doc.read_text()
+    assert doc.read_text() == readme_with_tables(doc.read_text(), doc.parent)
 
 
 def test_ddpg_prose_quotes_the_committed_runs():
