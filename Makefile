@@ -3,7 +3,7 @@ PYTHON ?= $(shell command -v python3.11 || command -v python3)
 VENV   ?= .venv
 # The CPU build of torch 2.13.0; override for a CUDA machine, e.g. make TORCH="torch>=2.2" test
 TORCH  ?= torch==2.13.0
-EXTRAS ?= dev,mo,ray,bench,deploy
+EXTRAS ?= dev,mo,bench,deploy
 BIN     = $(VENV)/bin
 # pytest worker processes (pytest-xdist); 1 runs the suite in one process
 WORKERS ?= 2
@@ -19,6 +19,11 @@ $(BIN)/.installed: pyproject.toml Makefile
 
 install: $(BIN)/.installed
 
+# Ray for the heavy tests (the Ray clusters) and `mujoco_table.py --ray`
+$(BIN)/.installed-ray: $(BIN)/.installed
+	$(BIN)/python -m pip install -q -e ".[ray]"
+	touch $@
+
 table: install  ## the main job: the MuJoCo comparison table on the smoke budget
 	$(BIN)/python examples/mujoco_table.py --budget smoke --out results/smoke $(ARGS)
 
@@ -28,10 +33,10 @@ demo: install  ## the core alone: per-component returns and dynamic weights on H
 test: install  ## the default (fast) test suite
 	$(BIN)/python -m pytest -q -n $(WORKERS) $(ARGS)
 
-test-heavy: install  ## the long trainings, killed-and-resumed runs and Ray clusters (CI runs them)
+test-heavy: install $(BIN)/.installed-ray  ## the end-to-end runs: trainings, command lines, resumed runs, grids, Ray clusters (CI runs them)
 	$(BIN)/python -m pytest -q -n $(WORKERS) -m heavy $(ARGS)
 
-test-all: install  ## every test, the slow and heavy ones included
+test-all: install $(BIN)/.installed-ray  ## every test, the slow and heavy ones included
 	$(BIN)/python -m pytest -q -n $(WORKERS) -m "slow or heavy or not slow" $(ARGS)
 
 lint: install

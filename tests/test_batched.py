@@ -84,7 +84,12 @@ def test_ensemble_layers_equal_their_networks():
 
 
 @pytest.mark.parametrize(
-    ("algo", "batch_cls"), [("hdpg", SeedBatch), ("hdtd3", TD3SeedBatch), ("hdsac", SACSeedBatch)]
+    ("algo", "batch_cls"),
+    [
+        ("hdpg", SeedBatch),
+        pytest.param("hdtd3", TD3SeedBatch, marks=pytest.mark.heavy),
+        pytest.param("hdsac", SACSeedBatch, marks=pytest.mark.heavy),
+    ],
 )
 def test_each_seed_equals_the_same_seed_trained_alone(tmp_path, algo, batch_cls):
     cls = algorithm_class(algo)

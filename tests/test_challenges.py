@@ -92,6 +92,7 @@ def test_trials_are_deterministic():
     assert run_trial(t) == run_trial(t)
 
 
+@pytest.mark.heavy
 def test_run_challenges_writes_tables_and_plots(tmp_path):
     records = run_challenges(["stand"], ["slope"], 1, tmp_path, workers=2, echo=lambda _: None)
     assert len(records) == 5

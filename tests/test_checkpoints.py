@@ -146,6 +146,7 @@ def test_resume_refuses_other_settings_and_fresh_run_refuses_existing(tmp_path):
     assert "batch_size" in res.stderr
 
 
+@pytest.mark.heavy
 def test_corrupt_checkpoint_on_resume_is_a_clear_cli_error(tmp_path):
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     subprocess.run(_train_cmd(tmp_path, steps=700), check=True, env=env, capture_output=True)

@@ -25,7 +25,7 @@ def _source(tmp_path, cls=HDPG, steps=500):
     return agent, tmp_path / "source" / "checkpoint.pt"
 
 
-@pytest.mark.parametrize("cls", [HDPG, HDTD3, HDSAC])
+@pytest.mark.parametrize("cls", [HDPG, HDTD3, pytest.param(HDSAC, marks=pytest.mark.heavy)])
 def test_continuing_without_changes_equals_resuming(tmp_path, cls):
     _, ckpt = _source(tmp_path, cls)
     resumed = cls.load(ckpt, env=pendulum_env)
@@ -106,6 +106,7 @@ def test_a_folder_continuing_another_source_or_settings_is_refused(tmp_path):
         continued_run(other, tmp_path / "next", {"tau": 0.01}, pendulum_env)
 
 
+@pytest.mark.heavy
 def test_train_aida_continue_from(tmp_path, capsys):
     tiny = [*TINY_AIDA, "--walk-episodes", "0"]
     first = tmp_path / "first"
@@ -149,6 +150,7 @@ def test_train_aida_continue_from(tmp_path, capsys):
         assert message in capsys.readouterr().err
 
 
+@pytest.mark.heavy
 def test_train_aida_continues_another_algorithm_without_algo(tmp_path):
     """--continue-from takes the checkpoint's algorithm: a SAC-only setting is accepted without
     --algo (whose default, hdpg, has none)."""

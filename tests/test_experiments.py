@@ -261,6 +261,7 @@ def test_import_names_what_is_wrong_with_a_file(tmp_path, content, message):
     assert not (tmp_path / "out").exists()
 
 
+@pytest.mark.heavy
 def test_mujoco_table_imports_results_before_it_trains(smoke_out, tmp_path, capsys):
     out, *_ = smoke_out
     source = write_report(out)["json"]
@@ -415,7 +416,7 @@ def test_batch_groups_hold_seeds_of_one_run():
 @pytest.mark.parametrize(
     "algo",
     [
-        "ddpg",
+        pytest.param("ddpg", marks=pytest.mark.heavy),
         pytest.param("hdtd3", marks=pytest.mark.heavy),
         pytest.param("hdsac", marks=pytest.mark.heavy),
     ],
@@ -433,6 +434,7 @@ def test_batched_seeds_in_the_grid_equal_runs_alone(tmp_path, algo):
     assert run_grid(specs, tmp_path / "b", echo=lambda _: None, batch_seeds=2) == []
 
 
+@pytest.mark.heavy
 def test_a_group_that_cannot_batch_says_why(tmp_path):
     """Runs of a group resumed at different points train one by one, and their results say so."""
     small = ("start_steps=100", "batch_size=16", "eval_every=200", "eval_episodes=1")
@@ -481,6 +483,7 @@ def test_time_left_follows_the_recent_rate_not_the_fast_start(tmp_path):
     assert progress.samples[0] == (1800.0, 120_000)
 
 
+@pytest.mark.heavy
 def test_the_grid_reports_steps_between_finished_runs(tmp_path):
     small = ("start_steps=100", "batch_size=16", "eval_every=500", "checkpoint_every=200")
     lines = []

@@ -138,6 +138,7 @@ def test_the_runner_works_without_torch(tmp_path):
     assert float(t) > 0 and int(n) >= 1
 
 
+@pytest.mark.heavy
 def test_export_and_run_from_the_command_line(tmp_path):
     _, ckpt = _trained("hdpg", tmp_path)
     cli = [sys.executable, "-W", "ignore", "-m", "rewdecomp.cli"]

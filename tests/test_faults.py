@@ -83,7 +83,7 @@ def _same_modules(a: Path, b: Path) -> None:
 # ----------------------------------------------------------------------------- signals
 @pytest.mark.parametrize(
     ("algo", "overrides", "steps", "stop_after"),
-    [("hdpg", OFF, 1_500, 700), ("hdppo", PPO, 2_048, 768)],
+    [("hdpg", OFF, 1_500, 700), pytest.param("hdppo", PPO, 2_048, 768, marks=pytest.mark.heavy)],
 )
 @pytest.mark.parametrize(
     "signum", [signal.SIGTERM, pytest.param(signal.SIGINT, marks=pytest.mark.heavy)]
@@ -257,6 +257,7 @@ def _holder(folder: Path) -> subprocess.Popen:
     return proc
 
 
+@pytest.mark.heavy
 def test_a_folder_in_use_is_refused_naming_the_process_and_a_stale_claim_is_taken(tmp_path):
     folder = tmp_path / "run"
     proc = _holder(folder)
@@ -293,6 +294,7 @@ def test_a_folder_in_use_is_refused_naming_the_process_and_a_stale_claim_is_take
     assert not (folder / run_lock.RUN_LOCK).exists()
 
 
+@pytest.mark.heavy
 def test_two_fresh_runs_on_one_folder_one_trains_and_one_is_refused(tmp_path):
     folder = tmp_path / "run"
     cmds = [train_cmd("ddpg", folder, 1_500, s, OFF) for s in (0, 1)]
@@ -306,6 +308,7 @@ def test_two_fresh_runs_on_one_folder_one_trains_and_one_is_refused(tmp_path):
     assert len(list(folder.glob("events.out.tfevents.*"))) == 1
 
 
+@pytest.mark.heavy
 def test_the_table_runner_records_a_folder_in_use(tmp_path):
     from rewdecomp.studies.mujoco_table import RunSpec, run_grid
 
@@ -398,6 +401,7 @@ def test_a_full_disk_gives_one_line_exit_1_and_keeps_the_checkpoint(small_disk):
     assert "resuming" in again.stderr and "at step 400" in again.stderr
 
 
+@pytest.mark.heavy
 def test_a_read_only_folder_gives_one_line_exit_1(small_disk):
     run = small_disk / "run"
     first = subprocess.run(train_cmd("ddpg", run, 400, 0, OFF), env=ENV, capture_output=True)

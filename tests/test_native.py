@@ -151,6 +151,7 @@ def test_docs_quote_the_committed_speed_figures(monkeypatch):
     assert rounds in doc.read_text()
 
 
+@pytest.mark.heavy
 def test_without_a_compiler_the_native_tests_skip_with_the_reason(tmp_path):
     env = {**os.environ, "CXX": str(tmp_path / "no-such-c++")}
     test = "tests/test_native.py::test_native_update_is_rebuilt_when_a_checkpoint_replaces_the_"

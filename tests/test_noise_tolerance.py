@@ -39,6 +39,7 @@ def test_rollouts_are_seeded_and_inputs_checked():
         noisy_rollout("stand", "pink", 0.1, seed=0)
 
 
+@pytest.mark.heavy
 def test_committed_table_is_generated_from_its_json():
     """The Markdown is the JSON's rows, and two of the rows are what the env gives today."""
     data = json.loads((RESULTS / "noise_tolerance.json").read_text())

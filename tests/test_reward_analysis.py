@@ -109,6 +109,7 @@ def test_v0_documents_todays_ordering(v0_rows, v1_rows):
     assert ordering_margins(v1_rows, "normalized")["walk_minus_stand"] < 0.0
 
 
+@pytest.mark.heavy
 def test_committed_tables_match_fresh_rollouts():
     """docs/results/aida/reward_analysis.md is generated from the JSON, and the JSON's figures
     are what the envs give today."""

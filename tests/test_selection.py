@@ -68,6 +68,7 @@ def test_selection_needs_kept_policies(tmp_path, capsys):
     assert "keep_policies=true" in capsys.readouterr().err
 
 
+@pytest.mark.heavy
 def test_a_resumed_run_may_keep_policies_and_evaluate_more_often(tmp_path, capsys):
     out = tmp_path / "run"
     assert train_aida.main([*TINY, "--out", str(out)]) == 0
@@ -110,7 +111,7 @@ def test_selection_table_marks_the_selected_policy(tmp_path):
     )
 
 
-@pytest.mark.parametrize("algo", ["hdpg", "hdsac", "hdppo"])
+@pytest.mark.parametrize("algo", ["hdpg", pytest.param("hdsac", marks=pytest.mark.heavy), "hdppo"])
 def test_evaluations_and_checkpoints_do_not_change_what_is_learned(tmp_path, algo):
     """The settings FREE_ON_RESUME lets a resumed run change: with other values, the same
     parameters after the same steps."""

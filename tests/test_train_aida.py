@@ -28,6 +28,7 @@ train_aida = load_example("train_aida")
 TINY = TINY_AIDA
 
 
+@pytest.mark.heavy
 def test_train_aida_trains_resumes_and_reports(tmp_path, capsys):
     out = tmp_path / "run"
     export = tmp_path / "checkpoints" / "aida.pt"
@@ -73,6 +74,7 @@ def test_train_aida_trains_resumes_and_reports(tmp_path, capsys):
     assert load_checkpoint(out / "checkpoint.pt")["counters"]["num_steps"] == 600
 
 
+@pytest.mark.heavy
 def test_train_aida_batches_td3_seeds_and_refuses_ppo_seeds(tmp_path, capsys):
     out = tmp_path / "td3"
     args = [*TINY, "--algo", "hdtd3", "--seeds", "0", "1", "--steps", "300", "--out", str(out)]
@@ -360,6 +362,7 @@ def test_critic_summary_flags_values_outside_the_return_bounds():
         critic_summary(data, ["torque"], ([0.0], [1.0]))
 
 
+@pytest.mark.heavy
 def test_train_aida_on_other_soles_and_the_harness_runs_it_there(tmp_path, capsys):
     """--sole-length / --sole-width train on the sole study's robots (docs/zmp.md); the
     harness then runs the policy on the soles it was trained on and names them, unless the

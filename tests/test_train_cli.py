@@ -89,6 +89,7 @@ def test_eval_prints_mean_and_components(trained, capsys):
     assert total == pytest.approx(report["return_mean"], rel=1e-6)
 
 
+@pytest.mark.heavy
 def test_eval_renders_a_gif(trained, tmp_path, capsys, monkeypatch):
     monkeypatch.setenv("MUJOCO_GL", "egl")
     gif = tmp_path / "episode.gif"

@@ -116,6 +116,7 @@ def _run(args: list[str], cwd) -> subprocess.CompletedProcess:
     return subprocess.run(cmd, cwd=cwd, env=env, capture_output=True, text=True, timeout=300)
 
 
+@pytest.mark.heavy
 def test_cli_trains_and_evaluates_a_user_env_by_module_path(tmp_path):
     """From the folder of the user's module, as docs/extending.md shows; eval runs in a new
     process, which imports the module again from the checkpoint's recipe."""
