@@ -103,10 +103,17 @@ def throughput_table(results: Path = RESULTS) -> str:
 
 #: A change's cost (benchmarks/before_after.py): result files, the change, its two commits.
 CHANGE = "the learners' heads and one train_update per gradient step"
-BEFORE_AFTER = tuple(
-    (f"before_after_{family}{clock}", CHANGE, "d8660f1", "ab5bc7f..ea7cd21")
-    for family in ("offpolicy", "onpolicy")
-    for clock in ("", "_cpu")
+LEARNER = "the off-policy learners as objects the loop calls"
+BEFORE_AFTER = (
+    *(
+        (f"before_after_{family}{clock}", CHANGE, "d8660f1", "ab5bc7f..ea7cd21")
+        for family in ("offpolicy", "onpolicy")
+        for clock in ("", "_cpu")
+    ),
+    *(
+        (f"before_after_learner_offpolicy{clock}", LEARNER, "ddec199", "1d713bc")
+        for clock in ("", "_cpu")
+    ),
 )
 
 
