@@ -31,7 +31,7 @@ demo: install  ## the core alone: per-component returns and dynamic weights on H
 	$(BIN)/rewdecomp demo $(ARGS)
 
 test: install  ## the default (fast) test suite
-	$(BIN)/python -m pytest -q -n $(WORKERS) $(ARGS)
+	$(BIN)/python -m pytest -q -n $(WORKERS) --dist worksteal $(ARGS)
 
 test-heavy: install $(BIN)/.installed-ray  ## the end-to-end runs: trainings, command lines, resumed runs, grids, Ray clusters (CI runs them)
 	$(BIN)/python -m pytest -q -n $(WORKERS) -m heavy $(ARGS)

@@ -128,6 +128,7 @@ def test_smoke_grid_runs_locally_and_records_failures(smoke_out):
     assert any("1 failed" in line for line in lines)
 
 
+@pytest.mark.heavy
 def test_rerun_skips_finished_runs(smoke_out):
     out, specs, _, _ = smoke_out
     lines: list[str] = []
@@ -136,6 +137,7 @@ def test_rerun_skips_finished_runs(smoke_out):
     assert "5/5 done (5 earlier)" in lines[0]
 
 
+@pytest.mark.heavy
 def test_report_files(smoke_out):
     out, *_ = smoke_out
     paths = write_report(out)
@@ -185,6 +187,7 @@ def test_component_curves_show_every_multihead_algorithm(tmp_path):
     assert not (tmp_path / "none.png").exists()
 
 
+@pytest.mark.heavy
 def test_imported_results_are_skipped_by_the_grid_and_counted_by_the_report(smoke_out, tmp_path):
     out, specs, _, _ = smoke_out
     source = write_report(out)["json"]
@@ -203,6 +206,7 @@ def test_imported_results_are_skipped_by_the_grid_and_counted_by_the_report(smok
     assert again.imported == [] and len(again.present) == 5
 
 
+@pytest.mark.heavy
 def test_import_keeps_what_the_folder_holds(smoke_out, tmp_path):
     out, specs, _, _ = smoke_out
     source = write_report(out)["json"]
@@ -280,6 +284,7 @@ def test_mujoco_table_imports_results_before_it_trains(smoke_out, tmp_path, caps
     assert "not valid JSON" in capsys.readouterr().err
 
 
+@pytest.mark.heavy
 def test_a_folder_holding_runs_with_other_settings_is_refused_before_training(smoke_out):
     from rewdecomp.training.config import ConfigError
 
