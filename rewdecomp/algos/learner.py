@@ -139,3 +139,52 @@ class OffPolicyLearner(abc.ABC):
 
     def start_episode(self) -> None:  # noqa: B027 (optional)
         """Called at every episode start (e.g. to reset exploration noise)."""
+
+
+class HookLearner(OffPolicyLearner):
+    """A learner written against the former agent hooks (an ``OffPolicyAgent`` subclass with
+    ``_build_networks``, ``_explore``, ``_update``, ``_saved_modules`` and optionally
+    ``train_update``, ``_extra_state``, ``_load_extra_state``, ``_extra_logs``, ``_on_reset``),
+    run through this interface. Deprecated: write an :class:`OffPolicyLearner`
+    (docs/extending.md)."""
+
+    def __init__(self, spec: LearnerSpec, agent: Any) -> None:
+        super().__init__(spec)
+        self.agent = agent
+        agent._build_networks(spec.num_heads)
+
+    def explore(self, obs: torch.Tensor) -> np.ndarray:
+        return self.agent._explore(obs)
+
+    def policy(self, obs: torch.Tensor, generator: torch.Generator | None) -> torch.Tensor:
+        raise NotImplementedError(
+            f"{type(self.agent).__name__} defines no _policy_actions for evaluation"
+        )
+
+    def update(self, replay: Replay, weights: torch.Tensor, index: int) -> tuple[Metrics, bool]:
+        train_update = getattr(self.agent, "train_update", None)
+        if train_update is not None:
+            return train_update(replay, weights)
+        metrics = self.agent._update(replay.sample(), weights)
+        return metrics, losses_finite(metrics)
+
+    def modules(self) -> dict[str, nn.Module | torch.optim.Optimizer]:
+        return self.agent._saved_modules()
+
+    def extra_state(self, include_buffer: bool) -> dict[str, Any]:
+        hook = getattr(self.agent, "_extra_state", None)
+        return hook(include_buffer) if hook is not None else {}
+
+    def load_extra_state(self, state: dict[str, Any]) -> None:
+        hook = getattr(self.agent, "_load_extra_state", None)
+        if hook is not None:
+            hook(state)
+
+    def logs(self, metrics: Metrics) -> dict[str, float]:
+        hook = getattr(self.agent, "_extra_logs", None)
+        return hook(metrics) if hook is not None else {}
+
+    def start_episode(self) -> None:
+        hook = getattr(self.agent, "_on_reset", None)
+        if hook is not None:
+            hook()

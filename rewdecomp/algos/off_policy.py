@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import dataclasses
 import os
+import warnings
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, ClassVar, Literal
@@ -25,7 +26,7 @@ import torch
 from torch import nn
 
 from rewdecomp.algos.buffer import ReplayBuffer
-from rewdecomp.algos.learner import LearnerSpec, OffPolicyLearner, Replay
+from rewdecomp.algos.learner import HookLearner, LearnerSpec, OffPolicyLearner, Replay
 from rewdecomp.algos.obs_norm import ObsNormalizer
 from rewdecomp.envs.snapshot import SnapshotUnsupportedError, restore_env, snapshot_env
 from rewdecomp.returns import return_bounds
@@ -237,7 +238,19 @@ class OffPolicyAgent(Agent):
 
     # ----------------------------------------------------------------- the learner
     def _make_learner(self, spec: LearnerSpec) -> OffPolicyLearner:
-        """This agent's learner (:attr:`Learner` built from ``spec``)."""
+        """This agent's learner (:attr:`Learner` built from ``spec``); a subclass written
+        against the former hooks (``_build_networks`` and no ``Learner``) runs through
+        :class:`~rewdecomp.algos.learner.HookLearner`, with a deprecation warning."""
+        if getattr(type(self), "Learner", None) is None and hasattr(self, "_build_networks"):
+            warnings.warn(
+                f"{type(self).__name__} fills the former OffPolicyAgent hooks "
+                "(_build_networks, _explore, _update, _saved_modules); write a "
+                "rewdecomp.algos.learner.OffPolicyLearner and set Learner = it instead "
+                "(docs/extending.md)",
+                DeprecationWarning,
+                stacklevel=4,
+            )
+            return HookLearner(spec, self)
         return self.Learner(spec)
 
     def __getattr__(self, name: str) -> Any:
