@@ -103,6 +103,7 @@ def test_run_challenges_writes_tables_and_plots(tmp_path):
     assert (tmp_path / "trials.csv").read_text().splitlines()[0].startswith("controller,")
 
 
+@pytest.mark.heavy
 def test_merged_report_compares_controllers_side_by_side(tmp_path):
     for c in ("zmp", "stand"):
         records = [run_trial(Trial(c, "slope", 3.0, "", s)) for s in range(2)]

@@ -25,7 +25,14 @@ def _source(tmp_path, cls=HDPG, steps=500):
     return agent, tmp_path / "source" / "checkpoint.pt"
 
 
-@pytest.mark.parametrize("cls", [HDPG, HDTD3, pytest.param(HDSAC, marks=pytest.mark.heavy)])
+@pytest.mark.parametrize(
+    "cls",
+    [
+        HDPG,
+        pytest.param(HDTD3, marks=pytest.mark.heavy),
+        pytest.param(HDSAC, marks=pytest.mark.heavy),
+    ],
+)
 def test_continuing_without_changes_equals_resuming(tmp_path, cls):
     _, ckpt = _source(tmp_path, cls)
     resumed = cls.load(ckpt, env=pendulum_env)

@@ -81,9 +81,10 @@ def _same_modules(a: Path, b: Path) -> None:
 
 
 # ----------------------------------------------------------------------------- signals
+@pytest.mark.heavy
 @pytest.mark.parametrize(
     ("algo", "overrides", "steps", "stop_after"),
-    [("hdpg", OFF, 1_500, 700), pytest.param("hdppo", PPO, 2_048, 768, marks=pytest.mark.heavy)],
+    [("hdpg", OFF, 1_500, 700), ("hdppo", PPO, 2_048, 768)],
 )
 @pytest.mark.parametrize(
     "signum", [signal.SIGTERM, pytest.param(signal.SIGINT, marks=pytest.mark.heavy)]
