@@ -147,9 +147,10 @@ class DeterministicActorLearner(OffPolicyLearner):
     (Gaussian or OU), the optional behaviour-cloning term on demonstrations (config
     ``bc_weight``) and, with ``target_clip``, TD targets clamped to the heads' return range."""
 
+    config: OffPolicyConfig
+
     def __init__(self, spec: LearnerSpec) -> None:
         super().__init__(spec)
-        self.config: OffPolicyConfig = spec.config  # type: ignore[assignment]
         self.demos: dict[str, torch.Tensor] | None = None
         """Demonstrated {"obs", "actions"} for ``bc_weight`` (see demos.keep_demonstrations)."""
         self.target_bounds: tuple[torch.Tensor, torch.Tensor] | None = (

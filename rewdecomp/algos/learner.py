@@ -103,6 +103,7 @@ class OffPolicyLearner(abc.ABC):
 
     def __init__(self, spec: LearnerSpec) -> None:
         self.spec = spec
+        self.config = spec.config
         self.device = spec.device
 
     @abc.abstractmethod

@@ -173,9 +173,10 @@ class SACLearner(OffPolicyLearner):
     """A squashed-Gaussian actor, twin K-head critics and their target, the temperature, and
     :func:`update`."""
 
+    config: SACConfig
+
     def __init__(self, spec: LearnerSpec) -> None:
         super().__init__(spec)
-        self.config: SACConfig = spec.config  # type: ignore[assignment]
         cfg, dev = self.config, self.device
         self.actor = SquashedGaussianActor(spec.obs_dim, spec.act_dim, cfg.actor_hidden).to(dev)
         self.critic = TwinMultiHeadCritic(
@@ -261,11 +262,6 @@ class SACAgent(OffPolicyAgent):
 
     #: rewdecomp.algos.batched.SeedBatch can stack several seeds of it.
     seed_batch: ClassVar[bool] = True
-
-    @property
-    def alpha(self) -> float:
-        """The current entropy temperature."""
-        return self.learner.alpha
 
 
 class SAC(SACAgent):
