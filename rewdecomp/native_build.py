@@ -4,12 +4,13 @@ Each extension (the DDPG family's update, rewdecomp/algos/native.py; AIDA's phys
 rewdecomp/envs/native_physics.py) is compiled by ``torch.utils.cpp_extension`` the first time
 it is needed and cached under ``TORCH_EXTENSIONS_DIR`` (by default
 ``~/.cache/torch_extensions``), so later processes load it at once. The cache name carries a
-digest of the sources and flags, so checkouts with other sources never rebuild each other's; a
-line on stderr says when a build starts (about a minute). Builds are serialised by a lock the
-operating system drops when its process dies, so a build killed midway cannot leave later
-processes waiting on torch's own lock file. Where a build fails (no C++ compiler, no ninja) a
-warning names the reason once and the caller keeps its Python path, which computes the same
-numbers. ``REWDECOMP_NATIVE=0`` skips every extension.
+digest of the sources and flags, and the build compiles a copy of the sources kept in the cached
+folder, so checkouts with other sources never rebuild each other's and checkouts with the same
+sources share one build; a line on stderr says when a build starts (about a minute). Builds are
+serialised by a lock the operating system drops when its process dies, so a build killed midway
+cannot leave later processes waiting on torch's own lock file. Where a build fails (no C++
+compiler, no ninja) a warning names the reason once and the caller keeps its Python path, which
+computes the same numbers. ``REWDECOMP_NATIVE=0`` skips every extension.
 """
 
 from __future__ import annotations
@@ -91,7 +92,28 @@ def _load(name: str, what: str, opts: dict[str, Any]) -> ModuleType:
                 file=sys.stderr,
                 flush=True,
             )
-        return cpp_extension.load(name=cached, verbose=False, **opts)
+        sources = [_stable_copy(src, folder) for src in opts.get("sources", ())]
+        return cpp_extension.load(name=cached, verbose=False, **{**opts, "sources": sources})
+
+
+def _stable_copy(source: str, folder: str) -> str:
+    """``source`` copied into the build folder (atomically, where not there yet), so that the
+    build's command lines name the same file whichever checkout asks: ninja rebuilds whenever
+    a command line changes, so two checkouts compiling their own paths into one cached folder
+    would rebuild it for each other."""
+    target = os.path.join(folder, "src", os.path.basename(source))
+    with open(source, "rb") as f:
+        content = f.read()
+    if os.path.exists(target):
+        with open(target, "rb") as f:
+            if f.read() == content:
+                return target
+    os.makedirs(os.path.dirname(target), exist_ok=True)
+    partial = f"{target}.{os.getpid()}.tmp"
+    with open(partial, "wb") as f:
+        f.write(content)
+    os.replace(partial, target)
+    return target
 
 
 def failure(name: str) -> str | None:

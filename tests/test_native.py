@@ -165,3 +165,36 @@ def test_without_a_compiler_the_native_tests_skip_with_the_reason(tmp_path):
     )
     assert out.returncode == 0, out.stdout + out.stderr
     assert "1 skipped" in out.stdout and "no C++ compiler" in out.stdout
+
+
+@pytest.mark.heavy
+def test_checkouts_with_the_same_sources_share_one_build(tmp_path, monkeypatch):
+    """Two checkouts (two paths, the same source) load one cached build: the second neither
+    rebuilds it nor rewrites it."""
+    pytest.importorskip("ninja")
+    monkeypatch.setenv("TORCH_EXTENSIONS_DIR", str(tmp_path / "cache"))
+    monkeypatch.setenv("REWDECOMP_QUIET", "1")
+    code = (
+        "#include <pybind11/pybind11.h>\n"
+        "int twice(int x) { return 2 * x; }\n"
+        'PYBIND11_MODULE(TORCH_EXTENSION_NAME, m) { m.def("twice", &twice); }\n'
+    )
+    sources = []
+    for checkout in ("a", "b"):
+        (tmp_path / checkout).mkdir()
+        (tmp_path / checkout / "tiny.cpp").write_text(code)
+        sources.append(str(tmp_path / checkout / "tiny.cpp"))
+    opts = {"extra_cflags": ["-O0"]}
+    try:
+        first = native_build._load("rewdecomp_tiny", "test", {**opts, "sources": sources[:1]})
+    except Exception as err:  # no compiler here: what the fallback tests cover
+        pytest.skip(f"no C++ build: {err}")
+    assert first.twice(21) == 42
+    name = native_build.cache_name("rewdecomp_tiny", {**opts, "sources": sources[:1]})
+    assert name == native_build.cache_name("rewdecomp_tiny", {**opts, "sources": sources[1:]})
+    built = tmp_path / "cache" / name / f"{name}.so"
+    stamp = built.stat().st_mtime_ns
+    second = native_build._load("rewdecomp_tiny", "test", {**opts, "sources": sources[1:]})
+    assert second.twice(4) == 8
+    assert built.stat().st_mtime_ns == stamp
+    assert str(tmp_path / "a") not in (tmp_path / "cache" / name / "build.ninja").read_text()
