@@ -8,6 +8,13 @@ import numpy as np
 import torch
 
 
+def _zeros(*shape: int) -> torch.Tensor:
+    """A float32 tensor of zeros whose memory the system commits only as it is written (NumPy's
+    zeros come from calloc; torch.zeros writes every page), so that a buffer of 1M transitions
+    costs what it holds, and an agent loaded to act costs no more than its networks."""
+    return torch.from_numpy(np.zeros(shape, dtype=np.float32))
+
+
 class ReplayBuffer:
     """A circular buffer of transitions (s, a, r, s', terminated) in preallocated tensors.
 
@@ -27,11 +34,11 @@ class ReplayBuffer:
     ) -> None:
         self.capacity = int(capacity)
         self.device = torch.device(device)
-        self.obs = torch.zeros(self.capacity, obs_dim, dtype=torch.float32)
-        self.actions = torch.zeros(self.capacity, act_dim, dtype=torch.float32)
-        self.rewards = torch.zeros(self.capacity, num_rewards, dtype=torch.float32)
-        self.next_obs = torch.zeros(self.capacity, obs_dim, dtype=torch.float32)
-        self.terminated = torch.zeros(self.capacity, dtype=torch.float32)
+        self.obs = _zeros(self.capacity, obs_dim)
+        self.actions = _zeros(self.capacity, act_dim)
+        self.rewards = _zeros(self.capacity, num_rewards)
+        self.next_obs = _zeros(self.capacity, obs_dim)
+        self.terminated = _zeros(self.capacity)
         # NumPy views of the same memory: a transition is written without a tensor per field.
         self._views = [t.numpy() for t in (self.obs, self.actions, self.rewards, self.next_obs)]
         self._terminated = self.terminated.numpy()
