@@ -101,18 +101,15 @@ def _stable_copy(source: str, folder: str) -> str:
     build's command lines name the same file whichever checkout asks: ninja rebuilds whenever
     a command line changes, so two checkouts compiling their own paths into one cached folder
     would rebuild it for each other."""
+    import filecmp
+    import shutil
+
+    from rewdecomp.training.checkpoint import atomic_file
+
     target = os.path.join(folder, "src", os.path.basename(source))
-    with open(source, "rb") as f:
-        content = f.read()
-    if os.path.exists(target):
-        with open(target, "rb") as f:
-            if f.read() == content:
-                return target
-    os.makedirs(os.path.dirname(target), exist_ok=True)
-    partial = f"{target}.{os.getpid()}.tmp"
-    with open(partial, "wb") as f:
-        f.write(content)
-    os.replace(partial, target)
+    if not (os.path.exists(target) and filecmp.cmp(source, target, shallow=False)):
+        with atomic_file(target) as partial:
+            shutil.copyfile(source, partial)
     return target
 
 
