@@ -5,6 +5,11 @@ all trials as JSON, and plots like the paper's figures.
         --challenges flat push obstacle slope --trials 100 --out results/aida
     python examples/aida_benchmark.py --controllers zmp examples/checkpoints/aida_hdpg_scratch.pt
     python examples/aida_benchmark.py --controllers zmp --challenges --video docs/images
+    python examples/aida_benchmark.py --selected docs/results/aida/training/v2_hdpg_s1
+
+``--selected`` runs the selected policy of each records folder (``aida_keep_records.py``)
+through every challenge and keeps its trials there (``challenges.csv.gz``, ``challenges.json``);
+an interrupted run resumes.
 """
 
 from __future__ import annotations
@@ -22,8 +27,10 @@ from rewdecomp.studies.aida.challenges import (
     refresh_tables,
     resolve_controller,
     run_challenges,
+    summary_markdown,
     write_report,
 )
+from rewdecomp.studies.aida.seed_challenges import benchmark_selected
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -62,6 +69,13 @@ def main(argv: list[str] | None = None) -> int:
         help="run nothing: combine the trials.json of earlier --out folders into one at --out",
     )
     parser.add_argument(
+        "--selected",
+        nargs="+",
+        metavar="RECORDS",
+        help="run each records folder's selected.pt through --challenges and keep the trials "
+        "in the folder (resumable)",
+    )
+    parser.add_argument(
         "--docs",
         nargs="+",
         metavar="MD",
@@ -70,6 +84,16 @@ def main(argv: list[str] | None = None) -> int:
         "(<!-- table: PATH --> markers, PATH relative to the file's folder), e.g. docs/zmp.md",
     )
     args = parser.parse_args(argv)
+    if args.selected:
+        for folder in args.selected:
+            try:
+                rows = benchmark_selected(folder, args.trials, args.workers, args.challenges)
+            except FileNotFoundError as exc:
+                print(f"aida_benchmark.py: error: {exc}", file=sys.stderr)
+                return 2
+            print(summary_markdown(rows))
+        refresh_docs(args.docs)
+        return 0
     if args.merge:
         write_report(merge_trials(args.merge), args.out)
         print((Path(args.out) / "comparison.md").read_text())

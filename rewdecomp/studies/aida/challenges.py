@@ -507,7 +507,14 @@ def trials_csv(records: list[dict[str, Any]]) -> str:
 
 def read_trials_csv(path: str | os.PathLike[str]) -> list[dict[str, Any]]:
     """The records of a trials.csv (:func:`trials_csv`), typed again; empty cells are dropped."""
+    with open(path, newline="") as f:
+        return parse_trials_csv(f.read())
+
+
+def parse_trials_csv(text: str) -> list[dict[str, Any]]:
+    """The records of :func:`trials_csv`'s text, typed again; empty cells are dropped."""
     import csv
+    import io
 
     def typed(key: str, value: str) -> Any:
         if key in ("controller", "challenge", "direction"):
@@ -521,11 +528,10 @@ def read_trials_csv(path: str | os.PathLike[str]) -> list[dict[str, Any]]:
         except ValueError:  # a label column another report added (policy, setting, ...)
             return value
 
-    with open(path, newline="") as f:
-        return [
-            {k: typed(k, v) for k, v in row.items() if v != "" or k == "direction"}
-            for row in csv.DictReader(f)
-        ]
+    return [
+        {k: typed(k, v) for k, v in row.items() if v != "" or k == "direction"}
+        for row in csv.DictReader(io.StringIO(text, newline=""))
+    ]
 
 
 def merge_trials(folders: Sequence[str | os.PathLike[str]]) -> list[dict[str, Any]]:

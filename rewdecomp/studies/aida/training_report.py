@@ -460,7 +460,10 @@ def v2_markdown(results: str | os.PathLike[str]) -> str:
             f"| {folder.name} | {config['algo']} | {config['seed']} | {metrics['num_steps']:,} | "
             f"{metrics['num_episodes']:,} | {band} | {chosen} |"
         )
-    return "\n".join([*lines, *v2_seed_summary(runs)]) + "\n"
+    from rewdecomp.studies.aida.seed_challenges import challenge_lines
+
+    tail = challenge_lines(runs, V2_ALGOS, V2_PAIRS)
+    return "\n".join([*lines, *v2_seed_summary(runs), *tail]) + "\n"
 
 
 #: Evaluations averaged into a run's late return: the last 100,000 steps at 25,000 apart.

@@ -1,0 +1,223 @@
+"""Every challenge trial of a landed run's selected policy, kept beside the run's records.
+
+A run's records folder (``examples/aida_keep_records.py``) holds ``selected.pt``;
+:func:`benchmark_selected` runs it through every setting of the paper's challenges (the
+benchmark's seeds, 100 trials per setting by default) and writes
+
+- ``challenges.csv.gz``: every trial (:func:`~rewdecomp.studies.aida.challenges.trials_csv`,
+  controller named by the folder), gzip with no timestamp so that a rerun writes the same bytes;
+- ``challenges.json``: the summary rows (:func:`~rewdecomp.studies.aida.challenges.summarise`).
+
+Finished trials go to ``challenges.partial.csv`` after every chunk, so an interrupted run resumes
+where it stopped; the partial file goes once both outputs are written.
+"""
+
+from __future__ import annotations
+
+import gzip
+import json
+import os
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+from rewdecomp.studies.aida.challenges import (
+    CHALLENGES,
+    Trial,
+    parse_trials_csv,
+    run_trials,
+    summarise,
+    trials_csv,
+    trials_for,
+)
+from rewdecomp.training.checkpoint import atomic_file, write_text_atomic
+
+TRIALS_FILE = "challenges.csv.gz"
+SUMMARY_FILE = "challenges.json"
+PARTIAL_FILE = "challenges.partial.csv"
+#: Trials run between two saves of the partial file.
+CHUNK = 300
+
+
+def _key(record: dict[str, Any]) -> tuple[str, float, str, int]:
+    return (record["challenge"], float(record["value"]), record["direction"], int(record["seed"]))
+
+
+def _trial_key(trial: Trial) -> tuple[str, float, str, int]:
+    return (trial.challenge, float(trial.value), trial.direction, trial.seed)
+
+
+def benchmark_selected(
+    folder: str | os.PathLike[str],
+    trials: int = 100,
+    workers: int | None = None,
+    challenges: Sequence[str] = CHALLENGES,
+    controller: str | None = None,
+    echo: Callable[[str], None] = print,
+) -> list[dict[str, Any]]:
+    """Run ``folder/selected.pt`` (or ``controller``, e.g. ``"stand"``) through ``challenges``,
+    ``trials`` seeded trials per setting (seeds 0 to trials - 1), resuming from
+    ``folder/challenges.partial.csv``; write :data:`TRIALS_FILE` and :data:`SUMMARY_FILE` and
+    return the summary rows. Raises FileNotFoundError when the folder has no selected policy."""
+    folder = Path(folder)
+    if controller is None:
+        policy = folder / "selected.pt"
+        if not policy.exists():
+            raise FileNotFoundError(
+                f"{policy} not found: keep the run's records with examples/aida_keep_records.py "
+                "after examples/select_policy.py"
+            )
+        controller = str(policy)
+    todo = trials_for(controller, challenges, trials)
+    partial = folder / PARTIAL_FILE
+    done: list[dict[str, Any]] = []
+    if partial.exists():
+        wanted = {_trial_key(t) for t in todo}
+        done = [r for r in parse_trials_csv(partial.read_text()) if _key(r) in wanted]
+        echo(f"{partial}: {len(done)} of {len(todo)} trials already run")
+    finished = {_key(r) for r in done}
+    left = [t for t in todo if _trial_key(t) not in finished]
+    for start in range(0, len(left), CHUNK):
+        done += run_trials(left[start : start + CHUNK], workers, echo)
+        write_text_atomic(partial, trials_csv(done))
+    order = {_trial_key(t): i for i, t in enumerate(todo)}
+    records = sorted(done, key=lambda r: order[_key(r)])
+    for r in records:
+        r["controller"] = folder.name
+    text = trials_csv(records)
+    with atomic_file(folder / TRIALS_FILE) as tmp:
+        tmp.write_bytes(gzip.compress(text.encode(), mtime=0))
+    # from the text as kept, so that the summary is what a reader of the file recomputes
+    rows = summarise(parse_trials_csv(text))
+    write_text_atomic(folder / SUMMARY_FILE, json.dumps(rows, indent=1) + "\n")
+    partial.unlink(missing_ok=True)
+    return rows
+
+
+def read_challenge_trials(folder: str | os.PathLike[str]) -> list[dict[str, Any]]:
+    """The trial records :func:`benchmark_selected` kept in ``folder``."""
+    path = Path(folder) / TRIALS_FILE
+    with gzip.open(path, "rt") as f:
+        return parse_trials_csv(f.read())
+
+
+def read_challenge_summary(folder: str | os.PathLike[str]) -> list[dict[str, Any]] | None:
+    """The summary rows kept in ``folder``, or None before its challenge trials have run."""
+    path = Path(folder) / SUMMARY_FILE
+    return json.loads(path.read_text()) if path.exists() else None
+
+
+#: The settings each run's line shows: (label, challenge, direction, value).
+SHOWN = (
+    ("flat", "flat", "", 0.0),
+    ("10 N fwd", "push", "forward", 10.0),
+    ("10 N bwd", "push", "backward", 10.0),
+    ("10 N left", "push", "left", 10.0),
+    ("10 N right", "push", "right", 10.0),
+    ("obstacle 0.6 cm", "obstacle", "", 0.6),
+    ("slope 6°", "slope", "", 6.0),
+)
+#: The comparison's goal for one seed: a flat-ground success rate of at least this ...
+GOAL_FLAT = 0.9
+#: ... and at least this share of 10 N pushes recovered in every direction.
+GOAL_PUSH = 0.5
+PUSH_DIRECTIONS_SHOWN = ("forward", "backward", "left", "right")
+
+
+def _rate(rows: list[dict[str, Any]], challenge: str, direction: str, value: float) -> dict:
+    for row in rows:
+        if (row["challenge"], row["direction"], float(row["value"])) == (
+            challenge,
+            direction,
+            value,
+        ):
+            return row
+    raise KeyError(f"no {challenge} {direction} {value} row in the challenge summary")
+
+
+def seed_figures(rows: list[dict[str, Any]]) -> dict[str, float]:
+    """One seed's figures from its summary rows: the success rate of every :data:`SHOWN`
+    setting, ``worst 10 N`` (the lowest of the four 10 N push directions) and ``goal`` (1.0
+    when flat >= :data:`GOAL_FLAT` and worst 10 N >= :data:`GOAL_PUSH`, else 0.0)."""
+    out = {label: _rate(rows, *setting)["success_rate"] for label, *setting in SHOWN}
+    out["worst 10 N"] = min(
+        _rate(rows, "push", d, 10.0)["success_rate"] for d in PUSH_DIRECTIONS_SHOWN
+    )
+    out["goal"] = float(out["flat"] >= GOAL_FLAT and out["worst 10 N"] >= GOAL_PUSH)
+    return out
+
+
+def challenge_lines(
+    runs: Sequence[Path], algos: Sequence[str], pairs: Sequence[tuple[str, str]]
+) -> list[str]:
+    """The comparison's challenge tables for the runs of ``runs`` that have their challenge
+    trials: one line per run (success rate [Wilson 95% interval over its trials] of each
+    :data:`SHOWN` setting), one per learner (mean ± sd over seeds, the seeds that meet the
+    goal) and, for each pair with two seeds or more on both sides, the difference of means of
+    the flat and worst-10 N success rates with the two-sided permutation p over seeds."""
+    from rewdecomp.studies.aida.training_report import _mean_sd
+    from rewdecomp.studies.mujoco_table.report import permutation_p
+
+    kept = [(r, read_challenge_summary(r)) for r in runs]
+    kept = [(r, rows) for r, rows in kept if rows is not None]
+    if not kept:
+        return ["", "Challenge trials of the selected policies: none yet."]
+    trials = {row["trials"] for _, rows in kept for row in rows}
+    lines = [
+        "",
+        f"Challenge trials of the selected policies ({', '.join(map(str, sorted(trials)))} "
+        "trials per setting, the benchmark's seeds; success as the benchmark counts it: no "
+        "fall and a straight walk without flight phases, see README.md), success rate "
+        "[95% interval over trials]:",
+        "",
+        "| run | " + " | ".join(label for label, *_ in SHOWN) + " |",
+        "|---|" + "---|" * len(SHOWN),
+    ]
+    by_algo: dict[str, list[dict[str, float]]] = {}
+    for folder, rows in kept:
+        cells = []
+        for _, *setting in SHOWN:
+            row = _rate(rows, *setting)
+            cells.append(f"{row['success_rate']:.2f} [{row['ci_low']:.2f}, {row['ci_high']:.2f}]")
+        lines.append(f"| {folder.name} | {' | '.join(cells)} |")
+        algo = json.loads((folder / "config.json").read_text())["algo"]
+        by_algo.setdefault(algo, []).append(seed_figures(rows))
+    labels = ["flat", "worst 10 N", "obstacle 0.6 cm", "slope 6°"]
+    lines += [
+        "",
+        f"Per learner over seeds (mean ± sd of the success rates; worst 10 N: the lowest of the "
+        f"four directions; goal: flat >= {GOAL_FLAT:.2f} and every 10 N direction >= "
+        f"{GOAL_PUSH:.2f}):",
+        "",
+        "| learner | seeds | " + " | ".join(labels) + " | goal met |",
+        "|---|---|" + "---|" * (len(labels) + 1),
+    ]
+    for algo in [a for a in algos if a in by_algo]:
+        seeds = by_algo[algo]
+        cells = [_mean_sd([s[k] for s in seeds], 2) for k in labels]
+        met = int(sum(s["goal"] for s in seeds))
+        lines.append(f"| {algo} | {len(seeds)} | {' | '.join(cells)} | {met} of {len(seeds)} |")
+    shown = [
+        (a, b) for a, b in pairs if len(by_algo.get(a, [])) >= 2 and len(by_algo.get(b, [])) >= 2
+    ]
+    if shown:
+        lines += [
+            "",
+            "Between learners over seeds (B − A of the success rates; two-sided permutation p, "
+            "with the smallest p the seed counts allow):",
+            "",
+            "| A | B | flat: B − A | p (smallest) | worst 10 N: B − A | p (smallest) | seeds |",
+            "|---|---|---|---|---|---|---|",
+        ]
+        for a, b in shown:
+            cells = []
+            for key in ("flat", "worst 10 N"):
+                xa = [s[key] for s in by_algo[a]]
+                xb = [s[key] for s in by_algo[b]]
+                p, smallest = permutation_p(xa, xb)
+                diff = sum(xb) / len(xb) - sum(xa) / len(xa)
+                cells += [f"{diff:+.2f}", f"{p:.2f} ({smallest:.2f})"]
+            lines.append(
+                f"| {a} | {b} | {' | '.join(cells)} | {len(by_algo[a])} / {len(by_algo[b])} |"
+            )
+    return lines
