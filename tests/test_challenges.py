@@ -480,3 +480,26 @@ def test_committed_v2_report_is_what_its_runs_give():
     from rewdecomp.studies.aida.training_report import v2_markdown
 
     assert (RESULTS / "v2_runs.md").read_text() == v2_markdown(RESULTS)
+
+
+def test_v2_report_says_when_the_components_rose_and_whether_balance_came_first(tmp_path):
+    from rewdecomp.studies.aida.training_report import v2_rise_lines
+
+    def rise(fall, gait):
+        per = {"start": -1.0, "best": 1.0, "step": 100, "episodes": 10}
+        return {"fall": {**per, "episode": fall}, "gait": {**per, "episode": gait}}
+
+    runs = []
+    for seed, (fall, gait) in enumerate([(5, 9), (9, 5), (5, None)]):
+        run = tmp_path / f"v2_hdpg_s{seed}"
+        run.mkdir()
+        (run / "config.json").write_text(json.dumps({"algo": "hdpg", "seed": seed}))
+        (run / "rise.json").write_text(json.dumps(rise(fall, gait)))
+        runs.append(run)
+    assert v2_rise_lines([tmp_path / "none"]) == []
+    text = "\n".join(v2_rise_lines(runs))
+    assert "| run | fall | gait |" in text
+    assert "| v2_hdpg_s1 | ep 9 (100 steps): -1.00 → 1.00 | ep 5 (100 steps)" in text
+    assert "| v2_hdpg_s2 | never" in text
+    # fall first in seeds 0 and 2 (gait never rose in 2); gait first in seed 1
+    assert "- hdpg: 2 of 3" in text

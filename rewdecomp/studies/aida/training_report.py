@@ -463,7 +463,37 @@ def v2_markdown(results: str | os.PathLike[str]) -> str:
     from rewdecomp.studies.aida.seed_challenges import challenge_lines
 
     tail = challenge_lines(runs, V2_ALGOS, V2_PAIRS)
-    return "\n".join([*lines, *v2_seed_summary(runs), *tail]) + "\n"
+    return "\n".join([*lines, *v2_seed_summary(runs), *v2_rise_lines(runs), *tail]) + "\n"
+
+
+def v2_rise_lines(runs: Sequence[Path]) -> list[str]:
+    """When each component's training return rose in each run (:func:`rise_table`), and per
+    learner the seeds in which balance (the ``fall`` component) rose before the gait did."""
+    with_rise = [r for r in runs if (r / "rise.json").is_file()]
+    if not with_rise:
+        return []
+    lines = [
+        "",
+        "When each component's training return rose (the first episode at which its "
+        "100-episode moving average covered half the way from its start to its best; "
+        "`rewdecomp.training.curves.component_rise`):",
+        "",
+        rise_table(with_rise).rstrip("\n"),
+        "",
+        "Balance before gait (seeds in which `fall` rose at an earlier episode than `gait`):",
+        "",
+    ]
+    by_algo: dict[str, list[bool]] = {}
+    for folder in with_rise:
+        rise = json.loads((folder / "rise.json").read_text())
+        fall, gait = rise["fall"]["episode"], rise["gait"]["episode"]
+        first = fall is not None and (gait is None or fall < gait)
+        algo = json.loads((folder / "config.json").read_text())["algo"]
+        by_algo.setdefault(algo, []).append(first)
+    for algo in [a for a in V2_ALGOS if a in by_algo]:
+        flags = by_algo[algo]
+        lines.append(f"- {algo}: {sum(flags)} of {len(flags)}")
+    return lines
 
 
 #: Evaluations averaged into a run's late return: the last 100,000 steps at 25,000 apart.
