@@ -500,6 +500,6 @@ def test_v2_report_says_when_the_components_rose_and_whether_balance_came_first(
     text = "\n".join(v2_rise_lines(runs))
     assert "| run | fall | gait |" in text
     assert "| v2_hdpg_s1 | ep 9 (100 steps): -1.00 → 1.00 | ep 5 (100 steps)" in text
-    assert "| v2_hdpg_s2 | never" in text
+    assert "| v2_hdpg_s2 | ep 5 (100 steps): -1.00 → 1.00 | never: " in text
     # fall first in seeds 0 and 2 (gait never rose in 2); gait first in seed 1
     assert "- hdpg: 2 of 3" in text
