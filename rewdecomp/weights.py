@@ -64,6 +64,22 @@ def priority_weights(
     return mean.shape[-1] * score / score.sum(axis=-1, keepdims=True)
 
 
+def weight_bounds(num_components: int, sharpness: float = 1.0) -> tuple[float, float]:
+    """The band :func:`priority_weights` ("std" reading) cannot leave when the components are
+    normalised to [0, 1]: then mu_k <= 1 and Var <= 1/4, so s_k = mu_k + exp(Var) lies in
+    [1, S] with S = 1 + e^(1/4), and with s_k^beta in [1, S^beta]
+
+        K / (1 + (K - 1) S^beta)  <=  m_k  <=  K S^beta / (S^beta + K - 1)
+
+    (the lowest when s_k is at its bottom and every other score at its top, the highest the
+    other way round). For K = 6 and beta = 1: [0.48, 1.88]."""
+    if num_components < 1:
+        raise ValueError(f"num_components must be at least 1, got {num_components}")
+    top = (1.0 + np.exp(0.25)) ** sharpness
+    k = num_components
+    return float(k / (1.0 + (k - 1) * top)), float(k * top / (top + k - 1))
+
+
 class StaticWeights:
     """Constant weights m, shape (K,). ``StaticWeights(K)`` is m_k = 1 (MHDDPG)."""
 

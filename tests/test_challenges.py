@@ -437,7 +437,10 @@ def test_v2_report_lists_the_paper_deviations_and_the_landed_runs(tmp_path):
     run.mkdir(parents=True)
     (run / "config.json").write_text(json.dumps({"algo": "hdpg", "seed": 3}))
     (run / "metrics.json").write_text(json.dumps({"num_steps": 800_120, "num_episodes": 5_001}))
-    band = {"gait": {"min": 0.81, "max": 1.02}, "fall": {"min": 0.95, "max": 1.17}}
+    band = {
+        "gait": {"min": 0.81, "max": 1.02, "final": 0.9},
+        "fall": {"min": 0.95, "max": 1.17, "final": 1.1},
+    }
     (run / "weights.json").write_text(json.dumps(band))
     best = {"step": 775_000, "success_rate": 0.9, "confirm_success_rate": 0.86}
     (run / "selection.json").write_text(json.dumps({"selected": best}))
@@ -503,3 +506,31 @@ def test_v2_report_says_when_the_components_rose_and_whether_balance_came_first(
     assert "| v2_hdpg_s2 | ep 5 (100 steps): -1.00 → 1.00 | never: " in text
     # fall first in seeds 0 and 2 (gait never rose in 2); gait first in seed 1
     assert "- hdpg: 2 of 3" in text
+
+
+def test_v2_report_gives_the_band_each_weight_moved_in_over_seeds(tmp_path):
+    from rewdecomp.studies.aida.training_report import v2_weight_lines
+
+    runs = []
+    for algo, seed, gait in [("hdpg", 0, (0.8, 0.9, 0.85)), ("hdpg", 1, (0.7, 0.95, 0.75))]:
+        run = tmp_path / f"v2_{algo}_s{seed}"
+        run.mkdir()
+        (run / "config.json").write_text(json.dumps({"algo": algo, "seed": seed}))
+        low, high, final = gait
+        weights = {
+            "gait": {"min": low, "max": high, "final": final},
+            "fall": {"min": 2 - high, "max": 2 - low, "final": 2 - final},
+        }
+        (run / "weights.json").write_text(json.dumps(weights))
+        runs.append(run)
+    constant = tmp_path / "v2_mhddpg_s0"
+    constant.mkdir()
+    (constant / "config.json").write_text(json.dumps({"algo": "mhddpg", "seed": 0}))
+    one = {"min": 1.0, "max": 1.0, "final": 1.0}
+    (constant / "weights.json").write_text(json.dumps({"gait": one, "fall": one}))
+    text = "\n".join(v2_weight_lines([*runs, constant]))
+    assert "bounds m_k to [0.61, 1.39] for 2 components" in text
+    assert "| hdpg | 2 | gait | 0.70-0.95 | 0.80 ± 0.07 |" in text
+    assert "| hdpg | 2 | fall | 1.05-1.30 | 1.20 ± 0.07 |" in text
+    assert "mhddpg" not in text  # its weights never move
+    assert v2_weight_lines([constant]) == []

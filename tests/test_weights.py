@@ -250,3 +250,28 @@ def test_the_paper_form_bounds_m_k_and_sharpness_widens_the_band():
     again = DynamicWeights(2, period=1)
     again.load_state_dict(dw.state_dict())
     assert again.sharpness == 3.0 and np.array_equal(again.weights, dw.weights)
+
+
+@pytest.mark.parametrize(("k", "beta"), [(6, 1.0), (3, 1.0), (6, 2.0), (2, 0.5)])
+def test_weight_bounds_are_the_extremes_priority_weights_reach(k, beta):
+    from rewdecomp.weights import weight_bounds
+
+    low, high = weight_bounds(k, beta)
+    bottom = priority_weights(
+        np.r_[0.0, np.ones(k - 1)], np.r_[0.0, np.full(k - 1, 0.25)], "std", beta
+    )
+    top = priority_weights(np.r_[1.0, np.zeros(k - 1)], np.r_[0.25, np.zeros(k - 1)], "std", beta)
+    assert bottom[0] == pytest.approx(low) and top[0] == pytest.approx(high)
+    rng = np.random.default_rng(0)
+    mean = rng.uniform(0, 1, (2000, k))
+    var = rng.uniform(0, 1, (2000, k)) * mean * (1 - mean)  # a [0, 1] variable's bound
+    m = priority_weights(mean, var, "std", beta)
+    assert low - 1e-12 <= m.min() and m.max() <= high + 1e-12
+    assert weight_bounds(6) == pytest.approx((0.48, 1.88), abs=0.005)
+
+
+def test_weight_bounds_name_a_bad_component_count():
+    from rewdecomp.weights import weight_bounds
+
+    with pytest.raises(ValueError, match="num_components must be at least 1, got 0"):
+        weight_bounds(0)

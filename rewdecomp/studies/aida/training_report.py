@@ -463,7 +463,49 @@ def v2_markdown(results: str | os.PathLike[str]) -> str:
     from rewdecomp.studies.aida.seed_challenges import challenge_lines
 
     tail = challenge_lines(runs, V2_ALGOS, V2_PAIRS)
-    return "\n".join([*lines, *v2_seed_summary(runs), *v2_rise_lines(runs), *tail]) + "\n"
+    body = [*v2_seed_summary(runs), *v2_weight_lines(runs), *v2_rise_lines(runs), *tail]
+    return "\n".join([*lines, *body]) + "\n"
+
+
+def v2_weight_lines(runs: Sequence[Path]) -> list[str]:
+    """Per learner whose weights move and per component, the band m_k moved in over its seeds
+    (the smallest and largest m_k after the first recomputation) and its final m_k (mean ± sd
+    over seeds), from each run's ``weights.json``; the paper's bound beside it is in
+    docs/equations.md."""
+    by_algo: dict[str, list[dict[str, dict[str, float]]]] = {}
+    for folder in runs:
+        if (folder / "weights.json").is_file():
+            algo = json.loads((folder / "config.json").read_text())["algo"]
+            by_algo.setdefault(algo, []).append(json.loads((folder / "weights.json").read_text()))
+    moving = {
+        algo: seeds
+        for algo, seeds in by_algo.items()
+        if any(w["min"] != w["max"] for per in seeds for w in per.values())
+    }
+    if not moving:
+        return []
+    from rewdecomp.weights import weight_bounds
+
+    names = list(next(iter(moving.values()))[0])
+    low_bound, high_bound = weight_bounds(len(names))
+    lines = [
+        "",
+        "The dynamic weights m_k per component over seeds (band: the smallest and largest m_k "
+        "after the first recomputation in any seed; final: mean ± sd over seeds; the paper's "
+        f"form bounds m_k to [{low_bound:.2f}, {high_bound:.2f}] for {len(names)} components, "
+        "`rewdecomp.weights.weight_bounds`, docs/equations.md):",
+        "",
+        "| learner | seeds | component | band | final |",
+        "|---|---|---|---|---|",
+    ]
+    for algo in [a for a in V2_ALGOS if a in moving]:
+        seeds = moving[algo]
+        for name in seeds[0]:
+            low = min(per[name]["min"] for per in seeds)
+            high = max(per[name]["max"] for per in seeds)
+            final = _mean_sd([per[name]["final"] for per in seeds], 2)
+            lines.append(f"| {algo} | {len(seeds)} | {name} | {low:.2f}-{high:.2f} | {final} |")
+    return lines
 
 
 def v2_rise_lines(runs: Sequence[Path]) -> list[str]:
