@@ -79,6 +79,9 @@ def _summary(flat, pushes, obstacle=0.0, slope=0.0, trials=100):
     rows.append({"challenge": "slope", "direction": "", "value": 6.0, "success_rate": slope})
     for row in rows:
         row.update(trials=trials, ci_low=0.0, ci_high=1.0)
+    rows[0].update(distance_mean=0.5, distance_std=0.25, airborne_mean=0.031)
+    # the pooled sideward rows count both directions' trials
+    rows.append({**rows[3], "direction": "sideward", "trials": 2 * trials})
     return rows
 
 
@@ -101,6 +104,7 @@ def test_challenge_lines_report_runs_learners_goal_and_tests(tmp_path):
     text = "\n".join(challenge_lines(runs, ["ddpg", "mhddpg", "hdpg"], [("mhddpg", "hdpg")]))
     assert "(100 trials per setting" in text
     assert "| v2_hdpg_s0 | 0.95 [0.00, 1.00] | 0.50 [0.00, 1.00] |" in text
+    assert "| 0.00 [0.00, 1.00] | 0.50 ± 0.25 | 3.1% |" in text
     assert text.count("| v2_") == 4
     # hdpg seed 0 meets the goal (flat 0.95, worst push 0.50); seed 1's flat 0.85 does not
     assert "| hdpg | 2 | 0.90 ± 0.07 | 0.70 ± 0.28 | 0.25 ± 0.35 | 0.00 ± 0.00 | 1 of 2 |" in text

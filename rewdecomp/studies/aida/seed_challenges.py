@@ -162,16 +162,17 @@ def challenge_lines(
     kept = [(r, rows) for r, rows in kept if rows is not None]
     if not kept:
         return ["", "Challenge trials of the selected policies: none yet."]
-    trials = {row["trials"] for _, rows in kept for row in rows}
+    trials = {row["trials"] for _, rows in kept for row in rows if row["direction"] != "sideward"}
     lines = [
         "",
         f"Challenge trials of the selected policies ({', '.join(map(str, sorted(trials)))} "
         "trials per setting, the benchmark's seeds; success as the benchmark counts it: no "
         "fall and a straight walk without flight phases, see README.md), success rate "
-        "[95% interval over trials]:",
+        "[95% interval over trials], and on flat ground the distance walked (mean ± sd, m) and "
+        "the share of control steps with no foot down:",
         "",
-        "| run | " + " | ".join(label for label, *_ in SHOWN) + " |",
-        "|---|" + "---|" * len(SHOWN),
+        "| run | " + " | ".join(label for label, *_ in SHOWN) + " | flat: x (m) | flat: airborne |",
+        "|---|" + "---|" * (len(SHOWN) + 2),
     ]
     by_algo: dict[str, list[dict[str, float]]] = {}
     for folder, rows in kept:
@@ -179,6 +180,11 @@ def challenge_lines(
         for _, *setting in SHOWN:
             row = _rate(rows, *setting)
             cells.append(f"{row['success_rate']:.2f} [{row['ci_low']:.2f}, {row['ci_high']:.2f}]")
+        flat = _rate(rows, "flat", "", 0.0)
+        cells += [
+            f"{flat['distance_mean']:.2f} ± {flat['distance_std']:.2f}",
+            f"{flat['airborne_mean']:.1%}",
+        ]
         lines.append(f"| {folder.name} | {' | '.join(cells)} |")
         algo = json.loads((folder / "config.json").read_text())["algo"]
         by_algo.setdefault(algo, []).append(seed_figures(rows))
