@@ -107,10 +107,11 @@ def test_challenge_lines_report_runs_learners_goal_and_tests(tmp_path):
     assert "| 0.00 [0.00, 1.00] | 0.50 ± 0.25 | 3.1% |" in text
     assert text.count("| v2_") == 4
     # hdpg seed 0 meets the goal (flat 0.95, worst push 0.50); seed 1's flat 0.85 does not
-    assert "| hdpg | 2 | 0.90 ± 0.07 | 0.70 ± 0.28 | 0.25 ± 0.35 | 0.00 ± 0.00 | 1 of 2 |" in text
+    hdpg = "| hdpg | 2 | 0.90 ± 0.07 | 0.70 ± 0.28 | 0.25 ± 0.35 | 0.00 ± 0.00 | 0.50 ± 0.00 |"
+    assert f"{hdpg} 1 of 2 |" in text
     assert "| mhddpg | 2 | 0.30 ± 0.14 | 0.10 ± 0.00 |" in text
     assert "| ddpg |" not in text
-    assert "| mhddpg | hdpg | +0.60 | 0.33 (0.33) | +0.60 | 0.33 (0.33) | 2 / 2 |" in text
+    assert "| mhddpg | hdpg | +0.60 | 0.33 (0.33) | +0.60 | 0.33 (0.33) | +0.00 | 1.00" in text
     assert challenge_lines(runs[4:], ["ddpg"], []) == [
         "",
         "Challenge trials of the selected policies: none yet.",

@@ -137,13 +137,15 @@ def _rate(rows: list[dict[str, Any]], challenge: str, direction: str, value: flo
 
 def seed_figures(rows: list[dict[str, Any]]) -> dict[str, float]:
     """One seed's figures from its summary rows: the success rate of every :data:`SHOWN`
-    setting, ``worst 10 N`` (the lowest of the four 10 N push directions) and ``goal`` (1.0
-    when flat >= :data:`GOAL_FLAT` and worst 10 N >= :data:`GOAL_PUSH`, else 0.0)."""
+    setting, ``flat x (m)`` (the mean flat-ground distance), ``worst 10 N`` (the lowest of the
+    four 10 N push directions) and ``goal`` (1.0 when flat >= :data:`GOAL_FLAT` and worst 10 N
+    >= :data:`GOAL_PUSH`, else 0.0)."""
     out = {label: _rate(rows, *setting)["success_rate"] for label, *setting in SHOWN}
     out["worst 10 N"] = min(
         _rate(rows, "push", d, 10.0)["success_rate"] for d in PUSH_DIRECTIONS_SHOWN
     )
     out["goal"] = float(out["flat"] >= GOAL_FLAT and out["worst 10 N"] >= GOAL_PUSH)
+    out["flat x (m)"] = _rate(rows, "flat", "", 0.0)["distance_mean"]
     return out
 
 
@@ -188,7 +190,7 @@ def challenge_lines(
         lines.append(f"| {folder.name} | {' | '.join(cells)} |")
         algo = json.loads((folder / "config.json").read_text())["algo"]
         by_algo.setdefault(algo, []).append(seed_figures(rows))
-    labels = ["flat", "worst 10 N", "obstacle 0.6 cm", "slope 6°"]
+    labels = ["flat", "worst 10 N", "obstacle 0.6 cm", "slope 6°", "flat x (m)"]
     lines += [
         "",
         f"Per learner over seeds (mean ± sd of the success rates; worst 10 N: the lowest of the "
@@ -209,15 +211,17 @@ def challenge_lines(
     if shown:
         lines += [
             "",
-            "Between learners over seeds (B − A of the success rates; two-sided permutation p, "
+            "Between learners over seeds (B − A of the success rates and of the flat-ground "
+            "distance; two-sided permutation p, "
             "with the smallest p the seed counts allow):",
             "",
-            "| A | B | flat: B − A | p (smallest) | worst 10 N: B − A | p (smallest) | seeds |",
-            "|---|---|---|---|---|---|---|",
+            "| A | B | flat: B − A | p (smallest) | worst 10 N: B − A | p (smallest) "
+            "| flat x: B − A (m) | p (smallest) | seeds |",
+            "|---|---|---|---|---|---|---|---|---|",
         ]
         for a, b in shown:
             cells = []
-            for key in ("flat", "worst 10 N"):
+            for key in ("flat", "worst 10 N", "flat x (m)"):
                 xa = [s[key] for s in by_algo[a]]
                 xb = [s[key] for s in by_algo[b]]
                 p, smallest = permutation_p(xa, xb)
