@@ -475,7 +475,8 @@ def test_v2_report_compares_the_learners_over_seeds(tmp_path):
     _v2_run(tmp_path, "hdpg", 1, [-90, 20, 20, 20, 20], [0.1], 1.7)
     text = v2_markdown(tmp_path)
     # 2 seeds against 2: 6 splits, the observed one and its mirror the most extreme
-    assert "| mhddpg | hdpg | +30.0 | 0.33 (0.33) | +1.00 | 0.33 (0.33) | 2 / 2 |" in text
+    row = "| mhddpg | hdpg | +30.0 | [+20.0, +40.0] | 0.33 (0.33) | +1.00 | [+0.80, +1.20] | 0.33"
+    assert f"{row} | 2 / 2 |" in text
     assert "| ddpg |" not in text.split("Between learners")[-1]
 
 

@@ -543,3 +543,17 @@ def test_a_pool_worker_whose_run_stopped_starts_nothing_more(tmp_path, monkeypat
     # the same worker before any stop trains
     monkeypatch.setattr(grid, "run_one", lambda s, out, threads=1: {"status": "done"})
     assert grid.run_group([spec], str(tmp_path)) == [{"status": "done"}]
+
+
+def test_mean_difference_ci_brackets_the_difference_and_regenerates():
+    from rewdecomp.studies.mujoco_table.report import mean_difference_ci
+
+    rng = np.random.default_rng(1)
+    a, b = rng.normal(0.0, 1.0, 8), rng.normal(3.0, 1.0, 8)
+    low, high = mean_difference_ci(a, b)
+    assert low < b.mean() - a.mean() < high
+    assert low > 1.0 and high < 5.0
+    assert mean_difference_ci(a, b) == (low, high)  # seeded
+    # two seeds a side: the extremes are resampled 1 in 16 times, inside a 95% interval
+    assert mean_difference_ci([-10, -20], [10, 20]) == (20.0, 40.0)
+    assert mean_difference_ci([1.0, 1.0], [1.0, 1.0]) == (0.0, 0.0)

@@ -570,7 +570,7 @@ def v2_seed_summary(runs: Sequence[Path]) -> list[str]:
     that walks straight in >= 90% of its selection trials, the selected policies' distance
     (mean ± sd over seeds); and for each pair of :data:`V2_PAIRS` with two seeds or more on
     both sides, the difference of means and the two-sided permutation p over seeds."""
-    from rewdecomp.studies.mujoco_table.report import permutation_p
+    from rewdecomp.studies.mujoco_table.report import mean_difference_ci, permutation_p
 
     by_algo: dict[str, list[dict[str, Any]]] = {}
     for folder in runs:
@@ -603,12 +603,12 @@ def v2_seed_summary(runs: Sequence[Path]) -> list[str]:
         return [*lines, "", "Between learners: not yet two seeds on both sides of any pair."]
     lines += [
         "",
-        "Between learners over seeds (B − A; two-sided permutation p, with the smallest p the "
-        "seed counts allow):",
+        "Between learners over seeds (B − A with its 95% percentile-bootstrap interval over "
+        "seeds; two-sided permutation p, with the smallest p the seed counts allow):",
         "",
-        "| A | B | late return: B − A | p (smallest) | distance: B − A (m) | p (smallest) "
-        "| seeds |",
-        "|---|---|---|---|---|---|---|",
+        "| A | B | late return: B − A | interval | p (smallest) | distance: B − A (m) "
+        "| interval | p (smallest) | seeds |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for a, b in pairs:
         cells = []
@@ -616,8 +616,13 @@ def v2_seed_summary(runs: Sequence[Path]) -> list[str]:
             xa = [s[key] for s in by_algo[a]]
             xb = [s[key] for s in by_algo[b]]
             p, smallest = permutation_p(xa, xb)
+            low, high = mean_difference_ci(xa, xb)
             diff = sum(xb) / len(xb) - sum(xa) / len(xa)
-            cells += [f"{diff:+.{digits}f}", f"{p:.2f} ({smallest:.2f})"]
+            cells += [
+                f"{diff:+.{digits}f}",
+                f"[{low:+.{digits}f}, {high:+.{digits}f}]",
+                f"{p:.2f} ({smallest:.2f})",
+            ]
         lines.append(f"| {a} | {b} | {' | '.join(cells)} | {len(by_algo[a])} / {len(by_algo[b])} |")
     return lines
 

@@ -196,6 +196,21 @@ def welch_t(a: np.ndarray, b: np.ndarray) -> float:
     return float((b.mean() - a.mean()) / se) if se > 0 else float("nan")
 
 
+def mean_difference_ci(
+    a: np.ndarray, b: np.ndarray, reps: int = 10_000, level: float = 0.95, seed: int = 0
+) -> tuple[float, float]:
+    """A percentile bootstrap interval of mean(b) − mean(a), resampling each group's seeds
+    with replacement (seeded, so a report regenerates the same figures). With few seeds it is
+    narrower than a t interval would be. a: (n_a,), b: (n_b,)."""
+    a, b = np.asarray(a, np.float64), np.asarray(b, np.float64)
+    rng = np.random.default_rng(seed)
+    diffs = b[rng.integers(0, len(b), size=(reps, len(b)))].mean(axis=1) - a[
+        rng.integers(0, len(a), size=(reps, len(a)))
+    ].mean(axis=1)
+    tail = (1 - level) / 2
+    return float(np.quantile(diffs, tail)), float(np.quantile(diffs, 1 - tail))
+
+
 def permutation_p(
     a: np.ndarray, b: np.ndarray, max_exact: int = 200_000, reps: int = 100_000, seed: int = 0
 ) -> tuple[float, float]:
