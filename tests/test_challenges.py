@@ -476,7 +476,7 @@ def test_v2_report_compares_the_learners_over_seeds(tmp_path):
     text = v2_markdown(tmp_path)
     # 2 seeds against 2: 6 splits, the observed one and its mirror the most extreme
     row = "| mhddpg | hdpg | +30.0 | [+20.0, +40.0] | 0.33 (0.33) | +1.00 | [+0.80, +1.20] | 0.33"
-    assert f"{row} | 2 / 2 |" in text
+    assert f"{row} (0.33) | 2 / 2 |" in text
     assert "| ddpg |" not in text.split("Between learners")[-1]
 
 
