@@ -30,6 +30,7 @@ from rewdecomp.studies.aida.challenges import (
     trials_csv,
     trials_for,
 )
+from rewdecomp.studies.aida.stats import mean_sd
 from rewdecomp.training.checkpoint import atomic_file, write_text_atomic
 
 TRIALS_FILE = "challenges.csv.gz"
@@ -157,7 +158,6 @@ def challenge_lines(
     :data:`SHOWN` setting), one per learner (mean ± sd over seeds, the seeds that meet the
     goal) and, for each pair with two seeds or more on both sides, the difference of means of
     the flat and worst-10 N success rates with the two-sided permutation p over seeds."""
-    from rewdecomp.studies.aida.training_report import _mean_sd
     from rewdecomp.studies.mujoco_table.report import permutation_p
 
     kept = [(r, read_challenge_summary(r)) for r in runs]
@@ -202,7 +202,7 @@ def challenge_lines(
     ]
     for algo in [a for a in algos if a in by_algo]:
         seeds = by_algo[algo]
-        cells = [_mean_sd([s[k] for s in seeds], 2) for k in labels]
+        cells = [mean_sd([s[k] for s in seeds], 2) for k in labels]
         met = int(sum(s["goal"] for s in seeds))
         lines.append(f"| {algo} | {len(seeds)} | {' | '.join(cells)} | {met} of {len(seeds)} |")
     shown = [

@@ -15,6 +15,7 @@ from typing import Any
 from rewdecomp.envs.aida import sole_scales
 from rewdecomp.envs.aida_model import BENCHMARK_SOLE_SCALE, sole_size_cm
 from rewdecomp.studies.aida.selection import CRITERION
+from rewdecomp.studies.aida.stats import mean_sd
 from rewdecomp.training.loading import saved_config_dict
 
 #: settings shown beside each run
@@ -184,14 +185,6 @@ def budget(steps: int) -> int:
     return 5_000 * round(steps / 5_000)
 
 
-def _mean_sd(values: Sequence[float], digits: int) -> str:
-    mean = sum(values) / len(values)
-    if len(values) == 1:
-        return f"{mean:.{digits}f}"
-    sd = math.sqrt(sum((v - mean) ** 2 for v in values) / (len(values) - 1))
-    return f"{mean:.{digits}f} ± {sd:.{digits}f}"
-
-
 def algorithm_table(folders: Sequence[str | os.PathLike[str]]) -> str:
     """The runs grouped by algorithm, settings and step budget, one line per group: its seeds,
     the mean ± sample sd over seeds of the best test return and of the 10 s walks' mean
@@ -215,8 +208,8 @@ def algorithm_table(folders: Sequence[str | os.PathLike[str]]) -> str:
         walks = sum(r["walks"] for r in rows)
         lines.append(
             f"| {algo} | {env} | {settings} | {steps:,} | {seeds} | "
-            f"{_mean_sd([r['best_return'] for r in rows], 1)} | {falls} of {walks} | "
-            f"{_mean_sd([r['distance_mean'] for r in rows], 2)} | "
+            f"{mean_sd([r['best_return'] for r in rows], 1)} | {falls} of {walks} | "
+            f"{mean_sd([r['distance_mean'] for r in rows], 2)} | "
             f"{', '.join(r['run'] for r in rows)} |"
         )
     return "\n".join(lines) + "\n"
@@ -503,7 +496,7 @@ def v2_weight_lines(runs: Sequence[Path]) -> list[str]:
         for name in seeds[0]:
             low = min(per[name]["min"] for per in seeds)
             high = max(per[name]["max"] for per in seeds)
-            final = _mean_sd([per[name]["final"] for per in seeds], 2)
+            final = mean_sd([per[name]["final"] for per in seeds], 2)
             lines.append(f"| {algo} | {len(seeds)} | {name} | {low:.2f}-{high:.2f} | {final} |")
     return lines
 
@@ -593,8 +586,8 @@ def v2_seed_summary(runs: Sequence[Path]) -> list[str]:
         seeds = by_algo[algo]
         straight = sum(s["best_straight"] >= 0.9 for s in seeds)
         lines.append(
-            f"| {algo} | {len(seeds)} | {_mean_sd([s['late_return'] for s in seeds], 1)} | "
-            f"{straight} of {len(seeds)} | {_mean_sd([s['distance'] for s in seeds], 2)} |"
+            f"| {algo} | {len(seeds)} | {mean_sd([s['late_return'] for s in seeds], 1)} | "
+            f"{straight} of {len(seeds)} | {mean_sd([s['distance'] for s in seeds], 2)} |"
         )
     pairs = [
         (a, b) for a, b in V2_PAIRS if len(by_algo.get(a, [])) >= 2 and len(by_algo.get(b, [])) >= 2
