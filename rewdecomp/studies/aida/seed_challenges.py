@@ -14,6 +14,7 @@ where it stopped; the partial file goes once both outputs are written.
 
 from __future__ import annotations
 
+import dataclasses
 import gzip
 import json
 import os
@@ -30,7 +31,7 @@ from rewdecomp.studies.aida.challenges import (
     trials_csv,
     trials_for,
 )
-from rewdecomp.studies.aida.stats import mean_sd
+from rewdecomp.studies.aida.stats import comparable_pairs, difference_cells, mean_sd
 from rewdecomp.training.checkpoint import atomic_file, write_text_atomic
 
 TRIALS_FILE = "challenges.csv.gz"
@@ -41,11 +42,12 @@ CHUNK = 300
 
 
 def _key(record: dict[str, Any]) -> tuple[str, float, str, int]:
+    """What identifies a trial, from its record or (``dataclasses.asdict``) its Trial."""
     return (record["challenge"], float(record["value"]), record["direction"], int(record["seed"]))
 
 
 def _trial_key(trial: Trial) -> tuple[str, float, str, int]:
-    return (trial.challenge, float(trial.value), trial.direction, trial.seed)
+    return _key(dataclasses.asdict(trial))
 
 
 def benchmark_selected(
@@ -158,8 +160,6 @@ def challenge_lines(
     :data:`SHOWN` setting), one per learner (mean ± sd over seeds, the seeds that meet the
     goal) and, for each pair with two seeds or more on both sides, the difference of means of
     the flat and worst-10 N success rates with the two-sided permutation p over seeds."""
-    from rewdecomp.studies.mujoco_table.report import permutation_p
-
     kept = [(r, read_challenge_summary(r)) for r in runs]
     kept = [(r, rows) for r, rows in kept if rows is not None]
     if not kept:
@@ -205,9 +205,7 @@ def challenge_lines(
         cells = [mean_sd([s[k] for s in seeds], 2) for k in labels]
         met = int(sum(s["goal"] for s in seeds))
         lines.append(f"| {algo} | {len(seeds)} | {' | '.join(cells)} | {met} of {len(seeds)} |")
-    shown = [
-        (a, b) for a, b in pairs if len(by_algo.get(a, [])) >= 2 and len(by_algo.get(b, [])) >= 2
-    ]
+    shown = comparable_pairs(pairs, by_algo)
     if shown:
         lines += [
             "",
@@ -224,9 +222,7 @@ def challenge_lines(
             for key in ("flat", "worst 10 N", "flat x (m)"):
                 xa = [s[key] for s in by_algo[a]]
                 xb = [s[key] for s in by_algo[b]]
-                p, smallest = permutation_p(xa, xb)
-                diff = sum(xb) / len(xb) - sum(xa) / len(xa)
-                cells += [f"{diff:+.2f}", f"{p:.2f} ({smallest:.2f})"]
+                cells += difference_cells(xa, xb, 2)
             lines.append(
                 f"| {a} | {b} | {' | '.join(cells)} | {len(by_algo[a])} / {len(by_algo[b])} |"
             )

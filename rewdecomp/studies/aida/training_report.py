@@ -15,7 +15,7 @@ from typing import Any
 from rewdecomp.envs.aida import sole_scales
 from rewdecomp.envs.aida_model import BENCHMARK_SOLE_SCALE, sole_size_cm
 from rewdecomp.studies.aida.selection import CRITERION
-from rewdecomp.studies.aida.stats import mean_sd
+from rewdecomp.studies.aida.stats import comparable_pairs, difference_cells, mean_sd
 from rewdecomp.training.loading import saved_config_dict
 
 #: settings shown beside each run
@@ -563,8 +563,6 @@ def v2_seed_summary(runs: Sequence[Path]) -> list[str]:
     that walks straight in >= 90% of its selection trials, the selected policies' distance
     (mean ± sd over seeds); and for each pair of :data:`V2_PAIRS` with two seeds or more on
     both sides, the difference of means and the two-sided permutation p over seeds."""
-    from rewdecomp.studies.mujoco_table.report import mean_difference_ci, permutation_p
-
     by_algo: dict[str, list[dict[str, Any]]] = {}
     for folder in runs:
         figures = v2_seed_figures(folder)
@@ -589,9 +587,7 @@ def v2_seed_summary(runs: Sequence[Path]) -> list[str]:
             f"| {algo} | {len(seeds)} | {mean_sd([s['late_return'] for s in seeds], 1)} | "
             f"{straight} of {len(seeds)} | {mean_sd([s['distance'] for s in seeds], 2)} |"
         )
-    pairs = [
-        (a, b) for a, b in V2_PAIRS if len(by_algo.get(a, [])) >= 2 and len(by_algo.get(b, [])) >= 2
-    ]
+    pairs = comparable_pairs(V2_PAIRS, by_algo)
     if not pairs:
         return [*lines, "", "Between learners: not yet two seeds on both sides of any pair."]
     lines += [
@@ -608,14 +604,7 @@ def v2_seed_summary(runs: Sequence[Path]) -> list[str]:
         for key, digits in (("late_return", 1), ("distance", 2)):
             xa = [s[key] for s in by_algo[a]]
             xb = [s[key] for s in by_algo[b]]
-            p, smallest = permutation_p(xa, xb)
-            low, high = mean_difference_ci(xa, xb)
-            diff = sum(xb) / len(xb) - sum(xa) / len(xa)
-            cells += [
-                f"{diff:+.{digits}f}",
-                f"[{low:+.{digits}f}, {high:+.{digits}f}]",
-                f"{p:.2f} ({smallest:.2f})",
-            ]
+            cells += difference_cells(xa, xb, digits, interval=True)
         lines.append(f"| {a} | {b} | {' | '.join(cells)} | {len(by_algo[a])} / {len(by_algo[b])} |")
     return lines
 
