@@ -111,7 +111,12 @@ def test_challenge_lines_report_runs_learners_goal_and_tests(tmp_path):
     assert f"{hdpg} 1 of 2 |" in text
     assert "| mhddpg | 2 | 0.30 ± 0.14 | 0.10 ± 0.00 |" in text
     assert "| ddpg |" not in text
-    assert "| mhddpg | hdpg | +0.60 | 0.33 (0.33) | +0.60 | 0.33 (0.33) | +0.00 | 1.00" in text
+    # two seeds a side: the bootstrap's extremes each have a chance of 1/16 or 1/4, inside 95%
+    between = (
+        "| mhddpg | hdpg | +0.60 | [+0.45, +0.75] | 0.33 (0.33) | +0.60 | [+0.40, +0.80] "
+        "| 0.33 (0.33) | +0.00 | [+0.00, +0.00] | 1.00 (0.33) | 2 / 2 |"
+    )
+    assert between in text
     assert challenge_lines(runs[4:], ["ddpg"], []) == [
         "",
         "Challenge trials of the selected policies: none yet.",

@@ -159,7 +159,8 @@ def challenge_lines(
     trials: one line per run (success rate [Wilson 95% interval over its trials] of each
     :data:`SHOWN` setting), one per learner (mean ± sd over seeds, the seeds that meet the
     goal) and, for each pair with two seeds or more on both sides, the difference of means of
-    the flat and worst-10 N success rates with the two-sided permutation p over seeds."""
+    the flat and worst-10 N success rates and of the flat distance, with its bootstrap interval
+    and the two-sided permutation p over seeds."""
     kept = [(r, read_challenge_summary(r)) for r in runs]
     kept = [(r, rows) for r, rows in kept if rows is not None]
     if not kept:
@@ -210,19 +211,19 @@ def challenge_lines(
         lines += [
             "",
             "Between learners over seeds (B − A of the success rates and of the flat-ground "
-            "distance; two-sided permutation p, "
+            "distance, its 95% bootstrap interval over seeds, and the two-sided permutation p "
             "with the smallest p the seed counts allow):",
             "",
-            "| A | B | flat: B − A | p (smallest) | worst 10 N: B − A | p (smallest) "
-            "| flat x: B − A (m) | p (smallest) | seeds |",
-            "|---|---|---|---|---|---|---|---|---|",
+            "| A | B | flat: B − A | interval | p (smallest) | worst 10 N: B − A | interval "
+            "| p (smallest) | flat x: B − A (m) | interval | p (smallest) | seeds |",
+            "|---|---|" + "---|" * 10,
         ]
         for a, b in shown:
             cells = []
             for key in ("flat", "worst 10 N", "flat x (m)"):
                 xa = [s[key] for s in by_algo[a]]
                 xb = [s[key] for s in by_algo[b]]
-                cells += difference_cells(xa, xb, 2)
+                cells += difference_cells(xa, xb, 2, interval=True)
             lines.append(
                 f"| {a} | {b} | {' | '.join(cells)} | {len(by_algo[a])} / {len(by_algo[b])} |"
             )
