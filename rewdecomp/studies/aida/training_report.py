@@ -294,7 +294,8 @@ def comparison_figure(
 def main(argv: Sequence[str] | None = None) -> int:
     """``python -m rewdecomp.studies.aida.training_report [RESULTS]``: write RESULTS/training_v1.md,
     RESULTS/rise_v1.md, RESULTS/algorithms_v1.md, RESULTS/critic_v1.md, RESULTS/selection_v1.md
-    and RESULTS/v2_runs.md (default docs/results/aida) and refresh the tables of
+    and RESULTS/v2_runs.md with its figure RESULTS/v2_curves.png (default docs/results/aida)
+    and refresh the tables of
     RESULTS/README.md. ``--compare RUN ... --figure PNG``: instead, overlay those runs'
     per-component curves in one figure."""
     import argparse
@@ -324,6 +325,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     write_text_atomic(results / "critic_v1.md", critic_table(v1_runs(results)))
     write_text_atomic(results / "selection_v1.md", selection_table(v1_runs(results)))
     write_text_atomic(results / "v2_runs.md", v2_markdown(results))
+    write_v2_figure(results)
     if (results / "README.md").exists():
         refresh_tables(results / "README.md")
     return 0
@@ -333,6 +335,8 @@ def main(argv: Sequence[str] | None = None) -> int:
 #: the settings every run shares beyond the preset (train_aida.py's defaults otherwise).
 V2_ALGOS = ("ddpg", "mhddpg", "hdpg", "hdsac")
 V2_SEEDS = (0, 1, 2, 3, 4)
+#: the comparison's figure, beside v2_runs.md
+V2_FIGURE = "v2_curves.png"
 V2_BUDGET = 800_000
 V2_SETS = (
     "actor_lr=3e-4",
@@ -456,7 +460,12 @@ def v2_markdown(results: str | os.PathLike[str]) -> str:
     from rewdecomp.studies.aida.seed_challenges import challenge_lines
 
     tail = challenge_lines(runs, V2_ALGOS, V2_PAIRS)
-    body = [*v2_seed_summary(runs), *v2_weight_lines(runs), *v2_rise_lines(runs), *tail]
+    figure = [
+        "",
+        f"![test return against steps per seed and learner; each seed's selected policy on flat "
+        f"ground]({V2_FIGURE})",
+    ]
+    body = [*v2_seed_summary(runs), *figure, *v2_weight_lines(runs), *v2_rise_lines(runs), *tail]
     return "\n".join([*lines, *body]) + "\n"
 
 
@@ -535,6 +544,18 @@ def v2_rise_lines(runs: Sequence[Path]) -> list[str]:
 LATE_EVALUATIONS = 4
 #: The pairs of learners compared over seeds: the weights' question first.
 V2_PAIRS = (("mhddpg", "hdpg"), ("ddpg", "mhddpg"), ("ddpg", "hdpg"), ("hdpg", "hdsac"))
+
+
+def write_v2_figure(results: str | os.PathLike[str]) -> Path | None:
+    """RESULTS/v2_curves.png (:func:`rewdecomp.studies.aida.v2_figure.plot_v2_comparison`)
+    from the landed v2 runs; None, and nothing written, before any has evaluations."""
+    from rewdecomp.studies.aida.v2_figure import plot_v2_comparison, v2_curves, v2_distances
+
+    runs = v2_runs(results)
+    curves = v2_curves(runs, V2_ALGOS)
+    if not curves:
+        return None
+    return plot_v2_comparison(curves, v2_distances(runs), Path(results) / V2_FIGURE)
 
 
 def v2_seed_figures(folder: Path) -> dict[str, Any] | None:
