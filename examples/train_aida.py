@@ -165,7 +165,8 @@ def main(argv: list[str] | None = None) -> int:
         return report_stop("train_aida.py", exc, continues="the same command continues")
 
 
-def train(argv: list[str] | None = None) -> int:
+def build_parser() -> argparse.ArgumentParser:
+    """The command line of :func:`train`."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument(
         "--algo",
@@ -249,6 +250,11 @@ def train(argv: list[str] | None = None) -> int:
     parser.add_argument("--export", help="also copy the small policy checkpoint here")
     parser.add_argument("--threads", type=int, default=1)
     parser.add_argument("--no-progress", action="store_true")
+    return parser
+
+
+def train(argv: list[str] | None = None) -> int:
+    parser = build_parser()
     args = parser.parse_args(argv)
     torch.set_num_threads(args.threads)
 

@@ -391,6 +391,12 @@ def paper_deviations(algo: str, config: dict[str, Any], env_id: str) -> list[tup
     return rows
 
 
+def v2_sets(algo: str) -> list[str]:
+    """The ``--set`` settings of :data:`V2_SETS` a learner of the comparison trains with (the
+    SAC family leaves out :data:`SAC_FREE`)."""
+    return [s for s in V2_SETS if not (algo.endswith("sac") and s.split("=")[0] in SAC_FREE)]
+
+
 def v2_protocol_config(algo: str) -> dict[str, Any]:
     """The config a run of the comparison trains with (train_aida.py's env settings)."""
     from rewdecomp.training.registry import algorithm_class
@@ -402,8 +408,7 @@ def v2_protocol_config(algo: str) -> dict[str, Any]:
         "sole_scale": list(BENCHMARK_SOLE_SCALE),
     }
     cls = algorithm_class(algo)
-    sets = [s for s in V2_SETS if not (algo.endswith("sac") and s.split("=")[0] in SAC_FREE)]
-    config = cls.Config.preset("aida-walk", env_kwargs=env_kwargs).with_overrides(sets)
+    config = cls.Config.preset("aida-walk", env_kwargs=env_kwargs).with_overrides(v2_sets(algo))
     return config.to_dict()
 
 

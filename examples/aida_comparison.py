@@ -1,0 +1,100 @@
+"""The AIDA comparison over seeds in one command: for each learner and seed, train on
+AidaWalk-v2 (800k steps, a policy kept every 25k), select one policy on held-out flat
+trials, keep the run's records and run the selected policy through every challenge; then
+regenerate docs/results/aida/v2_runs.md. Every stage resumes, and a landed seed is skipped.
+
+    python examples/aida_comparison.py --algos hdsac --seeds 0 1 2 3 4
+    python examples/aida_comparison.py --algos ddpg mhddpg hdpg --seeds 0 --dry-run
+
+One process at a time, one core: run two of these (different seeds) on two cores.
+"""
+
+from __future__ import annotations
+
+import argparse
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from rewdecomp.studies.aida.comparison import Protocol, plan
+from rewdecomp.studies.aida.training_report import V2_ALGOS, V2_SEEDS
+
+ROOT = Path(__file__).resolve().parents[1]
+RESULTS = ROOT / "docs" / "results" / "aida"
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--algos", nargs="+", default=list(V2_ALGOS), choices=V2_ALGOS)
+    parser.add_argument("--seeds", nargs="+", type=int, default=list(V2_SEEDS))
+    parser.add_argument("--runs", type=Path, default=Path("runs/aida-v2"), help="run folders")
+    parser.add_argument(
+        "--records",
+        type=Path,
+        default=RESULTS / "training",
+        help="where each run's records land (default docs/results/aida/training)",
+    )
+    parser.add_argument("--workers", type=int, default=1, help="for selection and challenges")
+    parser.add_argument("--dry-run", action="store_true", help="print the pending commands only")
+    quick = parser.add_argument_group("a quick look (its records are not the comparison's)")
+    quick.add_argument("--steps", type=int, default=Protocol.steps)
+    quick.add_argument("--every", type=int, default=Protocol.every)
+    quick.add_argument("--select-trials", type=int, default=Protocol.select_trials)
+    quick.add_argument("--confirm", type=int, default=Protocol.confirm)
+    quick.add_argument("--confirm-trials", type=int, default=Protocol.confirm_trials)
+    quick.add_argument("--bench-trials", type=int, default=Protocol.bench_trials)
+    quick.add_argument("--challenges", nargs="+", default=[], help="default: all")
+    quick.add_argument(
+        "--train-arg",
+        action="append",
+        default=[],
+        metavar="ARG",
+        help="one more argument for train_aida.py (repeat), e.g. --train-arg=--duration=2",
+    )
+    args = parser.parse_args(argv)
+    protocol = Protocol(
+        steps=args.steps,
+        every=args.every,
+        select_trials=args.select_trials,
+        confirm=args.confirm,
+        confirm_trials=args.confirm_trials,
+        bench_trials=args.bench_trials,
+        challenges=tuple(args.challenges),
+        workers=args.workers,
+        train_extra=tuple(args.train_arg),
+    )
+    default_records = args.records.resolve() == (RESULTS / "training").resolve()
+    if default_records and not protocol.is_the_comparisons:
+        parser.error(
+            "a quick look (other steps, trials or train arguments) needs its own --records "
+            "folder: docs/results/aida/training holds the comparison's runs only"
+        )
+    for algo, seed, stages in plan(protocol, args.algos, args.seeds, args.runs, args.records):
+        if not stages:
+            print(f"{algo} seed {seed}: landed ({args.records}/v2_{algo}_s{seed})", flush=True)
+        for stage in stages:
+            command = [sys.executable, str(ROOT / stage.argv[0]), *stage.argv[1:]]
+            print(f"{algo} seed {seed}: {stage.name}: {' '.join(stage.argv)}", flush=True)
+            if args.dry_run:
+                continue
+            start = time.monotonic()
+            code = subprocess.run(command).returncode
+            if code != 0:
+                print(
+                    f"aida_comparison.py: error: {stage.name} of {algo} seed {seed} exited with "
+                    f"{code}; rerun the same command to resume",
+                    file=sys.stderr,
+                )
+                return code
+            print(f"{algo} seed {seed}: {stage.name} done in {time.monotonic() - start:.0f} s")
+    if default_records and not args.dry_run:
+        from rewdecomp.studies.aida.training_report import main as report
+
+        report([str(RESULTS)])
+        print(f"{RESULTS / 'v2_runs.md'} regenerated")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,121 @@
+"""The comparison over seeds as stages: for one learner and seed, what is left of train,
+select, keep and benchmark, each as the example command that does it.
+
+    for stage in pending_stages(Protocol(), "hdpg", 0, Path("runs/aida-v2"), RECORDS):
+        print(stage.name, " ".join(stage.argv))
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from rewdecomp.studies.aida.seed_challenges import SUMMARY_FILE
+from rewdecomp.studies.aida.training_report import V2_BUDGET, v2_sets
+
+#: the kept-policy and evaluation period of the comparison's runs
+EVERY = 25_000
+#: the action range of the comparison's runs: the stand pose ± this (rad)
+ACTION_SCALE = 0.7
+
+
+@dataclass(frozen=True)
+class Protocol:
+    """The comparison's settings; the defaults are the committed runs'. Smaller values make a
+    quick look, whose records are not the comparison's."""
+
+    steps: int = V2_BUDGET
+    every: int = EVERY
+    select_trials: int = 50
+    confirm: int = 3
+    confirm_trials: int = 200
+    bench_trials: int = 100
+    challenges: tuple[str, ...] = ()
+    workers: int = 1
+    train_extra: tuple[str, ...] = field(default=())
+
+    @property
+    def is_the_comparisons(self) -> bool:
+        return self == Protocol(workers=self.workers)
+
+
+@dataclass(frozen=True)
+class Stage:
+    """One step of one run: ``argv`` is an example script and its arguments."""
+
+    name: str
+    argv: list[str]
+
+
+def run_folder(runs: Path, algo: str, seed: int) -> Path:
+    """Where a run trains (checkpoints, kept policies, logs): ``runs/v2-<algo>-s<seed>``."""
+    return runs / f"v2-{algo}-s{seed}"
+
+
+def records_folder(records: Path, algo: str, seed: int) -> Path:
+    """Where a run's records land: ``records/v2_<algo>_s<seed>`` (training_report reads these)."""
+    return records / f"v2_{algo}_s{seed}"
+
+
+def train_argv(protocol: Protocol, algo: str, seed: int, run: Path) -> list[str]:
+    """examples/train_aida.py's arguments for one run (the same command resumes it)."""
+    every = str(protocol.every)
+    return [
+        "examples/train_aida.py",
+        "--algo", algo, "--seed", str(seed), "--steps", str(protocol.steps),
+        "--action-scale", f"{ACTION_SCALE:g}",
+        "--eval-every", every, "--checkpoint-every", every,
+        "--set", *v2_sets(algo),
+        "--out", str(run), "--no-progress",
+        *protocol.train_extra,
+    ]  # fmt: skip
+
+
+def _trained_steps(run: Path) -> int:
+    metrics = run / "metrics.json"
+    if not metrics.exists():
+        return 0
+    return int(json.loads(metrics.read_text()).get("num_steps", 0))
+
+
+def pending_stages(
+    protocol: Protocol, algo: str, seed: int, runs: Path, records: Path
+) -> list[Stage]:
+    """The stages one run still needs, in order: none once its records hold the challenge
+    summary; only the challenges (which resume) when the records hold a selected policy and
+    the run folder is gone; otherwise training (until ``protocol.steps``), the selection
+    (unless its ``selection.json`` is there), keeping the records, and every challenge."""
+    run = run_folder(runs, algo, seed)
+    dest = records_folder(records, algo, seed)
+    bench = ["examples/aida_benchmark.py", "--selected", str(dest)]
+    bench += ["--trials", str(protocol.bench_trials), "--workers", str(protocol.workers)]
+    if protocol.challenges:
+        bench += ["--challenges", *protocol.challenges]
+    if (dest / SUMMARY_FILE).exists():
+        return []
+    if (dest / "selected.pt").exists() and not run.exists():
+        return [Stage("bench", bench)]
+    stages = []
+    if _trained_steps(run) < protocol.steps:
+        stages.append(Stage("train", train_argv(protocol, algo, seed, run)))
+    if stages or not (run / "selection.json").exists():
+        select = ["examples/select_policy.py", str(run), "--trials", str(protocol.select_trials)]
+        select += ["--confirm", str(protocol.confirm)]
+        select += ["--confirm-trials", str(protocol.confirm_trials)]
+        stages.append(Stage("select", [*select, "--workers", str(protocol.workers)]))
+    stages.append(Stage("keep", ["examples/aida_keep_records.py", str(run), str(dest)]))
+    stages.append(Stage("bench", bench))
+    return stages
+
+
+def plan(
+    protocol: Protocol,
+    algos: Sequence[str],
+    seeds: Sequence[int],
+    runs: Path,
+    records: Path,
+) -> list[tuple[str, int, list[Stage]]]:
+    """Every (learner, seed) in order with its pending stages (empty: landed)."""
+    return [(a, s, pending_stages(protocol, a, s, runs, records)) for a in algos for s in seeds]

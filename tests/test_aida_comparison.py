@@ -1,0 +1,120 @@
+"""examples/aida_comparison.py: the comparison's stages, the committed runs' protocol, and a
+quick look end to end."""
+
+import json
+from pathlib import Path
+
+import pytest
+from helpers import load_example
+
+from rewdecomp.studies.aida.comparison import (
+    Protocol,
+    pending_stages,
+    records_folder,
+    run_folder,
+    train_argv,
+)
+from rewdecomp.studies.aida.seed_challenges import SUMMARY_FILE
+from rewdecomp.studies.aida.training_report import v2_runs
+from rewdecomp.training.registry import algorithm_class
+
+ROOT = Path(__file__).resolve().parents[1]
+train_aida = load_example("train_aida")
+comparison = load_example("aida_comparison")
+
+
+def _names(stages):
+    return [s.name for s in stages]
+
+
+def test_stages_left_for_a_run_at_each_point(tmp_path):
+    runs, records = tmp_path / "runs", tmp_path / "records"
+    protocol = Protocol()
+    assert _names(pending_stages(protocol, "hdpg", 3, runs, records)) == [
+        "train",
+        "select",
+        "keep",
+        "bench",
+    ]
+    run = run_folder(runs, "hdpg", 3)
+    run.mkdir(parents=True)
+    (run / "metrics.json").write_text(json.dumps({"num_steps": 400_000}))
+    assert _names(pending_stages(protocol, "hdpg", 3, runs, records))[0] == "train"
+    (run / "metrics.json").write_text(json.dumps({"num_steps": 800_000}))
+    assert _names(pending_stages(protocol, "hdpg", 3, runs, records)) == ["select", "keep", "bench"]
+    (run / "selection.json").write_text("{}")
+    stages = pending_stages(protocol, "hdpg", 3, runs, records)
+    assert _names(stages) == ["keep", "bench"]
+    dest = records_folder(records, "hdpg", 3)
+    assert stages[1].argv[:3] == ["examples/aida_benchmark.py", "--selected", str(dest)]
+    dest.mkdir(parents=True)
+    (dest / "selected.pt").write_bytes(b"policy")
+    assert _names(pending_stages(protocol, "hdpg", 3, runs, records)) == ["keep", "bench"]
+    # records kept and the run folder gone (another machine): the challenges only
+    other = records_folder(records, "hdpg", 5)
+    other.mkdir()
+    (other / "selected.pt").write_bytes(b"policy")
+    assert _names(pending_stages(protocol, "hdpg", 5, runs, records)) == ["bench"]
+    (dest / SUMMARY_FILE).write_text("[]")
+    assert pending_stages(protocol, "hdpg", 3, runs, records) == []
+    assert Protocol(workers=2).is_the_comparisons and not Protocol(steps=400).is_the_comparisons
+
+
+@pytest.mark.parametrize("name", ["v2_hdpg_s1", "v2_mhddpg_s2", "v2_ddpg_s0"])
+def test_the_train_command_is_the_committed_runs(name):
+    """The driver's command builds exactly the config every committed v2 run trained with."""
+    folder = ROOT / "docs" / "results" / "aida" / "training" / name
+    assert folder in v2_runs(ROOT / "docs" / "results" / "aida")
+    committed = json.loads((folder / "config.json").read_text())
+    argv = train_argv(Protocol(), committed["algo"], committed["seed"], Path("runs/x"))
+    args = train_aida.build_parser().parse_args(argv[1:])
+    assert (args.algo, args.seed, args.steps) == (committed["algo"], committed["seed"], 800_000)
+    cls = algorithm_class(committed["algo"])
+    config = train_aida.build_config(args).with_algorithm(cls.__name__, cls.PRESET)
+    assert config.to_dict() == committed["config"]
+
+
+def test_sac_runs_leave_out_the_ddpg_exploration_settings():
+    argv = train_argv(Protocol(), "hdsac", 0, Path("runs/x"))
+    assert "keep_policies=true" in argv
+    assert not any(a.startswith(("noise", "target_clip", "actor_lr")) for a in argv)
+    config = train_aida.build_config(train_aida.build_parser().parse_args(argv[1:]))
+    assert config.keep_policies and config.eval_every == 25_000
+
+
+def test_a_quick_look_needs_its_own_records_folder(capsys):
+    with pytest.raises(SystemExit):
+        comparison.main(["--algos", "hdpg", "--seeds", "0", "--steps", "400", "--dry-run"])
+    assert "needs its own --records" in capsys.readouterr().err
+
+
+def test_dry_run_lists_the_commands_and_runs_nothing(tmp_path, capsys):
+    argv = ["--algos", "ddpg", "hdsac", "--seeds", "7", "--runs", str(tmp_path / "runs")]
+    assert comparison.main([*argv, "--records", str(tmp_path / "rec"), "--dry-run"]) == 0
+    out = capsys.readouterr().out
+    assert out.count("ddpg seed 7: ") == 4 and out.count("hdsac seed 7: ") == 4
+    assert "--set actor_lr=3e-4" in out and not (tmp_path / "runs").exists()
+
+
+@pytest.mark.heavy
+def test_a_quick_look_end_to_end_resumes_and_skips_what_landed(tmp_path, capsys):
+    records = tmp_path / "records"
+    argv = [
+        "--algos", "hdpg", "--seeds", "0", "--runs", str(tmp_path / "runs"),
+        "--records", str(records), "--steps", "400", "--every", "200",
+        "--select-trials", "1", "--confirm", "0", "--bench-trials", "1", "--challenges", "flat",
+        "--train-arg=--start-steps=200", "--train-arg=--eval-episodes=1",
+        "--train-arg=--walk-episodes=1", "--train-arg=--duration=2",
+    ]  # fmt: skip
+    assert comparison.main(argv) == 0
+    out = capsys.readouterr().out
+    for stage in ("train", "select", "keep", "bench"):
+        assert f"hdpg seed 0: {stage} done" in out
+    dest = records / "v2_hdpg_s0"
+    assert {"config.json", "selected.pt", "selection.json", SUMMARY_FILE} <= {
+        p.name for p in dest.iterdir()
+    }
+    rows = json.loads((dest / SUMMARY_FILE).read_text())
+    assert [(r["challenge"], r["trials"]) for r in rows] == [("flat", 1)]
+    assert comparison.main(argv) == 0
+    assert "hdpg seed 0: landed" in capsys.readouterr().out
