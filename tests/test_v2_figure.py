@@ -9,10 +9,11 @@ import pytest
 from rewdecomp.studies.aida.training_report import (
     V2_ALGOS,
     V2_FIGURE,
+    v2_distances,
     v2_runs,
     write_v2_figure,
 )
-from rewdecomp.studies.aida.v2_figure import mean_curve, plot_v2_comparison, v2_curves, v2_distances
+from rewdecomp.studies.aida.v2_figure import mean_curve, plot_v2_comparison, v2_curves
 
 RESULTS = Path(__file__).resolve().parents[1] / "docs" / "results" / "aida"
 

@@ -9,32 +9,37 @@ from __future__ import annotations
 
 import json
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 from rewdecomp.studies.aida.seed_challenges import SUMMARY_FILE
-from rewdecomp.studies.aida.training_report import V2_BUDGET, v2_sets
-
-#: the kept-policy and evaluation period of the comparison's runs
-EVERY = 25_000
-#: the action range of the comparison's runs: the stand pose ± this (rad)
-ACTION_SCALE = 0.7
+from rewdecomp.studies.aida.training_report import (
+    V2_ACTION_SCALE,
+    V2_BENCH_TRIALS,
+    V2_BUDGET,
+    V2_CONFIRM,
+    V2_CONFIRM_TRIALS,
+    V2_EVERY,
+    V2_SELECT_TRIALS,
+    v2_sets,
+)
 
 
 @dataclass(frozen=True)
 class Protocol:
-    """The comparison's settings; the defaults are the committed runs'. Smaller values make a
-    quick look, whose records are not the comparison's."""
+    """The comparison's settings; the defaults are the committed runs' (training_report's
+    ``V2_*``, which v2_runs.md states). Smaller values make a quick look, whose records are
+    not the comparison's."""
 
     steps: int = V2_BUDGET
-    every: int = EVERY
-    select_trials: int = 50
-    confirm: int = 3
-    confirm_trials: int = 200
-    bench_trials: int = 100
+    every: int = V2_EVERY
+    select_trials: int = V2_SELECT_TRIALS
+    confirm: int = V2_CONFIRM
+    confirm_trials: int = V2_CONFIRM_TRIALS
+    bench_trials: int = V2_BENCH_TRIALS
     challenges: tuple[str, ...] = ()
     workers: int = 1
-    train_extra: tuple[str, ...] = field(default=())
+    train_extra: tuple[str, ...] = ()
 
     @property
     def is_the_comparisons(self) -> bool:
@@ -65,7 +70,7 @@ def train_argv(protocol: Protocol, algo: str, seed: int, run: Path) -> list[str]
     return [
         "examples/train_aida.py",
         "--algo", algo, "--seed", str(seed), "--steps", str(protocol.steps),
-        "--action-scale", f"{ACTION_SCALE:g}",
+        "--action-scale", f"{V2_ACTION_SCALE:g}",
         "--eval-every", every, "--checkpoint-every", every,
         "--set", *v2_sets(algo),
         "--out", str(run), "--no-progress",

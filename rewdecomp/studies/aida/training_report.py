@@ -338,6 +338,16 @@ V2_SEEDS = (0, 1, 2, 3, 4)
 #: the comparison's figure, beside v2_runs.md
 V2_FIGURE = "v2_curves.png"
 V2_BUDGET = 800_000
+#: every this many steps a run evaluates, keeps its policy and checkpoints
+V2_EVERY = 25_000
+#: the action range: the stand pose ± this (rad)
+V2_ACTION_SCALE = 0.7
+#: the selection: flat trials per kept policy, the best this many again on more trials
+V2_SELECT_TRIALS = 50
+V2_CONFIRM = 3
+V2_CONFIRM_TRIALS = 200
+#: the selected policy's trials per challenge setting
+V2_BENCH_TRIALS = 100
 V2_SETS = (
     "actor_lr=3e-4",
     "critic_lr=3e-4",
@@ -404,7 +414,7 @@ def v2_protocol_config(algo: str) -> dict[str, Any]:
     env_kwargs = {
         "com_offset": 0.015,
         "duration": 10.0,
-        "action_scale": 0.7,
+        "action_scale": V2_ACTION_SCALE,
         "sole_scale": list(BENCHMARK_SOLE_SCALE),
     }
     cls = algorithm_class(algo)
@@ -421,10 +431,11 @@ def v2_markdown(results: str | os.PathLike[str]) -> str:
         "",
         f"Learners {', '.join(V2_ALGOS)}; seeds {', '.join(map(str, V2_SEEDS))}; "
         f"{V2_BUDGET:,} env steps each on `rewdecomp/AidaWalk-v2` and the benchmark robot "
-        "(18 x 7 cm soles), pelvis CoM ±1.5 cm; every evaluation's policy kept (every 25,000 "
-        "steps) and one chosen by `examples/select_policy.py RUN --trials 50 --confirm 3 "
-        "--confirm-trials 200` (flat-ground trials, seeds 1000-1249, apart from the "
-        "benchmark's 0-999), then benchmarked with 100 trials per setting.",
+        f"(18 x 7 cm soles), pelvis CoM ±1.5 cm; every evaluation's policy kept (every "
+        f"{V2_EVERY:,} steps) and one chosen by `examples/select_policy.py RUN --trials "
+        f"{V2_SELECT_TRIALS} --confirm {V2_CONFIRM} --confirm-trials {V2_CONFIRM_TRIALS}` "
+        "(flat-ground trials, seeds 1000-1249, apart from the benchmark's 0-999), then "
+        f"benchmarked with {V2_BENCH_TRIALS} trials per setting.",
         "",
         "Settings that differ from the paper's:",
         "",
@@ -554,13 +565,22 @@ V2_PAIRS = (("mhddpg", "hdpg"), ("ddpg", "mhddpg"), ("ddpg", "hdpg"), ("hdpg", "
 def write_v2_figure(results: str | os.PathLike[str]) -> Path | None:
     """RESULTS/v2_curves.png (:func:`rewdecomp.studies.aida.v2_figure.plot_v2_comparison`)
     from the landed v2 runs; None, and nothing written, before any has evaluations."""
-    from rewdecomp.studies.aida.v2_figure import plot_v2_comparison, v2_curves, v2_distances
+    from rewdecomp.studies.aida.v2_figure import plot_v2_comparison, v2_curves
 
     runs = v2_runs(results)
     curves = v2_curves(runs, V2_ALGOS)
     if not curves:
         return None
     return plot_v2_comparison(curves, v2_distances(runs), Path(results) / V2_FIGURE)
+
+
+def v2_distances(runs: Sequence[Path]) -> dict[str, dict[int, float]]:
+    """``algo -> seed -> distance (m)`` of each run's selected policy, the figure of
+    :func:`v2_seed_figures` the summary table averages; runs before their selection left out."""
+    out: dict[str, dict[int, float]] = {}
+    for figures in filter(None, map(v2_seed_figures, runs)):
+        out.setdefault(figures["algo"], {})[figures["seed"]] = figures["distance"]
+    return out
 
 
 def v2_seed_figures(folder: Path) -> dict[str, Any] | None:
@@ -576,8 +596,10 @@ def v2_seed_figures(folder: Path) -> dict[str, Any] | None:
     selection = json.loads((folder / "selection.json").read_text())
     chosen = selection["selected"]
     late = [e["mean"] for e in evaluations[-LATE_EVALUATIONS:]]
+    config = json.loads((folder / "config.json").read_text())
     return {
-        "algo": json.loads((folder / "config.json").read_text())["algo"],
+        "algo": config["algo"],
+        "seed": int(config["seed"]),
         "late_return": sum(late) / len(late),
         "best_straight": max(p["success_rate"] for p in selection["policies"]),
         "distance": chosen.get("confirm_distance_mean", chosen["distance_mean"]),

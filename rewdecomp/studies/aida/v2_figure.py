@@ -4,6 +4,8 @@ steps (every seed, and the mean over seeds), and the distance each seed's select
     runs = v2_runs("docs/results/aida")
     curves = v2_curves(runs, V2_ALGOS)
     plot_v2_comparison(curves, v2_distances(runs), "docs/results/aida/v2_curves.png")
+
+(``v2_runs``, ``v2_distances``: rewdecomp.studies.aida.training_report.)
 """
 
 from __future__ import annotations
@@ -31,21 +33,6 @@ def v2_curves(
         returns = [float(e["mean"]) for e in evaluations]
         out.setdefault(config["algo"], {})[int(config["seed"])] = (steps, returns)
     return {algo: seeds for algo, seeds in out.items() if seeds}
-
-
-def v2_distances(runs: Sequence[Path]) -> dict[str, dict[int, float]]:
-    """``algo -> seed -> distance (m)``: each run's selected policy's mean distance in its
-    selection's confirmation trials (held-out flat ground, the comparison table's figure);
-    runs without a selection are left out."""
-    out: dict[str, dict[int, float]] = {}
-    for folder in runs:
-        if not (folder / "selection.json").exists():
-            continue
-        config = json.loads((folder / "config.json").read_text())
-        chosen = json.loads((folder / "selection.json").read_text())["selected"]
-        distance = chosen.get("confirm_distance_mean", chosen["distance_mean"])
-        out.setdefault(config["algo"], {})[int(config["seed"])] = float(distance)
-    return out
 
 
 def mean_curve(curves: dict[int, tuple[list[int], list[float]]]) -> tuple[np.ndarray, np.ndarray]:
