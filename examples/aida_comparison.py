@@ -89,8 +89,10 @@ def main(argv: list[str] | None = None) -> int:
                 return code
             print(f"{algo} seed {seed}: {stage.name} done in {time.monotonic() - start:.0f} s")
     if default_records and not args.dry_run:
+        from rewdecomp.studies.aida.reward_returns import main as returns
         from rewdecomp.studies.aida.training_report import main as report
 
+        returns(["--results", str(RESULTS)])
         report([str(RESULTS)])
         print(f"{RESULTS / 'v2_runs.md'} regenerated")
     return 0

@@ -144,3 +144,46 @@ def test_committed_challenge_summaries_are_what_their_trials_give(folder):
     assert read_challenge_summary(folder) == summarise(records)
     # every stored success is the harness's rule applied to the record again
     assert [r["success"] for r in records] == [trial_success(r) for r in records]
+
+
+def _flat(**over):
+    record = {
+        "challenge": "flat",
+        "fell": False,
+        "distance": 1.2,
+        "yaw_max_deg": 5.0,
+        "lateral_max_m": 0.05,
+        "airborne": 0.0,
+    }
+    return {**record, **over}
+
+
+def test_flat_failure_shares_count_each_condition_on_its_own():
+    records = [
+        _flat(),
+        _flat(fell=True, distance=0.4),
+        _flat(yaw_max_deg=25.0, airborne=0.05),
+        _flat(lateral_max_m=0.31),
+        {**_flat(fell=True), "challenge": "push"},  # not a flat trial
+    ]
+    assert seed_challenges.flat_failure_shares(records) == {
+        "fell": 0.25,
+        "< 1 m": 0.25,
+        "turned > 20°": 0.25,
+        "off the line > 0.3 m": 0.25,
+        "airborne > 2%": 0.25,
+    }
+    # a trial failing none of the conditions is exactly a flat success
+    assert trial_success({**_flat(), "success": True}) is True
+    with pytest.raises(ValueError, match="no flat-ground trials"):
+        seed_challenges.flat_failure_shares(records[4:])
+
+
+def test_flat_failure_lines_follow_the_committed_trials():
+    runs = _committed()
+    text = "\n".join(seed_challenges.flat_failure_lines(runs, ["ddpg", "mhddpg", "hdpg"]))
+    assert text in (RESULTS / "v2_runs.md").read_text()
+    ddpg = [r for r in runs if "_ddpg_" in r.name]
+    shares = [seed_challenges.flat_failure_shares(read_challenge_trials(r)) for r in ddpg]
+    mean = sum(s["airborne > 2%"] for s in shares) / len(shares)
+    assert f"| ddpg | {len(ddpg)} | " in text and f"{mean:.2f} ± " in text

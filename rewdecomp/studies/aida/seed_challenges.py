@@ -24,6 +24,7 @@ from typing import Any
 
 from rewdecomp.studies.aida.challenges import (
     CHALLENGES,
+    MIN_DISTANCE,
     Trial,
     parse_trials_csv,
     run_trials,
@@ -31,6 +32,7 @@ from rewdecomp.studies.aida.challenges import (
     trials_csv,
     trials_for,
 )
+from rewdecomp.studies.aida.gait_metrics import STRAIGHT_LIMITS
 from rewdecomp.studies.aida.stats import comparable_pairs, difference_cells, mean_sd
 from rewdecomp.training.checkpoint import atomic_file, write_text_atomic
 
@@ -228,3 +230,61 @@ def challenge_lines(
                 f"| {a} | {b} | {' | '.join(cells)} | {len(by_algo[a])} / {len(by_algo[b])} |"
             )
     return lines
+
+
+#: Why a flat-ground trial is not a success: (label, test on its record), each of
+#: :func:`rewdecomp.studies.aida.challenges.trial_success`'s conditions on its own.
+FLAT_FAILURES: tuple[tuple[str, Callable[[dict[str, Any]], bool]], ...] = (
+    ("fell", lambda r: bool(r["fell"])),
+    (f"< {MIN_DISTANCE['flat']:g} m", lambda r: r["distance"] < MIN_DISTANCE["flat"]),
+    (
+        f"turned > {STRAIGHT_LIMITS['yaw_max_deg']:g}°",
+        lambda r: r["yaw_max_deg"] > STRAIGHT_LIMITS["yaw_max_deg"],
+    ),
+    (
+        f"off the line > {STRAIGHT_LIMITS['lateral_max_m']:g} m",
+        lambda r: r["lateral_max_m"] > STRAIGHT_LIMITS["lateral_max_m"],
+    ),
+    (
+        f"airborne > {STRAIGHT_LIMITS['airborne']:.0%}",
+        lambda r: r["airborne"] > STRAIGHT_LIMITS["airborne"],
+    ),
+)
+
+
+def flat_failure_shares(records: list[dict[str, Any]]) -> dict[str, float]:
+    """The share of ``records``' flat-ground trials that fail each :data:`FLAT_FAILURES`
+    condition (a trial may fail several)."""
+    flat = [r for r in records if r["challenge"] == "flat"]
+    if not flat:
+        raise ValueError("no flat-ground trials among the records")
+    return {label: sum(test(r) for r in flat) / len(flat) for label, test in FLAT_FAILURES}
+
+
+def flat_failure_lines(runs: Sequence[Path], algos: Sequence[str]) -> list[str]:
+    """Per learner, the mean ± sd over seeds of the share of its selected policies' flat-ground
+    trials failing each of success's conditions, for the runs with challenge trials."""
+    by_algo: dict[str, list[dict[str, float]]] = {}
+    for folder in runs:
+        if (folder / TRIALS_FILE).exists():
+            algo = json.loads((folder / "config.json").read_text())["algo"]
+            shares = flat_failure_shares(read_challenge_trials(folder))
+            by_algo.setdefault(algo, []).append(shares)
+    if not by_algo:
+        return []
+    labels = [label for label, _ in FLAT_FAILURES]
+    lines = [
+        "",
+        "Why the flat-ground trials fail: per learner, the share of its selected policies' "
+        "flat trials that fail each condition of a success (a trial may fail several; mean ± "
+        "sd over seeds):",
+        "",
+        "| learner | seeds | " + " | ".join(labels) + " |",
+        "|---|---|" + "---|" * len(labels),
+    ]
+    for algo in [a for a in algos if a in by_algo]:
+        seeds = by_algo[algo]
+        cells = [mean_sd([s[k] for s in seeds], 2) for k in labels]
+        lines.append(f"| {algo} | {len(seeds)} | {' | '.join(cells)} |")
+    return lines
+

@@ -1,0 +1,103 @@
+import json
+import shutil
+from pathlib import Path
+
+import pytest
+
+from rewdecomp.studies.aida import reward_returns
+from rewdecomp.studies.aida.challenges import Controller
+from rewdecomp.studies.aida.reward_returns import (
+    REFERENCES,
+    RETURNS_FILE,
+    returns_lines,
+    trial_return,
+    update_returns,
+)
+
+RESULTS = Path(__file__).resolve().parents[1] / "docs" / "results" / "aida"
+STORED = json.loads((RESULTS / RETURNS_FILE).read_text())
+
+
+def _same(fresh, stored):
+    assert fresh["components"] == pytest.approx(stored["components"])
+    flat = {k: v for k, v in fresh.items() if k != "components"}
+    assert flat == pytest.approx({k: v for k, v in stored.items() if k != "components"})
+
+
+@pytest.mark.parametrize("name", ["stand", "zmp-tall"])
+def test_stored_reference_returns_are_what_a_rerun_gives(name):
+    stored = STORED["entries"][name]["trials"][0]
+    _same(trial_return(Controller(name), seed=0), stored)
+
+
+def test_a_stored_policy_return_is_what_a_rerun_gives():
+    run = RESULTS / "training" / "v2_hdpg_s3"
+    entry = STORED["entries"][run.name]
+    assert entry["sha256"] == reward_returns._sha256(run / "selected.pt")
+    fresh = trial_return(Controller(str(run / "selected.pt")), seed=1)
+    _same(fresh, entry["trials"][1])
+
+
+def test_returns_sum_the_components_and_discount_from_the_first_step():
+    record = trial_return(Controller("stand"), seed=2, gamma=1.0)
+    assert record["discounted"] == pytest.approx(record["return"])
+    assert record["return"] == pytest.approx(sum(record["components"].values()))
+    assert set(record["components"]) == {"gait", "step", "torque", "height", "orientation", "fall"}
+    assert not record["fell"]
+
+
+def test_update_returns_keeps_unchanged_entries_and_reruns_changed_ones(tmp_path, monkeypatch):
+    calls = []
+
+    def fake(spec, trials):
+        calls.append(spec)
+        return [{"seed": s, "return": 1.0, "discounted": 1.0, "fell": False} for s in range(trials)]
+
+    monkeypatch.setattr(reward_returns, "controller_returns", fake)
+    run = tmp_path / "v2_hdpg_s9"
+    run.mkdir()
+    shutil.copy(RESULTS / "training" / "v2_hdpg_s3" / "selected.pt", run / "selected.pt")
+    untrained = tmp_path / "v2_ddpg_s9"  # no selected policy yet: left out
+    untrained.mkdir()
+    path = tmp_path / RETURNS_FILE
+    first = update_returns([run, untrained], path, trials=2)
+    assert calls == [*REFERENCES, str(run / "selected.pt")]
+    assert set(first["entries"]) == {*REFERENCES, run.name}
+    assert json.loads(path.read_text()) == first
+    calls.clear()
+    update_returns([run], path, trials=2)
+    assert calls == []
+    (run / "selected.pt").write_bytes((run / "selected.pt").read_bytes() + b"\0")
+    update_returns([run], path, trials=2)
+    assert calls == [str(run / "selected.pt")]
+    update_returns([run], path, trials=3)  # another trial count reruns everything
+    assert len(calls) == 1 + len(REFERENCES) + 1
+
+
+def test_returns_lines_show_references_then_learners_in_order(tmp_path):
+    def entry(values):
+        return {
+            "sha256": None,
+            "trials": [{"return": v, "discounted": v / 2, "fell": v < 0} for v in values],
+        }
+
+    data = {
+        "gamma": 0.99,
+        "env": "rewdecomp/AidaWalk-v2",
+        "entries": {
+            "stand": entry([-4.0, -2.0]),
+            "a": entry([10.0, 20.0]),
+            "b": entry([-10.0, 0.0]),
+            "c": entry([2.0, 2.0]),
+        },
+    }
+    path = tmp_path / RETURNS_FILE
+    path.write_text(json.dumps(data))
+    lines = returns_lines(path, {"a": "hdpg", "b": "hdpg", "c": "ddpg"}, ["ddpg", "hdpg"])
+    table = [line for line in lines if line.startswith("| ") and "---" not in line][1:]
+    assert table == [
+        "| stand | - | -3.0 | -1.5 | 1.00 |",
+        "| ddpg | 1 | 2.0 | 1.0 | 0.00 |",
+        "| hdpg | 2 | 5.0 ± 14.1 | 2.5 ± 7.1 | 0.25 ± 0.35 |",
+    ]
+    assert returns_lines(tmp_path / "missing.json", {}, []) == []
