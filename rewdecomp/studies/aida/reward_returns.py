@@ -7,7 +7,7 @@ stand pose, the closed-loop ZMP walker and each v2 run's selected policy, and su
 the learners trained on (``rewdecomp/AidaWalk-v2``, raw, the weighted components) over each 10 s
 trial, undiscounted and discounted by gamma from the first step.
 
-    python -m rewdecomp.studies.aida.reward_returns        # docs/results/aida/v2_reward_returns.json
+    python -m rewdecomp.studies.aida.reward_returns   # docs/results/aida/v2_reward_returns.json
 
 Runs already in the file with the same policy (sha256) are kept, so landing a seed reruns only
 that seed. The v2 report (training_report) tabulates the file.
