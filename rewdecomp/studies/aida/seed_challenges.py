@@ -287,4 +287,3 @@ def flat_failure_lines(runs: Sequence[Path], algos: Sequence[str]) -> list[str]:
         cells = [mean_sd([s[k] for s in seeds], 2) for k in labels]
         lines.append(f"| {algo} | {len(seeds)} | {' | '.join(cells)} |")
     return lines
-
