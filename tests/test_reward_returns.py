@@ -101,3 +101,13 @@ def test_returns_lines_show_references_then_learners_in_order(tmp_path):
         "| hdpg | 2 | 5.0 ± 14.1 | 2.5 ± 7.1 | 0.25 ± 0.35 |",
     ]
     assert returns_lines(tmp_path / "missing.json", {}, []) == []
+
+
+def test_the_ordering_docs_aida_states_holds_in_the_stored_returns():
+    def mean(name):
+        trials = STORED["entries"][name]["trials"]
+        return sum(t["return"] for t in trials) / len(trials)
+
+    assert mean("zmp-tall") > mean("stand") > mean("zmp")
+    policies = [n for n in STORED["entries"] if n.startswith("v2_")]
+    assert policies and all(mean(n) < mean("zmp") for n in policies)
