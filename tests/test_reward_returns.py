@@ -111,3 +111,11 @@ def test_the_ordering_docs_aida_states_holds_in_the_stored_returns():
     assert mean("zmp-tall") > mean("stand") > mean("zmp")
     policies = [n for n in STORED["entries"] if n.startswith("v2_")]
     assert policies and all(mean(n) < mean("zmp") for n in policies)
+
+
+def test_update_returns_names_a_file_it_cannot_read(tmp_path):
+    path = tmp_path / RETURNS_FILE
+    path.write_text("{not json")
+    with pytest.raises(ValueError, match="is not a returns file"):
+        update_returns([], path)
+    assert path.read_text() == "{not json"

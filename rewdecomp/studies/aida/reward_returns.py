@@ -85,21 +85,30 @@ def update_returns(
     that has a ``selected.pt``: entries whose policy (sha256) and trial count are unchanged
     are kept, the others rerun. Writes atomically and returns the contents."""
     path = Path(path)
-    old = json.loads(path.read_text()) if path.exists() else {}
+    try:
+        old = json.loads(path.read_text()).get("entries", {}) if path.exists() else {}
+    except (json.JSONDecodeError, AttributeError) as err:
+        raise ValueError(
+            f"{path} is not a returns file (JSON with an 'entries' object): {err}; move it "
+            "aside to rebuild it"
+        ) from err
     entries: dict[str, Any] = {}
     todo: list[tuple[str, str, str | None]] = [(name, name, None) for name in REFERENCES]
     for run in runs:
         policy = Path(run) / "selected.pt"
         if policy.exists():
             todo.append((Path(run).name, str(policy), _sha256(policy)))
-    out = {"gamma": GAMMA, "env": "rewdecomp/AidaWalk-v2", "entries": entries}
+    head = {"gamma": GAMMA, "env": "rewdecomp/AidaWalk-v2"}
     for name, spec, sha in todo:
-        kept = old.get("entries", {}).get(name)
+        kept = old.get(name)
         if kept and kept["sha256"] == sha and len(kept["trials"]) == trials:
             entries[name] = kept
         else:
             entries[name] = {"sha256": sha, "trials": controller_returns(spec, trials)}
-            write_text_atomic(path, json.dumps(out, indent=1))  # each entry kept as it lands
+            # each entry kept as it lands, beside the old ones still to be visited
+            partial = {**head, "entries": {**old, **entries}}
+            write_text_atomic(path, json.dumps(partial, indent=1))
+    out = {**head, "entries": entries}
     write_text_atomic(path, json.dumps(out, indent=1))
     return out
 
