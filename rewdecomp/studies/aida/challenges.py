@@ -238,11 +238,16 @@ class Controller:
         return self.agent.predict(obs)
 
 
-def run_trial(trial: Trial, controller: Controller | None = None) -> dict[str, Any]:
+def run_trial(
+    trial: Trial,
+    controller: Controller | None = None,
+    step_hook: Callable[[dict[str, Any]], None] | None = None,
+) -> dict[str, Any]:
     """Run one trial: its record, with ``success`` from :func:`trial_success`. ``controller``
     (default: ``Controller(trial.controller)``) may be any object with the
-    :class:`Controller` methods, to score a controller of one's own."""
-    return _rollout(trial, controller=controller)
+    :class:`Controller` methods, to score a controller of one's own; ``step_hook``, if given,
+    sees each step's ``info`` (the reward components, contacts)."""
+    return _rollout(trial, controller=controller, step_hook=step_hook)
 
 
 def trial_success(record: dict[str, Any]) -> bool:
@@ -292,6 +297,7 @@ def _rollout(
     extra_env: dict[str, Any] | None = None,
     frame_hook: Callable[[np.ndarray], None] | None = None,
     controller: Controller | None = None,
+    step_hook: Callable[[dict[str, Any]], None] | None = None,
 ) -> dict[str, Any]:
     kwargs, t_push = trial_env_kwargs(trial)
     ctrl = controller if controller is not None else Controller(trial.controller)
@@ -308,6 +314,8 @@ def _rollout(
         obs, _, terminated, truncated, info = env.step(ctrl.act(obs, env))
         if frame_hook is not None:
             frame_hook(env.render())
+        if step_hook is not None:
+            step_hook(info)
         t += dt
         xs.append(info["x_position"])
         trace.add(env, info["contact"])

@@ -25,7 +25,8 @@ from typing import Any
 
 import numpy as np
 
-from rewdecomp.studies.aida.challenges import Controller, Trial, trial_env_kwargs
+from rewdecomp.envs.aida import COMPONENTS
+from rewdecomp.studies.aida.challenges import ENV_ID, Controller, Trial, run_trial
 from rewdecomp.studies.aida.stats import mean_sd
 from rewdecomp.training.checkpoint import write_text_atomic
 
@@ -40,30 +41,21 @@ REFERENCES = ("stand", "zmp", "zmp-tall", "zmp-open")
 
 
 def trial_return(controller: Controller, seed: int, gamma: float = GAMMA) -> dict[str, Any]:
-    """One flat-ground trial of ``controller``: its return G = sum_t r_t and discounted return
-    sum_t gamma^t r_t (r_t: the env's raw reward, the sum of the weighted components), each
-    component's return, whether it fell and the distance walked (m)."""
-    kwargs, _ = trial_env_kwargs(Trial(controller.spec, "flat", 0.0, "", seed))
-    env = controller.make_env(kwargs)
-    obs, _ = env.reset(seed=seed)
-    controller.reset(env)
-    names = env.unwrapped.decomposition.names
-    vectors, terminated, info = [], False, {}
-    while True:
-        obs, _, terminated, truncated, info = env.step(controller.act(obs, env))
-        vectors.append([info[f"reward_{n}"] for n in names])
-        if terminated or truncated:
-            break
-    env.close()
-    v = np.asarray(vectors, np.float64)
+    """One flat-ground trial of ``controller`` (the harness's, :func:`run_trial`): its return
+    G = sum_t r_t and discounted return sum_t gamma^t r_t (r_t: the env's raw reward, the sum
+    of the weighted components), each component's return, whether it fell and the distance
+    walked (m)."""
+    infos: list[dict[str, Any]] = []
+    record = run_trial(Trial(controller.spec, "flat", 0.0, "", seed), controller, infos.append)
+    v = np.array([[info[f"reward_{n}"] for n in COMPONENTS] for info in infos], np.float64)
     total = v.sum(axis=1)
     return {
         "seed": seed,
         "return": float(total.sum()),
         "discounted": float((gamma ** np.arange(len(total)) * total).sum()),
-        "components": dict(zip(names, v.sum(axis=0).tolist())),
-        "fell": bool(terminated),
-        "distance": float(info["x_position"]),
+        "components": dict(zip(COMPONENTS, v.sum(axis=0).tolist())),
+        "fell": bool(record["fell"]),
+        "distance": float(record["distance"]),
     }
 
 
@@ -98,7 +90,7 @@ def update_returns(
         policy = Path(run) / "selected.pt"
         if policy.exists():
             todo.append((Path(run).name, str(policy), _sha256(policy)))
-    head = {"gamma": GAMMA, "env": "rewdecomp/AidaWalk-v2"}
+    head = {"gamma": GAMMA, "env": ENV_ID}
     for name, spec, sha in todo:
         kept = old.get(name)
         if kept and kept["sha256"] == sha and len(kept["trials"]) == trials:
