@@ -232,22 +232,22 @@ def challenge_lines(
     return lines
 
 
+#: The label of each :data:`~rewdecomp.studies.aida.gait_metrics.STRAIGHT_LIMITS` bound
+#: broken, in the failure table.
+LIMIT_LABELS = {
+    "yaw_max_deg": "turned > {:g}°",
+    "lateral_max_m": "off the line > {:g} m",
+    "airborne": "airborne > {:.0%}",
+}
 #: Why a flat-ground trial is not a success: (label, test on its record), each of
-#: :func:`rewdecomp.studies.aida.challenges.trial_success`'s conditions on its own.
+#: :func:`rewdecomp.studies.aida.challenges.trial_success`'s conditions on its own: a fall,
+#: too short a walk, and each straight-walk bound broken.
 FLAT_FAILURES: tuple[tuple[str, Callable[[dict[str, Any]], bool]], ...] = (
     ("fell", lambda r: bool(r["fell"])),
     (f"< {MIN_DISTANCE['flat']:g} m", lambda r: r["distance"] < MIN_DISTANCE["flat"]),
-    (
-        f"turned > {STRAIGHT_LIMITS['yaw_max_deg']:g}°",
-        lambda r: r["yaw_max_deg"] > STRAIGHT_LIMITS["yaw_max_deg"],
-    ),
-    (
-        f"off the line > {STRAIGHT_LIMITS['lateral_max_m']:g} m",
-        lambda r: r["lateral_max_m"] > STRAIGHT_LIMITS["lateral_max_m"],
-    ),
-    (
-        f"airborne > {STRAIGHT_LIMITS['airborne']:.0%}",
-        lambda r: r["airborne"] > STRAIGHT_LIMITS["airborne"],
+    *(
+        (LIMIT_LABELS[key].format(bound), lambda r, key=key, bound=bound: r[key] > bound)
+        for key, bound in STRAIGHT_LIMITS.items()
     ),
 )
 
