@@ -455,8 +455,10 @@ def v2_markdown(results: str | os.PathLike[str]) -> str:
         "| run | algo | seed | steps | episodes | m_k band after the first update | selected |",
         "|---|---|---|---|---|---|---|",
     ]
+    algos: dict[str, str] = {}
     for folder in runs:
         config = json.loads((folder / "config.json").read_text())
+        algos[folder.name] = config["algo"]
         metrics = json.loads((folder / "metrics.json").read_text())
         band = "-"
         if (folder / "weights.json").exists():
@@ -476,7 +478,6 @@ def v2_markdown(results: str | os.PathLike[str]) -> str:
     from rewdecomp.studies.aida.reward_returns import RETURNS_FILE, returns_lines
     from rewdecomp.studies.aida.seed_challenges import challenge_lines, flat_failure_lines
 
-    algos = {f.name: json.loads((f / "config.json").read_text())["algo"] for f in runs}
     tail = [
         *challenge_lines(runs, V2_ALGOS, V2_PAIRS),
         *flat_failure_lines(runs, V2_ALGOS),
