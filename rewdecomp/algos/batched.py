@@ -21,7 +21,7 @@ networks. Each seed's results are those of the same seed trained alone, to float
 from __future__ import annotations
 
 import os
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -118,14 +118,7 @@ class SeedBatch:
 
     def _networks(self) -> Any:
         """The stacked networks and optimisers as the family's update takes them."""
-        return ActorCritic(
-            self.actor,
-            self.critic,
-            self.actor_target,
-            self.critic_target,
-            self.actor_opt,
-            self.critic_opt,
-        )
+        return ActorCritic.of(self)
 
     def _update(
         self, batch: dict[str, torch.Tensor], weights: torch.Tensor
@@ -223,15 +216,7 @@ class SeedBatch:
 
     def learn(self, total_steps: int, progress: bool = True) -> SeedBatch:
         """Train every agent until it has taken ``total_steps`` env steps."""
-        agents = self.agents
-        with stop_signals():
-            try:
-                for i, a in enumerate(agents):
-                    a._open_run(total_steps, progress and i == 0)
-                self._learn(total_steps)
-            finally:
-                for a in agents:
-                    a._close_run()
+        learn_together(self.agents, total_steps, progress, self._learn)
         return self
 
     def _learn(self, total_steps: int) -> None:
@@ -385,6 +370,21 @@ class SACSeedBatch(SeedBatch):
     @torch.no_grad()
     def _sync_extra(self, index: int) -> None:
         self.agents[index].log_alpha.copy_(self.log_alpha[index, 0])
+
+
+def learn_together(
+    agents: Sequence[Agent], total_steps: int, progress: bool, learn: Callable[[int], None]
+) -> None:
+    """Open every agent's run (the first one's progress bar only), ``learn(total_steps)`` under
+    the stop signals, then close every run, whatever ``learn`` raised."""
+    with stop_signals():
+        try:
+            for i, a in enumerate(agents):
+                a._open_run(total_steps, progress and i == 0)
+            learn(total_steps)
+        finally:
+            for a in agents:
+                a._close_run()
 
 
 def create_agents(

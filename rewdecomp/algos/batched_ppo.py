@@ -22,7 +22,7 @@ from typing import Any
 import torch
 from torch import nn
 
-from rewdecomp.algos.batched import check_compatible, create_agents, load_agents
+from rewdecomp.algos.batched import check_compatible, create_agents, learn_together, load_agents
 from rewdecomp.algos.ensemble import (
     EnsembleLinear,
     stack_adam_state,
@@ -41,7 +41,7 @@ from rewdecomp.algos.ppo_lean import LOG_SQRT_2PI
 from rewdecomp.networks import MultiHeadValue
 from rewdecomp.training.agent import algorithm_class
 from rewdecomp.training.config import ConfigError
-from rewdecomp.training.stopping import stop_requested, stop_signals
+from rewdecomp.training.stopping import stop_requested
 
 
 class EnsembleGaussianPolicy(nn.Module):
@@ -203,15 +203,7 @@ class PPOSeedBatch:
 
     def learn(self, total_steps: int, progress: bool = True) -> PPOSeedBatch:
         """Train every agent until it has taken ``total_steps`` env steps."""
-        agents = self.agents
-        with stop_signals():
-            try:
-                for i, a in enumerate(agents):
-                    a._open_run(total_steps, progress and i == 0)
-                self._learn(total_steps)
-            finally:
-                for a in agents:
-                    a._close_run()
+        learn_together(self.agents, total_steps, progress, self._learn)
         return self
 
     def _learn(self, total_steps: int) -> None:

@@ -75,6 +75,12 @@ class ActorCritic:
         self.actor_target_params = module_params(actor_target)
         self.critic_target_params = module_params(critic_target)
 
+    @classmethod
+    def of(cls, owner: Any) -> ActorCritic:
+        """The networks and optimisers ``owner`` holds under these same attribute names."""
+        names = ("actor", "critic", "actor_target", "critic_target", "actor_opt", "critic_opt")
+        return cls(*(getattr(owner, n) for n in names))
+
 
 def update(
     nets: ActorCritic,
@@ -256,14 +262,7 @@ class DDPGLearner(DeterministicActorLearner):
         self.critic = self._critic_module(spec.num_heads)
         self.critic_target = copy.deepcopy(self.critic).requires_grad_(False)
         self.critic_opt = self.config.adam(self.critic.parameters(), self.config.critic_lr)
-        self.nets = ActorCritic(
-            self.actor,
-            self.critic,
-            self.actor_target,
-            self.critic_target,
-            self.actor_opt,
-            self.critic_opt,
-        )
+        self.nets = ActorCritic.of(self)
         self.accelerated = AcceleratedUpdate(self.nets, native=update_path == "native")
 
     def _policy_of_one(self, obs: torch.Tensor) -> torch.Tensor:
