@@ -104,13 +104,18 @@ def test_returns_lines_show_references_then_learners_in_order(tmp_path):
 
 
 def test_the_ordering_docs_aida_states_holds_in_the_stored_returns():
-    def mean(name):
+    def mean(name, key="return"):
         trials = STORED["entries"][name]["trials"]
-        return sum(t["return"] for t in trials) / len(trials)
+        return sum(t[key] for t in trials) / len(trials)
 
     assert mean("zmp-tall") > mean("stand") > mean("zmp")
-    policies = [n for n in STORED["entries"] if n.startswith("v2_")]
-    assert policies and all(mean(n) < mean("zmp") for n in policies)
+    ddpg_family = [
+        n for n in STORED["entries"] if n.split("_")[1:2] in (["ddpg"], ["mhddpg"], ["hdpg"])
+    ]
+    assert ddpg_family and all(mean(n) < mean("zmp") for n in ddpg_family)
+    hdsac = "v2_hdsac_s2"
+    assert mean("stand") < mean(hdsac) < mean("zmp-tall")
+    assert mean(hdsac, "discounted") > mean("zmp-tall", "discounted")
 
 
 def test_update_returns_names_a_file_it_cannot_read(tmp_path):
