@@ -158,10 +158,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--results", default=str(RESULTS), help="docs/results/aida or a copy")
     parser.add_argument("--trials", type=int, default=TRIALS, help="flat trials per controller")
     args = parser.parse_args(argv)
-    from rewdecomp.studies.aida.training_report import v2_runs  # the report imports this module
-
     results = Path(args.results)
-    update_returns(v2_runs(results), results / RETURNS_FILE, args.trials)
+    runs = sorted(p for p in (results / "training").glob("v2_*") if p.is_dir())
+    update_returns(runs, results / RETURNS_FILE, args.trials)
     print(f"wrote {results / RETURNS_FILE}")
     return 0
 
