@@ -110,7 +110,7 @@ def test_the_ordering_docs_aida_states_holds_in_the_stored_returns():
 
     assert mean("zmp-tall") > mean("stand") > mean("zmp")
     ddpg_family = [
-        n for n in STORED["entries"] if n.split("_")[1:2] in (["ddpg"], ["mhddpg"], ["hdpg"])
+        n for n in STORED["entries"] if n.startswith(("v2_ddpg_", "v2_mhddpg_", "v2_hdpg_"))
     ]
     assert ddpg_family and all(mean(n) < mean("zmp") for n in ddpg_family)
     hdsac = "v2_hdsac_s2"

@@ -27,6 +27,7 @@ import numpy as np
 
 from rewdecomp.envs.aida import COMPONENTS
 from rewdecomp.studies.aida.challenges import ENV_ID, Controller, Trial, run_trial
+from rewdecomp.studies.aida.seed_challenges import v2_runs
 from rewdecomp.studies.aida.stats import mean_sd
 from rewdecomp.training.checkpoint import write_text_atomic
 
@@ -159,8 +160,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--trials", type=int, default=TRIALS, help="flat trials per controller")
     args = parser.parse_args(argv)
     results = Path(args.results)
-    runs = sorted(p for p in (results / "training").glob("v2_*") if p.is_dir())
-    update_returns(runs, results / RETURNS_FILE, args.trials)
+    update_returns(v2_runs(results), results / RETURNS_FILE, args.trials)
     print(f"wrote {results / RETURNS_FILE}")
     return 0
 

@@ -43,6 +43,12 @@ PARTIAL_FILE = "challenges.partial.csv"
 CHUNK = 300
 
 
+def v2_runs(results: str | os.PathLike[str]) -> list[Path]:
+    """The committed runs of the comparison on the straight-walking variant:
+    ``results/training/v2_*``, sorted."""
+    return sorted(p for p in (Path(results) / "training").glob("v2_*") if p.is_dir())
+
+
 def _key(record: dict[str, Any]) -> tuple[str, float, str, int]:
     """What identifies a trial, from its record or (``dataclasses.asdict``) its Trial."""
     return (record["challenge"], float(record["value"]), record["direction"], int(record["seed"]))

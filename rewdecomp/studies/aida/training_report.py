@@ -14,6 +14,7 @@ from typing import Any
 
 from rewdecomp.envs.aida import sole_scales
 from rewdecomp.envs.aida_model import BENCHMARK_SOLE_SCALE, sole_size_cm
+from rewdecomp.studies.aida.seed_challenges import v2_runs
 from rewdecomp.studies.aida.selection import CRITERION
 from rewdecomp.studies.aida.stats import comparable_pairs, difference_cells, mean_sd
 from rewdecomp.training.loading import saved_config_dict
@@ -373,12 +374,6 @@ PAPER_KEYS = (
     "weight_sharpness",
     "frame_stack",
 )
-
-
-def v2_runs(results: str | os.PathLike[str]) -> list[Path]:
-    """The committed runs of the comparison on the straight-walking variant:
-    ``results/training/v2_*``, sorted."""
-    return sorted(p for p in (Path(results) / "training").glob("v2_*") if p.is_dir())
 
 
 def paper_deviations(algo: str, config: dict[str, Any], env_id: str) -> list[tuple[str, str, str]]:
