@@ -7,8 +7,9 @@
 Rolls out the stand pose, the ZMP walker with 4, 6 and 9 cm steps, the ZMP walker turning and
 sidestepping (beside the straight walk of the same gait) and an early fall for 10 s on
 ``rewdecomp/AidaWalk-v0`` (the paper's reward as written), on the single changes that lead to v1,
-on ``rewdecomp/AidaWalk-v1`` (the walking variant) and on ``rewdecomp/AidaWalk-v2`` (the
-straight-walking variant), and tabulates each component's return, raw and min-max normalised
+on ``rewdecomp/AidaWalk-v1`` (the walking variant), on ``rewdecomp/AidaWalk-v2`` (the
+straight-walking variant) and on ``rewdecomp/AidaWalk-v3`` (the crouch-tolerant variant), and
+tabulates each component's return, raw and min-max normalised
 (rewdecomp.studies.aida.reward_analysis). The Markdown is generated from the
 JSON; tests/test_reward_analysis.py checks both against fresh rollouts.
 
@@ -26,13 +27,14 @@ from pathlib import Path
 from rewdecomp.studies.aida.noise_tolerance import noise_tolerance, write_tolerance
 from rewdecomp.studies.aida.reward_analysis import write_analysis
 
-#: label -> (env id, env kwargs): v0, each change on its own, v1, v2.
+#: label -> (env id, env kwargs): v0, each change on its own, v1, v2, v3.
 VARIANTS = {
     "v0 (the paper as written)": ("rewdecomp/AidaWalk-v0", {}),
     "v0 + step as a velocity": ("rewdecomp/AidaWalk-v0", {"step_reward": "velocity"}),
     "v0 + plans that carry velocity": ("rewdecomp/AidaWalk-v0", {"carry_velocity": True}),
     "v1 (the walking variant)": ("rewdecomp/AidaWalk-v1", {}),
     "v2 (the straight-walking variant)": ("rewdecomp/AidaWalk-v2", {}),
+    "v3 (the crouch-tolerant variant)": ("rewdecomp/AidaWalk-v3", {}),
 }
 
 

@@ -57,10 +57,16 @@ ALGOS = (
     *("sac", "mhsac", "hdsac"),
     *("ppo", "mhppo", "hdppo"),
 )
-ENV_IDS = ("rewdecomp/AidaWalk-v2", "rewdecomp/AidaWalk-v1", "rewdecomp/AidaWalk-v0")
+ENV_IDS = (
+    "rewdecomp/AidaWalk-v2",
+    "rewdecomp/AidaWalk-v3",
+    "rewdecomp/AidaWalk-v1",
+    "rewdecomp/AidaWalk-v0",
+)
 #: The preset each id is trained with unless --preset says otherwise.
 DEFAULT_PRESET = {
     "rewdecomp/AidaWalk-v2": "aida-walk",
+    "rewdecomp/AidaWalk-v3": "aida-walk",
     "rewdecomp/AidaWalk-v1": "aida-walk",
     "rewdecomp/AidaWalk-v0": "aida",
 }

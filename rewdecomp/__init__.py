@@ -49,7 +49,8 @@ __all__ = [
 
 #: The registered AIDA ids and their constructor settings: v0 is the paper's reward as written,
 #: v1 the walking variant (docs/aida.md, "The walking variant"), v2 v1 with the paper's angles
-#: read so that walking straight ahead scores most ("The straight-walking variant").
+#: read so that walking straight ahead scores most ("The straight-walking variant"), v3 v2 with a
+#: walking gait's crouch free and flight costed ("The crouch-tolerant variant").
 AIDA_VARIANTS: dict[str, dict[str, Any]] = {
     "rewdecomp/AidaWalk-v0": {},
     "rewdecomp/AidaWalk-v1": {
@@ -65,6 +66,15 @@ AIDA_VARIANTS: dict[str, dict[str, Any]] = {
         "carry_velocity": True,
         "straight_terms": True,
     },
+    "rewdecomp/AidaWalk-v3": {
+        "variant": "AidaWalk-v3",
+        "step_reward": "velocity",
+        "settle_time": 0.2,
+        "carry_velocity": True,
+        "straight_terms": True,
+        "height_free": 0.08,
+        "flight_cost": 1.0,
+    },
 }
 
 
@@ -74,6 +84,13 @@ def _register_envs() -> None:
         import gymnasium
     except ImportError:
         return
+    import warnings
+
+    # The AIDA ids are reward variants side by side, not releases: Gymnasium's "is out of date"
+    # notice on making any but the newest would be wrong.
+    warnings.filterwarnings(
+        "ignore", message=r".*rewdecomp/AidaWalk-v\d is out of date", category=DeprecationWarning
+    )
     for env_id, kwargs in AIDA_VARIANTS.items():
         if env_id not in gymnasium.registry:
             gymnasium.register(

@@ -287,3 +287,42 @@ def test_v2_is_v1_with_the_straight_terms():
     np.testing.assert_array_equal(obs1, obs2)  # the same robot and physics
     action = np.full(10, 0.1)
     assert np.array_equal(v1.step(action)[0], v2.step(action)[0])
+
+
+def test_crouch_and_flight_terms_free_the_crouch_and_cost_flight():
+    """AidaWalk-v3's changes (crouch_and_flight_terms): the height error costs beyond the free
+    band only; a step that ends in flight costs flight_step, one on the ground keeps v2's step;
+    flight_step 0 leaves the step as it is."""
+    from rewdecomp.envs.aida import crouch_and_flight_terms
+
+    assert crouch_and_flight_terms(0.05, True, 0.2, 0.08, -0.5) == (0.2, 0.0)
+    step, height = crouch_and_flight_terms(0.1, False, 0.2, 0.08, -0.5)
+    assert step == -0.5 and height == pytest.approx(0.02)
+    assert crouch_and_flight_terms(0.1, False, 0.2, 0.0, 0.0) == (0.2, 0.1)
+
+
+def test_v3_is_v2_with_the_crouch_free_and_flight_costed():
+    v2, v3 = (
+        gym.make("rewdecomp/AidaWalk-v2").unwrapped,
+        gym.make("rewdecomp/AidaWalk-v3").unwrapped,
+    )
+    assert v3.straight_terms and (v2.height_free, v2.flight_step) == (0.0, 0.0)
+    assert v3.height_free == 0.08 and v3.flight_step == -0.5  # -1 x the step bound, v_max
+    assert [(c.low, c.high) for c in v2.decomposition.components] == [
+        (c.low, c.high) for c in v3.decomposition.components
+    ]
+    assert v3.decomposition.name == "AidaWalk-v3"
+    np.testing.assert_array_equal(v2.reset(seed=3)[0], v3.reset(seed=3)[0])
+    # A crouched, dropped robot: the first steps end in flight and pay v2 0, v3 the flight cost.
+    for env in (v2, v3):
+        env.reset(seed=3)
+        env.data.qpos[2] += 0.05
+        mujoco.mj_forward(env.model, env.data)
+    i2, i3 = (env.step(np.zeros(10))[4] for env in (v2, v3))
+    assert not i3["contact"].any()
+    assert (i2["reward_step"], i3["reward_step"]) == (0.0, -0.5)
+    height_error = -i2["reward_height"]  # no lateral offset yet
+    assert i3["reward_height"] == pytest.approx(-max(0.0, height_error - 0.08))
+    for bad in ({"height_free": -0.1}, {"height_free": 0.2}, {"flight_cost": 2.0}):
+        with pytest.raises(ValueError, match="height_free must lie"):
+            AidaWalkEnv(duration=1.0, **bad)

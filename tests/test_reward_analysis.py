@@ -36,10 +36,10 @@ def v1_rows():
 
 @pytest.fixture(scope="module")
 def deviating_rows():
-    """v1 and v2 on every analysed behaviour, the turning and sidestepping walks included."""
+    """v1, v2 and v3 on every analysed behaviour, the turning and sidestepping walks included."""
     return {
         v: reference_returns(f"rewdecomp/AidaWalk-{v}", behaviours=ANALYSED_BEHAVIOURS)
-        for v in ("v1", "v2")
+        for v in ("v1", "v2", "v3")
     }
 
 
@@ -51,19 +51,22 @@ def test_the_deviating_walks_turn_and_sidestep(deviating_rows):
     assert by["zmp-6cm-sidestep"]["lateral_max_m"] > 0.2 > by["zmp-6cm-wide"]["lateral_max_m"]
 
 
-def test_v2_ranks_straight_walking_first_in_the_scale_its_preset_trains(deviating_rows):
+@pytest.mark.parametrize("variant", ["v2", "v3"])
+def test_v2_and_v3_rank_straight_walking_first_in_the_scale_their_preset_trains(
+    deviating_rows, variant
+):
     """In raw returns, over 10 s and discounted from the start: each straight ZMP walk beats
     the same gait turning or sidestepping, which still beats standing, which beats falling. On
-    v1 the same deviations cost under 1 (a pelvis-x step reward hardly sees them); on v2 over
-    3, several times that."""
-    m2 = ordering_margins(deviating_rows["v2"], "raw")
+    v1 the same deviations cost under 1 (a pelvis-x step reward hardly sees them); on v2 and
+    v3 over 3, several times that."""
+    m2 = ordering_margins(deviating_rows[variant], "raw")
     m1 = ordering_margins(deviating_rows["v1"], "raw")
     for other in ("zmp-6cm-turning", "zmp-6cm-sidestep"):
         assert m2[f"straight_minus_{other}"] > 3.0
         assert m1[f"straight_minus_{other}"] < 1.0
     assert m2["deviating_minus_stand"] > 5.0
     assert m2["walk_minus_stand"] > 0.0 and m2["stand_minus_fall"] > 40.0
-    discounted = {r["behaviour"]: r["raw_discounted"] for r in deviating_rows["v2"]}
+    discounted = {r["behaviour"]: r["raw_discounted"] for r in deviating_rows[variant]}
     for straight, other in (("zmp-6cm", "zmp-6cm-turning"), ("zmp-6cm-wide", "zmp-6cm-sidestep")):
         assert discounted[straight] > discounted[other] > discounted["stand"]
     assert discounted["stand"] > discounted["fall"]

@@ -9,7 +9,10 @@ from rewdecomp.studies.aida.challenges import Controller
 from rewdecomp.studies.aida.reward_returns import (
     REFERENCES,
     RETURNS_FILE,
+    V3_ENV,
+    returns_file,
     returns_lines,
+    reward_settings,
     trial_return,
     update_returns,
 )
@@ -49,7 +52,7 @@ def test_returns_sum_the_components_and_discount_from_the_first_step():
 def test_update_returns_keeps_unchanged_entries_and_reruns_changed_ones(tmp_path, monkeypatch):
     calls = []
 
-    def fake(spec, trials):
+    def fake(spec, trials, reward_env):
         calls.append(spec)
         return [{"seed": s, "return": 1.0, "discounted": 1.0, "fell": False} for s in range(trials)]
 
@@ -72,6 +75,9 @@ def test_update_returns_keeps_unchanged_entries_and_reruns_changed_ones(tmp_path
     assert calls == [str(run / "selected.pt")]
     update_returns([run], path, trials=3)  # another trial count reruns everything
     assert len(calls) == 1 + len(REFERENCES) + 1
+    calls.clear()
+    other = update_returns([run], path, trials=3, reward_env=V3_ENV)  # so does another reward
+    assert len(calls) == len(REFERENCES) + 1 and other["env"] == V3_ENV
 
 
 def test_returns_lines_show_references_then_learners_in_order(tmp_path):
@@ -124,3 +130,37 @@ def test_update_returns_names_a_file_it_cannot_read(tmp_path):
     with pytest.raises(ValueError, match="is not a returns file"):
         update_returns([], path)
     assert path.read_text() == "{not json"
+
+
+def test_v3_ranks_the_straight_walkers_above_every_learned_policy_and_standing():
+    """The ordering docs/aida.md states for v3 ("The crouch-tolerant variant"): both closed-loop
+    ZMP walkers above standing and above every v2 run's selected policy, undiscounted and
+    discounted; standing above every one of those policies undiscounted."""
+    stored = json.loads((RESULTS / returns_file(V3_ENV)).read_text())
+    assert stored["env"] == V3_ENV
+
+    def mean(name, key="return"):
+        trials = stored["entries"][name]["trials"]
+        return sum(t[key] for t in trials) / len(trials)
+
+    learned = [n for n in stored["entries"] if n.startswith("v2_")]
+    assert len(learned) == len([n for n in STORED["entries"] if n.startswith("v2_")])
+    for key in ("return", "discounted"):
+        walkers = min(mean("zmp", key), mean("zmp-tall", key))
+        assert walkers > mean("stand", key)
+        assert all(walkers > mean(n, key) for n in learned)
+    assert all(mean("stand") > mean(n) for n in learned)
+
+
+def test_another_variants_reward_reads_the_same_trial():
+    """reward_settings swaps the reward only: the same trial walks the same way under v2 and
+    v3, and their returns differ by v3's terms alone (a walker without flight: the crouch)."""
+    v2 = trial_return(Controller("zmp"), seed=0)
+    v3 = trial_return(Controller("zmp"), seed=0, reward_env=V3_ENV)
+    assert v3["distance"] == v2["distance"] and v3["fell"] == v2["fell"]
+    same = ("gait", "torque", "orientation", "fall")
+    assert {k: v3["components"][k] for k in same} == {k: v2["components"][k] for k in same}
+    assert v3["components"]["height"] > v2["components"]["height"] + 10
+    assert reward_settings("rewdecomp/AidaWalk-v0")["step_reward"] == "distance"
+    with pytest.raises(ValueError, match="unknown AIDA reward"):
+        reward_settings("Hopper-v5")

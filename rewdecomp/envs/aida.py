@@ -145,6 +145,25 @@ def straight_walk_terms(
     return step, lateral_cost, 1.0 - math.cos(yaw)
 
 
+def crouch_and_flight_terms(
+    height_error: float, grounded: bool, step: float, height_free: float, flight_step: float
+) -> tuple[float, float]:
+    """What AidaWalk-v3 changes in v2's height and step components, before their weights
+    (docs/aida.md, "The crouch-tolerant variant").
+
+    The paper's height reward is -w4 |h - h0|, h0 the stand pose's height: it charges every
+    walking gait's bent knees every step. v3 frees a band of ``height_free`` m around h0, and
+    a control step that ends with no foot on the ground costs instead of paying nothing:
+
+        height_t = max(0, |h_t - h0| - h_free)
+        step_t   = flight_step (< 0)   [no foot on the ground at t], else v2's step
+
+    ``flight_step`` 0 leaves the step as it is. Scalars in (``height_error`` = |h_t - h0|,
+    ``step`` v2's step component), (step, height error) out."""
+    in_flight = not grounded and flight_step != 0.0
+    return (flight_step if in_flight else step), max(0.0, height_error - height_free)
+
+
 class AidaWalkEnv(gym.Env):
     """The AIDA biped walking forward (+x). See the module docstring and docs/aida.md.
 
@@ -182,6 +201,11 @@ class AidaWalkEnv(gym.Env):
             theta_gait is the heading change over the gait, the height component also costs
             the pelvis's lateral offset beyond 10 cm and the orientation component the heading
             error, 1 - cos(psi).
+        height_free, flight_cost: AidaWalk-v3's changes (:func:`crouch_and_flight_terms`):
+            the pelvis height error that costs nothing (m), and the step component of a
+            control step that ends in flight, -flight_cost times the step bound (1: a flight
+            step costs what a step at the top walking speed pays); 0 and 0 leave the reward as
+            it is.
         loop_faults: a real control loop's faults between the sensors, the policy and the
             servos (:class:`rewdecomp.envs.loop_faults.LoopFaults`'s keys: ``latency`` in
             control periods, ``gyro_noise``, ``acc_noise``, ``orientation_noise``,
@@ -223,6 +247,8 @@ class AidaWalkEnv(gym.Env):
         carry_velocity: bool = False,
         sole_scale: float | tuple[float, float] = am.BENCHMARK_SOLE_SCALE,
         straight_terms: bool = False,
+        height_free: float = 0.0,
+        flight_cost: float = 0.0,
         loop_faults: Mapping[str, Any] | None = None,
         variant: str = "AidaWalk-v0",
         render_mode: str | None = None,
@@ -294,6 +320,15 @@ class AidaWalkEnv(gym.Env):
         self.settle_steps = round(settle_time / am.TIMESTEP)
         self.carry_velocity = bool(carry_velocity)
         self.straight_terms = bool(straight_terms)
+        if not (0 <= height_free < 0.6 * H0 and 0 <= flight_cost <= 1):
+            raise ValueError(
+                f"height_free must lie in [0, {0.6 * H0:.3f}) m (below it the robot has fallen) "
+                f"and flight_cost in [0, 1] (the step bound's share), got {height_free} and "
+                f"{flight_cost}"
+            )
+        self.height_free = float(height_free)
+        step_bound = step_vmax * (self.dt if step_reward == "distance" else 1.0)
+        self.flight_step = -float(flight_cost) * step_bound
         self.decomposition = aida_decomposition(
             step_vmax, self.dt, step_reward, variant, self.straight_terms
         )
@@ -482,13 +517,18 @@ class AidaWalkEnv(gym.Env):
         step = float(moved[0])  # |d| cos(angle to the walking direction +x)
         height = abs(self.pelvis_height() - H0)
         orientation = float(np.abs(rpy[:2]).sum())
+        grounded = bool(self._contact.any())
+        lateral = 0.0
         if self.straight_terms:
-            grounded = bool(self._contact.any())
             step, lateral, heading = straight_walk_terms(
                 step, float(rpy[2]), float(self._pelvis_xy[1]), grounded
             )
-            height += lateral
             orientation += heading
+        if self.height_free or self.flight_step:
+            step, height = crouch_and_flight_terms(
+                height, grounded, step, self.height_free, self.flight_step
+            )
+        height += lateral
         r = np.array(
             [
                 WEIGHTS["gait"] * gait,

@@ -130,7 +130,7 @@ def half_cheetah_v4(env: Any) -> Decomposition:
 
 
 def aida(env: Any) -> Decomposition:
-    """rewdecomp/AidaWalk-v0, -v1 and -v2: the six components (rewdecomp.envs.aida)."""
+    """rewdecomp/AidaWalk-v0 to -v3: the six components (rewdecomp.envs.aida)."""
     return env.decomposition
 
 
@@ -138,6 +138,7 @@ MUJOCO_DECOMPOSITIONS = {
     "rewdecomp/AidaWalk-v0": aida,
     "rewdecomp/AidaWalk-v1": aida,
     "rewdecomp/AidaWalk-v2": aida,
+    "rewdecomp/AidaWalk-v3": aida,
     "Hopper-v5": functools.partial(hopper_walker_v5, family="Hopper"),
     "Walker2d-v5": functools.partial(hopper_walker_v5, family="Walker2d"),
     "HalfCheetah-v5": half_cheetah_v5,

@@ -242,12 +242,14 @@ def run_trial(
     trial: Trial,
     controller: Controller | None = None,
     step_hook: Callable[[dict[str, Any]], None] | None = None,
+    extra_env: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
     """Run one trial: its record, with ``success`` from :func:`trial_success`. ``controller``
     (default: ``Controller(trial.controller)``) may be any object with the
     :class:`Controller` methods, to score a controller of one's own; ``step_hook``, if given,
-    sees each step's ``info`` (the reward components, contacts)."""
-    return _rollout(trial, controller=controller, step_hook=step_hook)
+    sees each step's ``info`` (the reward components, contacts); ``extra_env`` overrides the
+    trial env's settings last (e.g. another variant's reward)."""
+    return _rollout(trial, extra_env, controller=controller, step_hook=step_hook)
 
 
 def trial_success(record: dict[str, Any]) -> bool:

@@ -1,16 +1,19 @@
-"""What the comparison's reward pays the selected policies, beside the straight walk it asks for.
+"""What a reward variant pays the selected policies, beside the straight walk it asks for.
 
 A learner that ends far from walking straight may have found the optimum of a reward that pays
 something else, or failed to find the optimum of one that pays straight walking. This tells the
 two apart: it runs the benchmark's flat-ground trials (the harness's env, seeds from 0) for the
-stand pose, the closed-loop ZMP walker and each v2 run's selected policy, and sums the reward
-the learners trained on (``rewdecomp/AidaWalk-v2``, raw, the weighted components) over each 10 s
-trial, undiscounted and discounted by gamma from the first step.
+stand pose, the closed-loop ZMP walkers and each v2 run's selected policy, and sums a variant's
+reward (raw, the weighted components; by default ``rewdecomp/AidaWalk-v2``, the one the
+learners trained on) over each 10 s trial, undiscounted and discounted by gamma from the first
+step. Another variant's reward is read on the same robot and physics: the trial env takes that
+variant's reward settings only (:func:`reward_settings`).
 
     python -m rewdecomp.studies.aida.reward_returns   # docs/results/aida/v2_reward_returns.json
+    python -m rewdecomp.studies.aida.reward_returns --reward rewdecomp/AidaWalk-v3   # v3_...
 
 Runs already in the file with the same policy (sha256) are kept, so landing a seed reruns only
-that seed. The v2 report (training_report) tabulates the file.
+that seed. The v2 report (training_report) tabulates the files.
 """
 
 from __future__ import annotations
@@ -25,7 +28,8 @@ from typing import Any
 
 import numpy as np
 
-from rewdecomp.envs.aida import COMPONENTS
+from rewdecomp import AIDA_VARIANTS
+from rewdecomp.envs.aida import COMPONENTS, AidaWalkEnv
 from rewdecomp.studies.aida.challenges import ENV_ID, Controller, Trial, run_trial
 from rewdecomp.studies.aida.seed_challenges import v2_runs
 from rewdecomp.studies.aida.stats import mean_sd
@@ -33,6 +37,10 @@ from rewdecomp.training.checkpoint import write_text_atomic
 
 RESULTS = Path("docs/results/aida")
 RETURNS_FILE = "v2_reward_returns.json"
+#: The variant whose reward the v2 report also reads the same trials with.
+V3_ENV = "rewdecomp/AidaWalk-v3"
+#: The env settings that make a variant's reward; the others are its robot and physics.
+REWARD_KEYS = ("variant", "step_reward", "straight_terms", "height_free", "flight_cost")
 #: Flat-ground trials per controller (benchmark seeds 0 .. TRIALS - 1).
 TRIALS = 20
 GAMMA = 0.99
@@ -41,13 +49,35 @@ GAMMA = 0.99
 REFERENCES = ("stand", "zmp", "zmp-tall", "zmp-open")
 
 
-def trial_return(controller: Controller, seed: int, gamma: float = GAMMA) -> dict[str, Any]:
+def returns_file(reward_env: str = ENV_ID) -> str:
+    """The file name of ``reward_env``'s returns: ``"v2_reward_returns.json"`` for v2."""
+    return f"{reward_env.rsplit('-', 1)[-1]}_reward_returns.json"
+
+
+def reward_settings(reward_env: str) -> dict[str, Any]:
+    """The registered AIDA id ``reward_env``'s reward settings (:data:`REWARD_KEYS`, the
+    env's defaults where the id sets none), to read that reward on any AIDA robot."""
+    import inspect
+
+    if reward_env not in AIDA_VARIANTS:
+        raise ValueError(
+            f"unknown AIDA reward {reward_env!r}; expected one of {list(AIDA_VARIANTS)}"
+        )
+    defaults = inspect.signature(AidaWalkEnv).parameters
+    kwargs = AIDA_VARIANTS[reward_env]
+    return {k: kwargs.get(k, defaults[k].default) for k in REWARD_KEYS}
+
+
+def trial_return(
+    controller: Controller, seed: int, gamma: float = GAMMA, reward_env: str = ENV_ID
+) -> dict[str, Any]:
     """One flat-ground trial of ``controller`` (the harness's, :func:`run_trial`): its return
-    G = sum_t r_t and discounted return sum_t gamma^t r_t (r_t: the env's raw reward, the sum
-    of the weighted components), each component's return, whether it fell and the distance
-    walked (m)."""
+    G = sum_t r_t and discounted return sum_t gamma^t r_t (r_t: ``reward_env``'s raw reward,
+    the sum of the weighted components), each component's return, whether it fell and the
+    distance walked (m)."""
     infos: list[dict[str, Any]] = []
-    record = run_trial(Trial(controller.spec, "flat", 0.0, "", seed), controller, infos.append)
+    trial = Trial(controller.spec, "flat", 0.0, "", seed)
+    record = run_trial(trial, controller, infos.append, reward_settings(reward_env))
     v = np.array([[info[f"reward_{n}"] for n in COMPONENTS] for info in infos], np.float64)
     total = v.sum(axis=1)
     return {
@@ -60,11 +90,13 @@ def trial_return(controller: Controller, seed: int, gamma: float = GAMMA) -> dic
     }
 
 
-def controller_returns(spec: str, trials: int = TRIALS) -> list[dict[str, Any]]:
+def controller_returns(
+    spec: str, trials: int = TRIALS, reward_env: str = ENV_ID
+) -> list[dict[str, Any]]:
     """:func:`trial_return` of ``spec`` (a harness controller name or a policy's path) on the
     flat-ground trials of seeds 0 .. ``trials`` - 1."""
     controller = Controller(spec)
-    return [trial_return(controller, seed) for seed in range(trials)]
+    return [trial_return(controller, seed, reward_env=reward_env) for seed in range(trials)]
 
 
 def _sha256(path: Path) -> str:
@@ -72,14 +104,19 @@ def _sha256(path: Path) -> str:
 
 
 def update_returns(
-    runs: Sequence[Path], path: str | os.PathLike[str], trials: int = TRIALS
+    runs: Sequence[Path],
+    path: str | os.PathLike[str],
+    trials: int = TRIALS,
+    reward_env: str = ENV_ID,
 ) -> dict[str, Any]:
-    """Bring the file at ``path`` up to date with the references and every run of ``runs``
-    that has a ``selected.pt``: entries whose policy (sha256) and trial count are unchanged
-    are kept, the others rerun. Writes atomically and returns the contents."""
+    """Bring the file at ``path`` (``reward_env``'s returns) up to date with the references
+    and every run of ``runs`` that has a ``selected.pt``: entries whose policy (sha256) and
+    trial count are unchanged are kept, the others rerun. Writes atomically and returns the
+    contents."""
     path = Path(path)
     try:
-        old = json.loads(path.read_text()).get("entries", {}) if path.exists() else {}
+        stored = json.loads(path.read_text()) if path.exists() else {}
+        old = stored.get("entries", {}) if stored.get("env", reward_env) == reward_env else {}
     except (json.JSONDecodeError, AttributeError) as err:
         raise ValueError(
             f"{path} is not a returns file (JSON with an 'entries' object): {err}; move it "
@@ -91,13 +128,16 @@ def update_returns(
         policy = Path(run) / "selected.pt"
         if policy.exists():
             todo.append((Path(run).name, str(policy), _sha256(policy)))
-    head = {"gamma": GAMMA, "env": ENV_ID}
+    head = {"gamma": GAMMA, "env": reward_env}
     for name, spec, sha in todo:
         kept = old.get(name)
         if kept and kept["sha256"] == sha and len(kept["trials"]) == trials:
             entries[name] = kept
         else:
-            entries[name] = {"sha256": sha, "trials": controller_returns(spec, trials)}
+            entries[name] = {
+                "sha256": sha,
+                "trials": controller_returns(spec, trials, reward_env),
+            }
             # each entry kept as it lands, beside the old ones still to be visited
             partial = {**head, "entries": {**old, **entries}}
             write_text_atomic(path, json.dumps(partial, indent=1))
@@ -128,13 +168,16 @@ def returns_lines(
         )
 
     trials = sorted({len(e["trials"]) for e in entries.values()})
+    env = data["env"]
+    whose = "the learners' reward" if env == ENV_ID else "the reward"
+    option = "" if env == ENV_ID else f" --reward {env}"
     lines = [
         "",
-        f"What the learners' reward (`{data['env']}`, raw) pays over each of the benchmark's "
-        f"first {', '.join(map(str, trials))} flat-ground trials (10 s): the return, the return "
+        f"What {whose} (`{env}`, raw) pays over each of the benchmark's first "
+        f"{', '.join(map(str, trials))} flat-ground trials (10 s): the return, the return "
         f"discounted by γ = {data['gamma']} from the first step, and the share of trials that "
         "end in a fall; per learner the mean ± sd over seeds of each selected policy's mean "
-        "(`python -m rewdecomp.studies.aida.reward_returns`):",
+        f"(`python -m rewdecomp.studies.aida.reward_returns{option}`):",
         "",
         "| controller | seeds | return | discounted return | falls |",
         "|---|---|---|---|---|",
@@ -158,10 +201,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--results", default=str(RESULTS), help="docs/results/aida or a copy")
     parser.add_argument("--trials", type=int, default=TRIALS, help="flat trials per controller")
+    parser.add_argument(
+        "--reward", default=ENV_ID, choices=list(AIDA_VARIANTS), help="whose reward to sum"
+    )
     args = parser.parse_args(argv)
     results = Path(args.results)
-    update_returns(v2_runs(results), results / RETURNS_FILE, args.trials)
-    print(f"wrote {results / RETURNS_FILE}")
+    path = results / returns_file(args.reward)
+    update_returns(v2_runs(results), path, args.trials, args.reward)
+    print(f"wrote {path}")
     return 0
 
 

@@ -470,13 +470,14 @@ def v2_markdown(results: str | os.PathLike[str]) -> str:
             f"| {folder.name} | {config['algo']} | {config['seed']} | {metrics['num_steps']:,} | "
             f"{metrics['num_episodes']:,} | {band} | {chosen} |"
         )
-    from rewdecomp.studies.aida.reward_returns import RETURNS_FILE, returns_lines
+    from rewdecomp.studies.aida.reward_returns import V3_ENV, returns_file, returns_lines
     from rewdecomp.studies.aida.seed_challenges import challenge_lines, flat_failure_lines
 
     tail = [
         *challenge_lines(runs, V2_ALGOS, V2_PAIRS),
         *flat_failure_lines(runs, V2_ALGOS),
-        *returns_lines(Path(results) / RETURNS_FILE, algos, V2_ALGOS),
+        *returns_lines(Path(results) / returns_file(), algos, V2_ALGOS),
+        *returns_lines(Path(results) / returns_file(V3_ENV), algos, V2_ALGOS),
     ]
     figure = [
         "",
