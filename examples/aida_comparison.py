@@ -2,9 +2,11 @@
 AidaWalk-v2 (800k steps, a policy kept every 25k), select one policy on held-out flat
 trials, keep the run's records and run the selected policy through every challenge; then
 regenerate docs/results/aida/v2_runs.md. Every stage resumes, and a landed seed is skipped.
+``--reward v3`` does the same on AidaWalk-v3 (folders ``v3-...``, records ``v3_...``).
 
     python examples/aida_comparison.py --algos hdsac --seeds 0 1 2 3 4
     python examples/aida_comparison.py --algos ddpg mhddpg hdpg --seeds 0 --dry-run
+    python examples/aida_comparison.py --reward v3 --algos hdsac --seeds 0
 
 One process at a time, one core: run two of these (different seeds) on two cores.
 """
@@ -17,7 +19,7 @@ import sys
 import time
 from pathlib import Path
 
-from rewdecomp.studies.aida.comparison import Protocol, plan
+from rewdecomp.studies.aida.comparison import REWARDS, Protocol, plan, records_folder
 from rewdecomp.studies.aida.training_report import V2_ALGOS, V2_SEEDS
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -36,6 +38,9 @@ def main(argv: list[str] | None = None) -> int:
         help="where each run's records land (default docs/results/aida/training)",
     )
     parser.add_argument("--workers", type=int, default=1, help="for selection and challenges")
+    parser.add_argument(
+        "--reward", default="v2", choices=REWARDS, help="the AIDA variant to train on"
+    )
     parser.add_argument("--dry-run", action="store_true", help="print the pending commands only")
     quick = parser.add_argument_group("a quick look (its records are not the comparison's)")
     quick.add_argument("--steps", type=int, default=Protocol.steps)
@@ -63,6 +68,7 @@ def main(argv: list[str] | None = None) -> int:
         challenges=tuple(args.challenges),
         workers=args.workers,
         train_extra=tuple(args.train_arg),
+        reward=args.reward,
     )
     default_records = args.records.resolve() == (RESULTS / "training").resolve()
     if default_records and not protocol.is_the_comparisons:
@@ -72,7 +78,8 @@ def main(argv: list[str] | None = None) -> int:
         )
     for algo, seed, stages in plan(protocol, args.algos, args.seeds, args.runs, args.records):
         if not stages:
-            print(f"{algo} seed {seed}: landed ({args.records}/v2_{algo}_s{seed})", flush=True)
+            dest = records_folder(args.records, algo, seed, args.reward)
+            print(f"{algo} seed {seed}: landed ({dest})", flush=True)
         for stage in stages:
             command = [sys.executable, str(ROOT / stage.argv[0]), *stage.argv[1:]]
             print(f"{algo} seed {seed}: {stage.name}: {' '.join(stage.argv)}", flush=True)
@@ -88,7 +95,7 @@ def main(argv: list[str] | None = None) -> int:
                 )
                 return code
             print(f"{algo} seed {seed}: {stage.name} done in {time.monotonic() - start:.0f} s")
-    if default_records and not args.dry_run:
+    if default_records and args.reward == "v2" and not args.dry_run:
         from rewdecomp.studies.aida.reward_returns import main as returns
         from rewdecomp.studies.aida.training_report import main as report
 

@@ -118,3 +118,25 @@ def test_a_quick_look_end_to_end_resumes_and_skips_what_landed(tmp_path, capsys)
     assert [(r["challenge"], r["trials"]) for r in rows] == [("flat", 1)]
     assert comparison.main(argv) == 0
     assert "hdpg seed 0: landed" in capsys.readouterr().out
+
+
+def test_the_v3_protocol_trains_on_v3_in_its_own_folders(tmp_path, capsys):
+    v3 = Protocol(reward="v3")
+    assert v3.is_the_comparisons and v3 != Protocol()
+    assert run_folder(tmp_path, "hdsac", 0, "v3").name == "v3-hdsac-s0"
+    argv = train_argv(v3, "hdsac", 0, Path("runs/x"))
+    args = train_aida.build_parser().parse_args(argv[1:])
+    assert args.env == "rewdecomp/AidaWalk-v3"
+    v2_argv = train_argv(Protocol(), "hdsac", 0, Path("runs/x"))
+    assert [a for a in argv if a not in v2_argv] == ["--env", "rewdecomp/AidaWalk-v3"]
+    config, v2_config = (
+        train_aida.build_config(train_aida.build_parser().parse_args(a[1:]))
+        for a in (argv, v2_argv)
+    )
+    assert config.to_dict() == v2_config.to_dict()  # the same learner, another reward
+    with pytest.raises(ValueError, match="reward must be one of"):
+        Protocol(reward="v9")
+    argv = ["--reward", "v3", "--algos", "hdpg", "--seeds", "1", "--runs", str(tmp_path / "r")]
+    assert comparison.main([*argv, "--dry-run"]) == 0
+    out = capsys.readouterr().out
+    assert "--env rewdecomp/AidaWalk-v3" in out and "v3_hdpg_s1" in out

@@ -3,6 +3,9 @@ select, keep and benchmark, each as the example command that does it.
 
     for stage in pending_stages(Protocol(), "hdpg", 0, Path("runs/aida-v2"), RECORDS):
         print(stage.name, " ".join(stage.argv))
+
+``Protocol(reward="v3")`` runs the same protocol on ``rewdecomp/AidaWalk-v3``, its folders
+named ``v3-...`` and ``v3_...`` beside v2's.
 """
 
 from __future__ import annotations
@@ -24,12 +27,16 @@ from rewdecomp.studies.aida.training_report import (
     v2_sets,
 )
 
+#: The AIDA variants the comparison trains on.
+REWARDS = ("v2", "v3")
+
 
 @dataclass(frozen=True)
 class Protocol:
     """The comparison's settings; the defaults are the committed runs' (training_report's
     ``V2_*``, which v2_runs.md states). Smaller values make a quick look, whose records are
-    not the comparison's."""
+    not the comparison's. ``reward`` names the AIDA variant trained on ("v2": the committed
+    runs'; "v3")."""
 
     steps: int = V2_BUDGET
     every: int = V2_EVERY
@@ -40,10 +47,15 @@ class Protocol:
     challenges: tuple[str, ...] = ()
     workers: int = 1
     train_extra: tuple[str, ...] = ()
+    reward: str = "v2"
+
+    def __post_init__(self) -> None:
+        if self.reward not in REWARDS:
+            raise ValueError(f"reward must be one of {REWARDS}, got {self.reward!r}")
 
     @property
     def is_the_comparisons(self) -> bool:
-        return self == Protocol(workers=self.workers)
+        return self == Protocol(workers=self.workers, reward=self.reward)
 
 
 @dataclass(frozen=True)
@@ -54,14 +66,15 @@ class Stage:
     argv: list[str]
 
 
-def run_folder(runs: Path, algo: str, seed: int) -> Path:
+def run_folder(runs: Path, algo: str, seed: int, reward: str = "v2") -> Path:
     """Where a run trains (checkpoints, kept policies, logs): ``runs/v2-<algo>-s<seed>``."""
-    return runs / f"v2-{algo}-s{seed}"
+    return runs / f"{reward}-{algo}-s{seed}"
 
 
-def records_folder(records: Path, algo: str, seed: int) -> Path:
-    """Where a run's records land: ``records/v2_<algo>_s<seed>`` (training_report reads these)."""
-    return records / f"v2_{algo}_s{seed}"
+def records_folder(records: Path, algo: str, seed: int, reward: str = "v2") -> Path:
+    """Where a run's records land: ``records/v2_<algo>_s<seed>`` (training_report reads the
+    v2 ones)."""
+    return records / f"{reward}_{algo}_s{seed}"
 
 
 def train_argv(protocol: Protocol, algo: str, seed: int, run: Path) -> list[str]:
@@ -74,6 +87,7 @@ def train_argv(protocol: Protocol, algo: str, seed: int, run: Path) -> list[str]
         "--eval-every", every, "--checkpoint-every", every,
         "--set", *v2_sets(algo),
         "--out", str(run), "--no-progress",
+        *([] if protocol.reward == "v2" else ["--env", f"rewdecomp/AidaWalk-{protocol.reward}"]),
         *protocol.train_extra,
     ]  # fmt: skip
 
@@ -92,8 +106,8 @@ def pending_stages(
     summary; only the challenges (which resume) when the records hold a selected policy and
     the run folder is gone; otherwise training (until ``protocol.steps``), the selection
     (unless its ``selection.json`` is there), keeping the records, and every challenge."""
-    run = run_folder(runs, algo, seed)
-    dest = records_folder(records, algo, seed)
+    run = run_folder(runs, algo, seed, protocol.reward)
+    dest = records_folder(records, algo, seed, protocol.reward)
     bench = ["examples/aida_benchmark.py", "--selected", str(dest)]
     bench += ["--trials", str(protocol.bench_trials), "--workers", str(protocol.workers)]
     if protocol.challenges:
