@@ -96,10 +96,12 @@ def main(argv: list[str] | None = None) -> int:
                 return code
             print(f"{algo} seed {seed}: {stage.name} done in {time.monotonic() - start:.0f} s")
     if default_records and args.reward == "v2" and not args.dry_run:
+        from rewdecomp.studies.aida.reward_returns import V3_ENV
         from rewdecomp.studies.aida.reward_returns import main as returns
         from rewdecomp.studies.aida.training_report import main as report
 
         returns(["--results", str(RESULTS)])
+        returns(["--results", str(RESULTS), "--reward", V3_ENV])
         report([str(RESULTS)])
         print(f"{RESULTS / 'v2_runs.md'} regenerated")
     return 0
