@@ -67,13 +67,13 @@ class Stage:
 
 
 def run_folder(runs: Path, algo: str, seed: int, reward: str = "v2") -> Path:
-    """Where a run trains (checkpoints, kept policies, logs): ``runs/v2-<algo>-s<seed>``."""
+    """Where a run trains (checkpoints, kept policies, logs): ``runs/<reward>-<algo>-s<seed>``."""
     return runs / f"{reward}-{algo}-s{seed}"
 
 
 def records_folder(records: Path, algo: str, seed: int, reward: str = "v2") -> Path:
-    """Where a run's records land: ``records/v2_<algo>_s<seed>`` (training_report reads the
-    v2 ones)."""
+    """Where a run's records land: ``records/<reward>_<algo>_s<seed>`` (training_report reads
+    the v2 ones)."""
     return records / f"{reward}_{algo}_s{seed}"
 
 
