@@ -99,13 +99,20 @@ def test_challenge_lines_report_runs_learners_goal_and_tests(tmp_path):
         _run(tmp_path, "mhddpg", 1, _summary(0.4, [0.1, 0.1, 0.1, 0.1])),
         _run(tmp_path, "hdpg", 0, _summary(0.95, [0.5, 0.6, 0.7, 0.8], obstacle=0.5)),
         _run(tmp_path, "hdpg", 1, _summary(0.85, [0.9, 0.9, 0.9, 0.9])),
-        tmp_path / "v2_ddpg_s0",  # no challenge trials yet: left out
+        tmp_path / "v2_ddpg_s0",  # no challenge trials: left out of the tables, named
+        tmp_path / "v2_ddpg_s1",
     ]
+    (tmp_path / "v2_ddpg_s1").mkdir()
+    (tmp_path / "v2_ddpg_s1" / "selected.pt").write_bytes(b"policy")
     text = "\n".join(challenge_lines(runs, ["ddpg", "mhddpg", "hdpg"], [("mhddpg", "hdpg")]))
     assert "(100 trials per setting" in text
     assert "| v2_hdpg_s0 | 0.95 [0.00, 1.00] | 0.50 [0.00, 1.00] |" in text
     assert "| 0.00 [0.00, 1.00] | 0.50 ± 0.25 | 3.1% |" in text
     assert text.count("| v2_") == 4
+    assert (
+        "Without challenge trials: v2_ddpg_s0 (its selected policy was not kept with its "
+        "records), v2_ddpg_s1 (trials pending)." in text
+    )
     # hdpg seed 0 meets the goal (flat 0.95, worst push 0.50); seed 1's flat 0.85 does not
     hdpg = "| hdpg | 2 | 0.90 ± 0.07 | 0.70 ± 0.28 | 0.25 ± 0.35 | 0.00 ± 0.00 | 0.50 ± 0.00 |"
     assert f"{hdpg} 1 of 2 |" in text
@@ -117,7 +124,7 @@ def test_challenge_lines_report_runs_learners_goal_and_tests(tmp_path):
         "| 0.33 (0.33) | +0.00 | [+0.00, +0.00] | 1.00 (0.33) | 2 / 2 |"
     )
     assert between in text
-    assert challenge_lines(runs[4:], ["ddpg"], []) == [
+    assert challenge_lines(runs[4:5], ["ddpg"], []) == [
         "",
         "Challenge trials of the selected policies: none yet.",
     ]

@@ -160,6 +160,9 @@ def seed_figures(rows: list[dict[str, Any]]) -> dict[str, float]:
     return out
 
 
+NOT_KEPT = "its selected policy was not kept with its records"
+
+
 def challenge_lines(
     runs: Sequence[Path], algos: Sequence[str], pairs: Sequence[tuple[str, str]]
 ) -> list[str]:
@@ -169,10 +172,15 @@ def challenge_lines(
     goal) and, for each pair with two seeds or more on both sides, the difference of means of
     the flat and worst-10 N success rates and of the flat distance, with its bootstrap interval
     and the two-sided permutation p over seeds."""
-    kept = [(r, read_challenge_summary(r)) for r in runs]
-    kept = [(r, rows) for r, rows in kept if rows is not None]
+    summaries = [(r, read_challenge_summary(r)) for r in runs]
+    kept = [(r, rows) for r, rows in summaries if rows is not None]
     if not kept:
         return ["", "Challenge trials of the selected policies: none yet."]
+    missing = [
+        f"{r.name} ({'trials pending' if (r / 'selected.pt').exists() else NOT_KEPT})"
+        for r, rows in summaries
+        if rows is None
+    ]
     trials = {row["trials"] for _, rows in kept for row in rows if row["direction"] != "sideward"}
     lines = [
         "",
@@ -199,6 +207,8 @@ def challenge_lines(
         lines.append(f"| {folder.name} | {' | '.join(cells)} |")
         algo = json.loads((folder / "config.json").read_text())["algo"]
         by_algo.setdefault(algo, []).append(seed_figures(rows))
+    if missing:
+        lines += ["", f"Without challenge trials: {', '.join(missing)}."]
     labels = ["flat", "worst 10 N", "obstacle 0.6 cm", "slope 6°", "flat x (m)"]
     lines += [
         "",
