@@ -2,7 +2,8 @@
 AidaWalk-v2 (800k steps, a policy kept every 25k), select one policy on held-out flat
 trials, keep the run's records and run the selected policy through every challenge; then
 regenerate docs/results/aida/v2_runs.md. Every stage resumes, and a landed seed is skipped.
-``--reward v3`` does the same on AidaWalk-v3 (folders ``v3-...``, records ``v3_...``).
+``--reward v3`` does the same on AidaWalk-v3 (folders ``v3-...``, records ``v3_...``, the
+report v3_runs.md).
 
     python examples/aida_comparison.py --algos hdsac --seeds 0 1 2 3 4
     python examples/aida_comparison.py --algos ddpg mhddpg hdpg --seeds 0 --dry-run
@@ -95,15 +96,16 @@ def main(argv: list[str] | None = None) -> int:
                 )
                 return code
             print(f"{algo} seed {seed}: {stage.name} done in {time.monotonic() - start:.0f} s")
-    if default_records and args.reward == "v2" and not args.dry_run:
+    if default_records and not args.dry_run:
         from rewdecomp.studies.aida.reward_returns import V3_ENV
         from rewdecomp.studies.aida.reward_returns import main as returns
         from rewdecomp.studies.aida.training_report import main as report
+        from rewdecomp.studies.aida.training_report import report_name
 
         returns(["--results", str(RESULTS)])
         returns(["--results", str(RESULTS), "--reward", V3_ENV])
         report([str(RESULTS)])
-        print(f"{RESULTS / 'v2_runs.md'} regenerated")
+        print(f"{RESULTS / report_name(args.reward)} regenerated")
     return 0
 
 

@@ -14,8 +14,7 @@ from rewdecomp.studies.aida.comparison import (
     run_folder,
     train_argv,
 )
-from rewdecomp.studies.aida.seed_challenges import SUMMARY_FILE
-from rewdecomp.studies.aida.training_report import v2_runs
+from rewdecomp.studies.aida.seed_challenges import SUMMARY_FILE, comparison_runs
 from rewdecomp.training.registry import algorithm_class
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -64,7 +63,7 @@ def test_stages_left_for_a_run_at_each_point(tmp_path):
 def test_the_train_command_is_the_committed_runs(name):
     """The driver's command builds exactly the config every committed v2 run trained with."""
     folder = ROOT / "docs" / "results" / "aida" / "training" / name
-    assert folder in v2_runs(ROOT / "docs" / "results" / "aida")
+    assert folder in comparison_runs(ROOT / "docs" / "results" / "aida")
     committed = json.loads((folder / "config.json").read_text())
     argv = train_argv(Protocol(), committed["algo"], committed["seed"], Path("runs/x"))
     args = train_aida.build_parser().parse_args(argv[1:])

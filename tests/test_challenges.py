@@ -424,9 +424,9 @@ def test_plot_styles_tell_every_controller_apart():
 
 
 def test_v2_report_lists_the_paper_deviations_and_the_landed_runs(tmp_path):
-    from rewdecomp.studies.aida.training_report import paper_deviations, v2_markdown
+    from rewdecomp.studies.aida.training_report import paper_deviations, runs_markdown
 
-    text = v2_markdown(tmp_path)
+    text = runs_markdown(tmp_path)
     assert "| hdpg | actor_lr | 1e-05 | 0.0003 |" in text
     assert "| hdpg | noise | ou | gaussian |" in text
     assert "| mhddpg | target_clip | False | True |" in text
@@ -445,7 +445,7 @@ def test_v2_report_lists_the_paper_deviations_and_the_landed_runs(tmp_path):
     best = {"step": 775_000, "success_rate": 0.9, "confirm_success_rate": 0.86}
     (run / "selection.json").write_text(json.dumps({"selected": best}))
     row = "| v2_hdpg_s3 | hdpg | 3 | 800,120 | 5,001 | 0.81-1.17 | 775k (0.86 of its selection"
-    assert row in v2_markdown(tmp_path)
+    assert row in runs_markdown(tmp_path)
 
 
 def _v2_run(root, algo, seed, returns, straight, distance):
@@ -462,28 +462,47 @@ def _v2_run(root, algo, seed, returns, straight, distance):
 
 
 def test_v2_report_compares_the_learners_over_seeds(tmp_path):
-    from rewdecomp.studies.aida.training_report import v2_markdown
+    from rewdecomp.studies.aida.training_report import runs_markdown
 
     # late return: the mean of the last four evaluations (the first one is left out)
     _v2_run(tmp_path, "mhddpg", 0, [-90, -10, -10, -10, -10], [0.0, 0.1], 0.5)
     _v2_run(tmp_path, "mhddpg", 1, [-90, -20, -20, -20, -20], [0.2, 0.0], 0.7)
     _v2_run(tmp_path, "hdpg", 0, [-90, 10, 10, 10, 10], [0.92, 0.5], 1.5)
-    text = v2_markdown(tmp_path)
+    text = runs_markdown(tmp_path)
     assert "| mhddpg | 2 | -15.0 ± 7.1 | 0 of 2 | 0.60 ± 0.14 |" in text
     assert "| hdpg | 1 | 10.0 | 1 of 1 | 1.50 |" in text
     assert "not yet two seeds on both sides" in text
     _v2_run(tmp_path, "hdpg", 1, [-90, 20, 20, 20, 20], [0.1], 1.7)
-    text = v2_markdown(tmp_path)
+    text = runs_markdown(tmp_path)
     # 2 seeds against 2: 6 splits, the observed one and its mirror the most extreme
     row = "| mhddpg | hdpg | +30.0 | [+20.0, +40.0] | 0.33 (0.33) | +1.00 | [+0.80, +1.20] | 0.33"
     assert f"{row} (0.33) | 2 / 2 |" in text
     assert "| ddpg |" not in text.split("Between learners")[-1]
 
 
-def test_committed_v2_report_is_what_its_runs_give():
-    from rewdecomp.studies.aida.training_report import v2_markdown
+def test_v3_report_holds_the_v3_runs_only_and_is_written_once_they_land(tmp_path):
+    from rewdecomp.studies.aida.training_report import main, runs_markdown
 
-    assert (RESULTS / "v2_runs.md").read_text() == v2_markdown(RESULTS)
+    _v2_run(tmp_path, "hdpg", 0, [-90, 10, 10, 10, 10], [0.92, 0.5], 1.5)
+    main([str(tmp_path)])
+    assert (tmp_path / "v2_runs.md").exists() and not (tmp_path / "v3_runs.md").exists()
+    v3 = tmp_path / "training" / "v3_hdsac_s0"
+    (tmp_path / "training" / "v2_hdpg_s0").rename(v3)
+    (v3 / "config.json").write_text(json.dumps({"algo": "hdsac", "seed": 0}))
+    text = runs_markdown(tmp_path, "v3")
+    assert "on `rewdecomp/AidaWalk-v3`" in text and "records under `training/v3_*`" in text
+    assert "| hdsac | env (the reward) | rewdecomp/AidaWalk-v0 | rewdecomp/AidaWalk-v3 |" in text
+    assert "| v3_hdsac_s0 | hdsac | 0 |" in text and "](v3_curves.png)" in text
+    assert "v3_hdsac_s0" not in runs_markdown(tmp_path, "v2")
+    main([str(tmp_path)])
+    assert (tmp_path / "v3_runs.md").read_text() == text
+    assert (tmp_path / "v3_curves.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_committed_v2_report_is_what_its_runs_give():
+    from rewdecomp.studies.aida.training_report import runs_markdown
+
+    assert (RESULTS / "v2_runs.md").read_text() == runs_markdown(RESULTS)
 
 
 def test_v2_report_says_when_the_components_rose_and_whether_balance_came_first(tmp_path):

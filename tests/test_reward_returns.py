@@ -106,6 +106,10 @@ def test_returns_lines_show_references_then_learners_in_order(tmp_path):
         "| ddpg | 1 | 2.0 | 1.0 | 0.00 |",
         "| hdpg | 2 | 5.0 ± 14.1 | 2.5 ± 7.1 | 0.25 ± 0.35 |",
     ]
+    assert "What the learners' reward (`rewdecomp/AidaWalk-v2`" in lines[1]
+    # read for the runs of another variant, v2's reward is not theirs
+    other = returns_lines(path, {}, [], learners_env="rewdecomp/AidaWalk-v3")
+    assert "What the reward (`rewdecomp/AidaWalk-v2`" in other[1]
     assert returns_lines(tmp_path / "missing.json", {}, []) == []
 
 

@@ -6,12 +6,12 @@ from pathlib import Path
 
 import pytest
 
+from rewdecomp.studies.aida.seed_challenges import comparison_runs
 from rewdecomp.studies.aida.training_report import (
     V2_ALGOS,
     V2_FIGURE,
     v2_distances,
-    v2_runs,
-    write_v2_figure,
+    write_comparison_figure,
 )
 from rewdecomp.studies.aida.v2_figure import mean_curve, plot_v2_comparison, v2_curves
 
@@ -19,7 +19,7 @@ RESULTS = Path(__file__).resolve().parents[1] / "docs" / "results" / "aida"
 
 
 def test_figure_data_are_the_committed_records():
-    runs = v2_runs(RESULTS)
+    runs = comparison_runs(RESULTS)
     curves = v2_curves(runs, V2_ALGOS)
     assert list(curves) == [a for a in V2_ALGOS if a in curves]
     for folder in runs:
@@ -54,5 +54,5 @@ def test_plot_writes_a_png_and_refuses_nothing(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["f.png"]
     with pytest.raises(ValueError, match="no run with evaluations"):
         plot_v2_comparison({}, {}, tmp_path / "g.png")
-    assert write_v2_figure(tmp_path) is None
+    assert write_comparison_figure(tmp_path) is None
     assert not (tmp_path / V2_FIGURE).exists()

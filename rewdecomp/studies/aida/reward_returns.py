@@ -3,17 +3,17 @@
 A learner that ends far from walking straight may have found the optimum of a reward that pays
 something else, or failed to find the optimum of one that pays straight walking. This tells the
 two apart: it runs the benchmark's flat-ground trials (the harness's env, seeds from 0) for the
-stand pose, the closed-loop ZMP walkers and each v2 run's selected policy, and sums a variant's
-reward (raw, the weighted components; by default ``rewdecomp/AidaWalk-v2``, the one the
-learners trained on) over each 10 s trial, undiscounted and discounted by gamma from the first
-step. Another variant's reward is read on the same robot and physics: the trial env takes that
+stand pose, the closed-loop ZMP walkers and the selected policy of each of the comparison's runs
+(on v2 and on v3), and sums a variant's reward (raw, the weighted components; by default
+``rewdecomp/AidaWalk-v2``) over each 10 s trial, undiscounted and discounted by gamma from the
+first step. Another variant's reward is read on the same robot and physics: the trial env takes that
 variant's reward settings only (:func:`reward_settings`).
 
     python -m rewdecomp.studies.aida.reward_returns   # docs/results/aida/v2_reward_returns.json
     python -m rewdecomp.studies.aida.reward_returns --reward rewdecomp/AidaWalk-v3   # v3_...
 
 Runs already in the file with the same policy (sha256) are kept, so landing a seed reruns only
-that seed. The v2 report (training_report) tabulates the files.
+that seed. The comparison's reports (training_report) tabulate the files.
 """
 
 from __future__ import annotations
@@ -31,7 +31,7 @@ import numpy as np
 from rewdecomp import AIDA_VARIANTS
 from rewdecomp.envs.aida import COMPONENTS, AidaWalkEnv
 from rewdecomp.studies.aida.challenges import ENV_ID, Controller, Trial, run_trial
-from rewdecomp.studies.aida.seed_challenges import v2_runs
+from rewdecomp.studies.aida.seed_challenges import comparison_runs
 from rewdecomp.studies.aida.stats import mean_sd
 from rewdecomp.training.checkpoint import write_text_atomic
 
@@ -147,12 +147,16 @@ def update_returns(
 
 
 def returns_lines(
-    path: str | os.PathLike[str], algos: dict[str, str], order: Sequence[str]
+    path: str | os.PathLike[str],
+    algos: dict[str, str],
+    order: Sequence[str],
+    learners_env: str = ENV_ID,
 ) -> list[str]:
-    """The v2 report's table of the file at ``path``: the references' mean return over their
-    trials and, per learner of ``order`` (``algos``: run name -> learner), the mean ± sd over
-    seeds of each seed's mean return, undiscounted and discounted, and of its share of falls.
-    Empty before the file exists."""
+    """A comparison report's table of the file at ``path`` (``learners_env``: the variant its
+    runs trained on, whose reward the table calls the learners'): the references' mean return
+    over their trials and, per learner of ``order`` (``algos``: run name -> learner), the mean
+    ± sd over seeds of each seed's mean return, undiscounted and discounted, and of its share
+    of falls. Empty before the file exists."""
     path = Path(path)
     if not path.exists():
         return []
@@ -169,7 +173,7 @@ def returns_lines(
 
     trials = sorted({len(e["trials"]) for e in entries.values()})
     env = data["env"]
-    whose = "the learners' reward" if env == ENV_ID else "the reward"
+    whose = "the learners' reward" if env == learners_env else "the reward"
     option = "" if env == ENV_ID else f" --reward {env}"
     lines = [
         "",
@@ -207,7 +211,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     results = Path(args.results)
     path = results / returns_file(args.reward)
-    update_returns(v2_runs(results), path, args.trials, args.reward)
+    runs = [*comparison_runs(results, "v2"), *comparison_runs(results, "v3")]
+    update_returns(runs, path, args.trials, args.reward)
     print(f"wrote {path}")
     return 0
 

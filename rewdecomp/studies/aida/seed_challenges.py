@@ -43,10 +43,10 @@ PARTIAL_FILE = "challenges.partial.csv"
 CHUNK = 300
 
 
-def v2_runs(results: str | os.PathLike[str]) -> list[Path]:
-    """The committed runs of the comparison on the straight-walking variant:
-    ``results/training/v2_*``, sorted."""
-    return sorted(p for p in (Path(results) / "training").glob("v2_*") if p.is_dir())
+def comparison_runs(results: str | os.PathLike[str], reward: str = "v2") -> list[Path]:
+    """The committed runs of the comparison on ``rewdecomp/AidaWalk-<reward>``:
+    ``results/training/<reward>_*``, sorted."""
+    return sorted(p for p in (Path(results) / "training").glob(f"{reward}_*") if p.is_dir())
 
 
 def _key(record: dict[str, Any]) -> tuple[str, float, str, int]:

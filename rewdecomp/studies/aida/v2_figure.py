@@ -1,11 +1,12 @@
 """The comparison over seeds in one picture: each learner's test return against environment
 steps (every seed, and the mean over seeds), and the distance each seed's selected policy walks.
 
-    runs = v2_runs("docs/results/aida")
+    runs = comparison_runs("docs/results/aida")
     curves = v2_curves(runs, V2_ALGOS)
     plot_v2_comparison(curves, v2_distances(runs), "docs/results/aida/v2_curves.png")
 
-(``v2_runs``, ``v2_distances``: rewdecomp.studies.aida.training_report.)
+(``comparison_runs``: rewdecomp.studies.aida.seed_challenges; ``v2_distances``:
+rewdecomp.studies.aida.training_report.)
 """
 
 from __future__ import annotations
@@ -53,11 +54,13 @@ def plot_v2_comparison(
     curves: dict[str, dict[int, tuple[list[int], list[float]]]],
     distances: dict[str, dict[int, float]],
     path: str | os.PathLike[str],
+    variant: str = "AIDA v2",
 ) -> Path:
     """Left: test return against steps, a thin line per seed and a thick one for the mean over
     seeds, one colour per learner. Right: each seed's selected policy's distance in its
     confirmation trials (a dot) and the mean over seeds (a bar) per learner, the 1 m a
-    successful walk needs dashed. Written atomically as a PNG at ``path``."""
+    successful walk needs dashed; ``variant`` names the reward in the title. Written atomically
+    as a PNG at ``path``."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -92,7 +95,7 @@ def plot_v2_comparison(
     right.set_ylabel("selected policy: distance in 10 s (m)")
     right.axhline(1.0, color="grey", lw=0.8, ls="--")
     right.grid(alpha=0.3, axis="y")
-    fig.suptitle("AIDA v2, 18 x 7 cm soles: the learners over seeds")
+    fig.suptitle(f"{variant}, 18 x 7 cm soles: the learners over seeds")
     fig.tight_layout()
     path = Path(path)
     with atomic_file(path) as tmp:
