@@ -499,10 +499,11 @@ def test_v3_report_holds_the_v3_runs_only_and_is_written_once_they_land(tmp_path
     assert (tmp_path / "v3_curves.png").read_bytes()[:4] == b"\x89PNG"
 
 
-def test_committed_v2_report_is_what_its_runs_give():
-    from rewdecomp.studies.aida.training_report import runs_markdown
+@pytest.mark.parametrize("reward", ["v2", "v3"])
+def test_committed_comparison_report_is_what_its_runs_give(reward):
+    from rewdecomp.studies.aida.training_report import report_name, runs_markdown
 
-    assert (RESULTS / "v2_runs.md").read_text() == runs_markdown(RESULTS)
+    assert (RESULTS / report_name(reward)).read_text() == runs_markdown(RESULTS, reward)
 
 
 def test_v2_report_says_when_the_components_rose_and_whether_balance_came_first(tmp_path):

@@ -16,6 +16,7 @@ from rewdecomp.studies.aida.reward_returns import (
     trial_return,
     update_returns,
 )
+from rewdecomp.studies.aida.seed_challenges import comparison_runs
 
 RESULTS = Path(__file__).resolve().parents[1] / "docs" / "results" / "aida"
 STORED = json.loads((RESULTS / RETURNS_FILE).read_text())
@@ -154,6 +155,21 @@ def test_v3_ranks_the_straight_walkers_above_every_learned_policy_and_standing()
         assert walkers > mean("stand", key)
         assert all(walkers > mean(n, key) for n in learned)
     assert all(mean("stand") > mean(n) for n in learned)
+
+
+def test_the_v3_runs_score_below_standing_on_their_own_reward():
+    """What docs/aida.md states of the runs trained on v3: each selected policy is in v3's
+    returns file and scores below the stand pose there, undiscounted and discounted."""
+    stored = json.loads((RESULTS / returns_file(V3_ENV)).read_text())
+    runs = [p.name for p in comparison_runs(RESULTS, "v3")]
+    assert runs and all(n in stored["entries"] for n in runs)
+
+    def mean(name, key):
+        trials = stored["entries"][name]["trials"]
+        return sum(t[key] for t in trials) / len(trials)
+
+    for key in ("return", "discounted"):
+        assert all(mean(n, key) < mean("stand", key) for n in runs)
 
 
 def test_another_variants_reward_reads_the_same_trial():
