@@ -15,7 +15,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from rewdecomp.studies.aida.seed_challenges import SUMMARY_FILE
+from rewdecomp.studies.aida.seed_challenges import REWARDS, SUMMARY_FILE
 from rewdecomp.studies.aida.training_report import (
     V2_ACTION_SCALE,
     V2_BENCH_TRIALS,
@@ -26,9 +26,6 @@ from rewdecomp.studies.aida.training_report import (
     V2_SELECT_TRIALS,
     v2_sets,
 )
-
-#: The AIDA variants the comparison trains on.
-REWARDS = ("v2", "v3")
 
 
 @dataclass(frozen=True)

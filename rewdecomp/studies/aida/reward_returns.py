@@ -31,7 +31,7 @@ import numpy as np
 from rewdecomp import AIDA_VARIANTS
 from rewdecomp.envs.aida import COMPONENTS, AidaWalkEnv
 from rewdecomp.studies.aida.challenges import ENV_ID, Controller, Trial, run_trial
-from rewdecomp.studies.aida.seed_challenges import comparison_runs
+from rewdecomp.studies.aida.seed_challenges import REWARDS, comparison_runs
 from rewdecomp.studies.aida.stats import mean_sd
 from rewdecomp.training.checkpoint import write_text_atomic
 
@@ -211,7 +211,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     results = Path(args.results)
     path = results / returns_file(args.reward)
-    runs = [*comparison_runs(results, "v2"), *comparison_runs(results, "v3")]
+    runs = [run for reward in REWARDS for run in comparison_runs(results, reward)]
     update_returns(runs, path, args.trials, args.reward)
     print(f"wrote {path}")
     return 0

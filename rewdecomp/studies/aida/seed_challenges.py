@@ -43,6 +43,10 @@ PARTIAL_FILE = "challenges.partial.csv"
 CHUNK = 300
 
 
+#: The AIDA variants the comparison trains on, each with its runs and report.
+REWARDS = ("v2", "v3")
+
+
 def comparison_runs(results: str | os.PathLike[str], reward: str = "v2") -> list[Path]:
     """The committed runs of the comparison on ``rewdecomp/AidaWalk-<reward>``:
     ``results/training/<reward>_*``, sorted."""

@@ -14,7 +14,7 @@ from typing import Any
 
 from rewdecomp.envs.aida import sole_scales
 from rewdecomp.envs.aida_model import BENCHMARK_SOLE_SCALE, sole_size_cm
-from rewdecomp.studies.aida.seed_challenges import comparison_runs
+from rewdecomp.studies.aida.seed_challenges import REWARDS, comparison_runs
 from rewdecomp.studies.aida.selection import CRITERION
 from rewdecomp.studies.aida.stats import comparable_pairs, difference_cells, mean_sd
 from rewdecomp.training.loading import saved_config_dict
@@ -325,7 +325,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     write_text_atomic(results / "algorithms_v1.md", algorithm_table(v1_runs(results)))
     write_text_atomic(results / "critic_v1.md", critic_table(v1_runs(results)))
     write_text_atomic(results / "selection_v1.md", selection_table(v1_runs(results)))
-    for reward in REPORTED_REWARDS:
+    for reward in REWARDS:
         if reward == "v2" or comparison_runs(results, reward):
             write_text_atomic(results / report_name(reward), runs_markdown(results, reward))
             write_comparison_figure(results, reward)
@@ -338,8 +338,6 @@ def main(argv: Sequence[str] | None = None) -> int:
 #: the settings every run shares beyond the preset (train_aida.py's defaults otherwise).
 V2_ALGOS = ("ddpg", "mhddpg", "hdpg", "hdsac")
 V2_SEEDS = (0, 1, 2, 3, 4)
-#: The variants the comparison's runs trained on, each with its report (v3's once it has runs).
-REPORTED_REWARDS = ("v2", "v3")
 
 
 def report_name(reward: str = "v2") -> str:
@@ -490,7 +488,7 @@ def runs_markdown(results: str | os.PathLike[str], reward: str = "v2") -> str:
     from rewdecomp.studies.aida.seed_challenges import challenge_lines, flat_failure_lines
 
     # the learners' own reward first, then the other variant's on the same trials
-    readings = sorted(REPORTED_REWARDS, key=lambda r: r != reward)
+    readings = sorted(REWARDS, key=lambda r: r != reward)
     tail = [
         *challenge_lines(runs, V2_ALGOS, V2_PAIRS),
         *flat_failure_lines(runs, V2_ALGOS),
