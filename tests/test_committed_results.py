@@ -34,17 +34,17 @@ def test_there_are_committed_tables():
     assert FOLDERS, "no docs/results/*/runs.json found"
 
 
-PAPER_PPO = RESULTS / "paper-ppo-hopper-v5"
+PAPER_PPO = sorted(RESULTS.glob("paper-ppo-*"))
 
 
-@pytest.mark.skipif(not PAPER_PPO.exists(), reason="no paper-budget PPO results committed")
-def test_the_paper_budget_prose_quotes_its_table():
-    """Every decimal figure that docs/results/README.md's paper-budget section quotes is one of
-    its generated table's."""
+@pytest.mark.parametrize("folder", PAPER_PPO, ids=lambda p: p.name)
+def test_the_paper_budget_prose_quotes_its_table(folder):
+    """Every decimal figure that docs/results/README.md's section on a paper-budget folder
+    quotes is one of that folder's generated table's."""
     readme = (RESULTS / "README.md").read_text()
-    start = readme.index("## `paper-ppo-hopper-v5/`")
+    start = readme.index(f"## `{folder.name}/`")
     section = readme[start : readme.find("\n## ", start + 1)]
-    table = (PAPER_PPO / "table.md").read_text()
+    table = (folder / "table.md").read_text()
     quoted = re.findall(r"\d[\d,]*\.\d", section)
     assert quoted, "the section quotes no figure"
     for figure in quoted:
