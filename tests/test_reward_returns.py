@@ -114,10 +114,15 @@ def test_returns_lines_show_references_then_learners_in_order(tmp_path):
     assert returns_lines(tmp_path / "missing.json", {}, []) == []
 
 
+def _stored_mean(stored, name, key="return"):
+    """A returns file's mean of ``key`` over one controller's trials."""
+    trials = stored["entries"][name]["trials"]
+    return sum(t[key] for t in trials) / len(trials)
+
+
 def test_the_ordering_docs_aida_states_holds_in_the_stored_returns():
     def mean(name, key="return"):
-        trials = STORED["entries"][name]["trials"]
-        return sum(t[key] for t in trials) / len(trials)
+        return _stored_mean(STORED, name, key)
 
     assert mean("zmp-tall") > mean("stand") > mean("zmp")
     ddpg_family = [
@@ -145,8 +150,7 @@ def test_v3_ranks_the_straight_walkers_above_every_learned_policy_and_standing()
     assert stored["env"] == V3_ENV
 
     def mean(name, key="return"):
-        trials = stored["entries"][name]["trials"]
-        return sum(t[key] for t in trials) / len(trials)
+        return _stored_mean(stored, name, key)
 
     learned = [n for n in stored["entries"] if n.startswith("v2_")]
     assert len(learned) == len([n for n in STORED["entries"] if n.startswith("v2_")])
@@ -164,12 +168,9 @@ def test_the_v3_runs_score_below_standing_on_their_own_reward():
     runs = [p.name for p in comparison_runs(RESULTS, "v3")]
     assert runs and all(n in stored["entries"] for n in runs)
 
-    def mean(name, key):
-        trials = stored["entries"][name]["trials"]
-        return sum(t[key] for t in trials) / len(trials)
-
     for key in ("return", "discounted"):
-        assert all(mean(n, key) < mean("stand", key) for n in runs)
+        stand = _stored_mean(stored, "stand", key)
+        assert all(_stored_mean(stored, n, key) < stand for n in runs)
 
 
 def test_another_variants_reward_reads_the_same_trial():

@@ -15,7 +15,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from rewdecomp.studies.aida.seed_challenges import REWARDS, SUMMARY_FILE
+from rewdecomp.studies.aida.seed_challenges import REWARDS, SUMMARY_FILE, variant_id
 from rewdecomp.studies.aida.training_report import (
     V2_ACTION_SCALE,
     V2_BENCH_TRIALS,
@@ -84,7 +84,7 @@ def train_argv(protocol: Protocol, algo: str, seed: int, run: Path) -> list[str]
         "--eval-every", every, "--checkpoint-every", every,
         "--set", *v2_sets(algo),
         "--out", str(run), "--no-progress",
-        *([] if protocol.reward == "v2" else ["--env", f"rewdecomp/AidaWalk-{protocol.reward}"]),
+        *([] if protocol.reward == "v2" else ["--env", variant_id(protocol.reward)]),
         *protocol.train_extra,
     ]  # fmt: skip
 

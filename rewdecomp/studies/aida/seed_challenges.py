@@ -47,6 +47,11 @@ CHUNK = 300
 REWARDS = ("v2", "v3")
 
 
+def variant_id(reward: str) -> str:
+    """The registered env id of a reward of :data:`REWARDS`: ``"rewdecomp/AidaWalk-v3"``."""
+    return f"rewdecomp/AidaWalk-{reward}"
+
+
 def comparison_runs(results: str | os.PathLike[str], reward: str = "v2") -> list[Path]:
     """The committed runs of the comparison on ``rewdecomp/AidaWalk-<reward>``:
     ``results/training/<reward>_*``, sorted."""
