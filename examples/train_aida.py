@@ -117,9 +117,9 @@ def start_from_zmp(agent, args: argparse.Namespace, out: Path) -> None:
         keep_demonstrations,
         pretrain_critic,
     )
-    from rewdecomp.control.zmp import ZMPWalker
+    from rewdecomp.control.zmp import WALKERS
 
-    walker = ZMPWalker()
+    walker = WALKERS[args.demo_walker](sole_scale=agent.env.unwrapped.sole_scale)
     demos = collect_demonstrations(
         agent,
         controller=walker.action,
@@ -133,6 +133,7 @@ def start_from_zmp(agent, args: argparse.Namespace, out: Path) -> None:
     critic = pretrain_critic(agent, args.critic_pretrain)
     record = {k: v for k, v in demos.items() if k not in ("obs", "actions")}
     record.update(
+        walker=args.demo_walker,
         noise_sigma=args.demo_noise,
         bc_epochs=args.bc_epochs,
         bc_loss_first=bc[0] if bc else None,
@@ -243,6 +244,13 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--walk-episodes", type=int, default=10, help="for walk.json; 0: skip")
     parser.add_argument("--demos", type=int, default=0, help="ZMP demonstration steps (fresh run)")
     parser.add_argument("--demo-noise", type=float, default=0.05, help="on the ZMP's actions")
+    parser.add_argument(
+        "--demo-walker",
+        choices=("zmp-open", "zmp", "zmp-tall", "zmp-step"),
+        default="zmp-open",
+        help="the ZMP walker that demonstrates (the harness's names; zmp: the closed-loop "
+        "baseline; default zmp-open, the open-loop plan)",
+    )
     parser.add_argument("--bc-epochs", type=int, default=20)
     parser.add_argument("--critic-pretrain", type=int, default=20_000, help="critic updates")
     parser.add_argument("--set", nargs="*", metavar="KEY=VALUE", help="config overrides")
