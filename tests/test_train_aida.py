@@ -435,3 +435,24 @@ def test_a_stop_signal_is_one_line_and_its_exit_status(monkeypatch, capsys, tmp_
         f"{tmp_path / 'run'}"
     )
     assert "Traceback" not in "\n".join(err)
+
+
+def test_demos_from_the_closed_loop_walker_are_recorded_and_cloned(tmp_path):
+    out = tmp_path / "run"
+    argv = [
+        "--steps", "1", "--start-steps", "0", "--eval-every", "0", "--checkpoint-every", "0",
+        "--walk-episodes", "0", "--action-scale", "1.3", "--duration", "2", "--no-progress",
+        "--demos", "100", "--demo-walker", "zmp", "--demo-noise", "0", "--bc-epochs", "3",
+        "--critic-pretrain", "2", "--out", str(out),
+    ]  # fmt: skip
+    assert train_aida.main(argv) == 0
+    record = json.loads((out / "demos.json").read_text())
+    assert record["walker"] == "zmp" and record["steps"] == 100
+    assert record["falls"] == 0  # the baseline's 2 s walks stay up in stand ± 1.3 rad
+    assert record["episodes"] == 2  # 50 control steps each
+    assert record["bc_loss_last"] < record["bc_loss_first"]
+
+
+def test_demo_walker_names_the_harness_walkers():
+    with pytest.raises(SystemExit):
+        train_aida.build_parser().parse_args(["--demo-walker", "zmp-fast"])
