@@ -3,11 +3,14 @@ AidaWalk-v2 (800k steps, a policy kept every 25k), select one policy on held-out
 trials, keep the run's records and run the selected policy through every challenge; then
 regenerate docs/results/aida/v2_runs.md. Every stage resumes, and a landed seed is skipped.
 ``--reward v3`` does the same on AidaWalk-v3 (folders ``v3-...``, records ``v3_...``, the
-report v3_runs.md).
+report v3_runs.md). ``--start zmp`` (beyond the paper, the DDPG family) starts each run from
+the closed-loop ZMP walker's demonstrations (300k steps, actions of the stand pose ± 1.3 rad;
+folders ``zmp_v3-...``, records ``zmp_v3_...``).
 
     python examples/aida_comparison.py --algos hdsac --seeds 0 1 2 3 4
     python examples/aida_comparison.py --algos ddpg mhddpg hdpg --seeds 0 --dry-run
     python examples/aida_comparison.py --reward v3 --algos hdsac --seeds 0
+    python examples/aida_comparison.py --reward v3 --start zmp --algos hdpg mhddpg --seeds 0
 
 One process at a time, one core: run two of these (different seeds) on two cores.
 """
@@ -20,7 +23,15 @@ import sys
 import time
 from pathlib import Path
 
-from rewdecomp.studies.aida.comparison import REWARDS, Protocol, plan, records_folder
+from rewdecomp.studies.aida.comparison import (
+    REWARDS,
+    STARTS,
+    ZMP_START_ALGOS,
+    Protocol,
+    plan,
+    records_folder,
+    standard_protocol,
+)
 from rewdecomp.studies.aida.training_report import V2_ALGOS, V2_SEEDS
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -42,9 +53,15 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--reward", default="v2", choices=REWARDS, help="the AIDA variant to train on"
     )
+    parser.add_argument(
+        "--start",
+        default="scratch",
+        choices=STARTS,
+        help="scratch: the paper's; zmp: from the closed-loop ZMP walker's demonstrations",
+    )
     parser.add_argument("--dry-run", action="store_true", help="print the pending commands only")
     quick = parser.add_argument_group("a quick look (its records are not the comparison's)")
-    quick.add_argument("--steps", type=int, default=Protocol.steps)
+    quick.add_argument("--steps", type=int, help="default: 800,000 (300,000 from the ZMP walker)")
     quick.add_argument("--every", type=int, default=Protocol.every)
     quick.add_argument("--select-trials", type=int, default=Protocol.select_trials)
     quick.add_argument("--confirm", type=int, default=Protocol.confirm)
@@ -59,8 +76,14 @@ def main(argv: list[str] | None = None) -> int:
         help="one more argument for train_aida.py (repeat), e.g. --train-arg=--duration=2",
     )
     args = parser.parse_args(argv)
+    if args.start == "zmp" and not set(args.algos) <= set(ZMP_START_ALGOS):
+        parser.error(
+            "--start zmp needs learners with a deterministic actor "
+            f"({', '.join(ZMP_START_ALGOS)}), got {', '.join(args.algos)}"
+        )
+    standard = standard_protocol(args.reward, args.start)
     protocol = Protocol(
-        steps=args.steps,
+        steps=standard.steps if args.steps is None else args.steps,
         every=args.every,
         select_trials=args.select_trials,
         confirm=args.confirm,
@@ -70,6 +93,7 @@ def main(argv: list[str] | None = None) -> int:
         workers=args.workers,
         train_extra=tuple(args.train_arg),
         reward=args.reward,
+        start=args.start,
     )
     default_records = args.records.resolve() == (RESULTS / "training").resolve()
     if default_records and not protocol.is_the_comparisons:
@@ -79,7 +103,7 @@ def main(argv: list[str] | None = None) -> int:
         )
     for algo, seed, stages in plan(protocol, args.algos, args.seeds, args.runs, args.records):
         if not stages:
-            dest = records_folder(args.records, algo, seed, args.reward)
+            dest = records_folder(args.records, algo, seed, protocol.label)
             print(f"{algo} seed {seed}: landed ({dest})", flush=True)
         for stage in stages:
             command = [sys.executable, str(ROOT / stage.argv[0]), *stage.argv[1:]]

@@ -4,7 +4,8 @@
 
 Copies what ``examples/train_aida.py`` and ``examples/select_policy.py`` wrote that is small and
 needs no checkpoint to read: ``config.json``, ``metrics.json``, ``walk.json``, ``curves.json``,
-``rise.json``, ``critic.json``, ``weights.json``, ``components.png``, ``selection.json`` and the
+``rise.json``, ``critic.json``, ``weights.json``, ``components.png``, ``demos.json`` (a run started
+from the ZMP walker), ``selection.json`` and the
 selected policy, ``selected.pt`` (the actor and its observation statistics, about 2 MB, so that
 the benchmark can run it from the records; :func:`check_selected` checks it is the policy the
 selection names). A
@@ -34,6 +35,7 @@ RECORDS = (
     "critic.json",
     "weights.json",
     "components.png",
+    "demos.json",
     "selection.json",
     "selected.pt",
 )

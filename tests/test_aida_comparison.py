@@ -12,6 +12,7 @@ from rewdecomp.studies.aida.comparison import (
     pending_stages,
     records_folder,
     run_folder,
+    standard_protocol,
     train_argv,
 )
 from rewdecomp.studies.aida.seed_challenges import SUMMARY_FILE, comparison_runs
@@ -139,3 +140,35 @@ def test_the_v3_protocol_trains_on_v3_in_its_own_folders(tmp_path, capsys):
     assert comparison.main([*argv, "--dry-run"]) == 0
     out = capsys.readouterr().out
     assert "--env rewdecomp/AidaWalk-v3" in out and "v3_hdpg_s1" in out
+
+
+def test_the_zmp_start_trains_from_the_closed_loop_walker_in_its_own_folders(tmp_path, capsys):
+    zmp = standard_protocol("v3", start="zmp")
+    assert zmp.is_the_comparisons and zmp.label == "zmp_v3" and zmp.steps == 300_000
+    assert not Protocol(reward="v3", start="zmp").is_the_comparisons  # 800k is not its budget
+    assert run_folder(tmp_path, "hdpg", 0, zmp.label).name == "zmp_v3-hdpg-s0"
+    assert records_folder(tmp_path, "hdpg", 0, zmp.label).name == "zmp_v3_hdpg_s0"
+    argv = train_argv(zmp, "hdpg", 0, Path("runs/x"))
+    args = train_aida.build_parser().parse_args(argv[1:])
+    assert (args.demos, args.demo_walker, args.start_steps) == (50_000, "zmp", 0)
+    assert (args.action_scale, args.env, args.steps) == (1.3, "rewdecomp/AidaWalk-v3", 300_000)
+    config = train_aida.build_config(args)
+    scratch = train_aida.build_config(
+        train_aida.build_parser().parse_args(
+            train_argv(Protocol(reward="v3"), "hdpg", 0, Path("x"))[1:]
+        )
+    )
+    changed = {k for k, v in config.to_dict().items() if v != scratch.to_dict()[k]}
+    assert changed == {"bc_weight", "start_steps", "env_kwargs"}  # the stated changes only
+    assert config.bc_weight == 10.0 and config.env_kwargs["action_scale"] == 1.3
+    with pytest.raises(ValueError, match="deterministic actor"):
+        train_argv(zmp, "hdsac", 0, Path("runs/x"))
+    with pytest.raises(ValueError, match="start must be one of"):
+        Protocol(start="demo")
+    base = ["--reward", "v3", "--start", "zmp", "--runs", str(tmp_path / "r"), "--dry-run"]
+    assert comparison.main([*base, "--algos", "hdpg", "--seeds", "2"]) == 0
+    out = capsys.readouterr().out
+    assert "--demo-walker zmp" in out and "zmp_v3_hdpg_s2" in out and "--steps 300000" in out
+    with pytest.raises(SystemExit):
+        comparison.main([*base, "--algos", "hdsac"])
+    assert "--start zmp needs learners with a deterministic actor" in capsys.readouterr().err

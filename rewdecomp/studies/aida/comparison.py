@@ -5,14 +5,16 @@ select, keep and benchmark, each as the example command that does it.
         print(stage.name, " ".join(stage.argv))
 
 ``Protocol(reward="v3")`` runs the same protocol on ``rewdecomp/AidaWalk-v3``, its folders
-named ``v3-...`` and ``v3_...`` beside v2's.
+named ``v3-...`` and ``v3_...`` beside v2's. ``standard_protocol("v3", start="zmp")`` is the
+ZMP-start arm (beyond the paper: training_report's ``ZMP_START_*``), its folders named
+``zmp_v3-...`` and ``zmp_v3_...``.
 """
 
 from __future__ import annotations
 
 import json
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 from rewdecomp.studies.aida.seed_challenges import REWARDS, SUMMARY_FILE, variant_id
@@ -24,8 +26,17 @@ from rewdecomp.studies.aida.training_report import (
     V2_CONFIRM_TRIALS,
     V2_EVERY,
     V2_SELECT_TRIALS,
+    ZMP_START_ACTION_SCALE,
+    ZMP_START_ARGS,
+    ZMP_START_BUDGET,
+    ZMP_START_SETS,
     v2_sets,
 )
+
+#: How a run starts: "scratch" (the paper's: random actions) or "zmp" (from the ZMP walker).
+STARTS = ("scratch", "zmp")
+#: The learners that can start from demonstrations (a deterministic actor: the DDPG family).
+ZMP_START_ALGOS = ("ddpg", "mhddpg", "hdpg")
 
 
 @dataclass(frozen=True)
@@ -33,7 +44,8 @@ class Protocol:
     """The comparison's settings; the defaults are the committed runs' (training_report's
     ``V2_*``, which v2_runs.md states). Smaller values make a quick look, whose records are
     not the comparison's. ``reward`` names the AIDA variant trained on ("v2": the committed
-    runs'; "v3")."""
+    runs'; "v3"); ``start`` how the runs start (:data:`STARTS`; the ZMP start's own defaults
+    are :func:`standard_protocol`'s)."""
 
     steps: int = V2_BUDGET
     every: int = V2_EVERY
@@ -45,14 +57,30 @@ class Protocol:
     workers: int = 1
     train_extra: tuple[str, ...] = ()
     reward: str = "v2"
+    start: str = "scratch"
 
     def __post_init__(self) -> None:
         if self.reward not in REWARDS:
             raise ValueError(f"reward must be one of {REWARDS}, got {self.reward!r}")
+        if self.start not in STARTS:
+            raise ValueError(f"start must be one of {STARTS}, got {self.start!r}")
 
     @property
     def is_the_comparisons(self) -> bool:
-        return self == Protocol(workers=self.workers, reward=self.reward)
+        standard = standard_protocol(self.reward, self.start)
+        return self == replace(standard, workers=self.workers)
+
+    @property
+    def label(self) -> str:
+        """The runs' folder label: the reward ("v2"), prefixed ``zmp_`` for the ZMP start."""
+        return self.reward if self.start == "scratch" else f"zmp_{self.reward}"
+
+
+def standard_protocol(reward: str = "v2", start: str = "scratch") -> Protocol:
+    """The committed runs' protocol on ``reward`` from ``start`` (the ZMP start trains
+    ``ZMP_START_BUDGET`` steps)."""
+    steps = V2_BUDGET if start == "scratch" else ZMP_START_BUDGET
+    return Protocol(steps=steps, reward=reward, start=start)
 
 
 @dataclass(frozen=True)
@@ -63,28 +91,36 @@ class Stage:
     argv: list[str]
 
 
-def run_folder(runs: Path, algo: str, seed: int, reward: str = "v2") -> Path:
-    """Where a run trains (checkpoints, kept policies, logs): ``runs/<reward>-<algo>-s<seed>``."""
-    return runs / f"{reward}-{algo}-s{seed}"
+def run_folder(runs: Path, algo: str, seed: int, label: str = "v2") -> Path:
+    """Where a run trains (checkpoints, kept policies, logs): ``runs/<label>-<algo>-s<seed>``
+    (``label``: :attr:`Protocol.label`)."""
+    return runs / f"{label}-{algo}-s{seed}"
 
 
-def records_folder(records: Path, algo: str, seed: int, reward: str = "v2") -> Path:
-    """Where a run's records land: ``records/<reward>_<algo>_s<seed>`` (training_report reads
-    the v2 ones)."""
-    return records / f"{reward}_{algo}_s{seed}"
+def records_folder(records: Path, algo: str, seed: int, label: str = "v2") -> Path:
+    """Where a run's records land: ``records/<label>_<algo>_s<seed>`` (training_report reads
+    the v2 and v3 ones)."""
+    return records / f"{label}_{algo}_s{seed}"
 
 
 def train_argv(protocol: Protocol, algo: str, seed: int, run: Path) -> list[str]:
     """examples/train_aida.py's arguments for one run (the same command resumes it)."""
-    every = str(protocol.every)
+    every, zmp = str(protocol.every), protocol.start == "zmp"
+    if zmp and algo not in ZMP_START_ALGOS:
+        raise ValueError(
+            f"the ZMP start needs a learner with a deterministic actor {ZMP_START_ALGOS}, "
+            f"not {algo}"
+        )
+    scale = ZMP_START_ACTION_SCALE if zmp else V2_ACTION_SCALE
     return [
         "examples/train_aida.py",
         "--algo", algo, "--seed", str(seed), "--steps", str(protocol.steps),
-        "--action-scale", f"{V2_ACTION_SCALE:g}",
+        "--action-scale", f"{scale:g}",
         "--eval-every", every, "--checkpoint-every", every,
-        "--set", *v2_sets(algo),
+        "--set", *v2_sets(algo), *(ZMP_START_SETS if zmp else ()),
         "--out", str(run), "--no-progress",
         *([] if protocol.reward == "v2" else ["--env", variant_id(protocol.reward)]),
+        *(ZMP_START_ARGS if zmp else ()),
         *protocol.train_extra,
     ]  # fmt: skip
 
@@ -103,8 +139,8 @@ def pending_stages(
     summary; only the challenges (which resume) when the records hold a selected policy and
     the run folder is gone; otherwise training (until ``protocol.steps``), the selection
     (unless its ``selection.json`` is there), keeping the records, and every challenge."""
-    run = run_folder(runs, algo, seed, protocol.reward)
-    dest = records_folder(records, algo, seed, protocol.reward)
+    run = run_folder(runs, algo, seed, protocol.label)
+    dest = records_folder(records, algo, seed, protocol.label)
     bench = ["examples/aida_benchmark.py", "--selected", str(dest)]
     bench += ["--trials", str(protocol.bench_trials), "--workers", str(protocol.workers)]
     if protocol.challenges:

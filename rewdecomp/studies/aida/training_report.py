@@ -370,6 +370,18 @@ V2_SETS = (
     "target_clip=true",
     "keep_policies=true",
 )
+#: The ZMP-start arm (beyond the paper, ``aida_comparison.py --start zmp``): the learner starts from
+#: 50,000 steps of the closed-loop ZMP walker (behaviour cloning, critic pretraining, the
+#: demonstrations in the replay buffer and, with ``bc_weight``, in the actor loss), with actions of
+#: the stand pose ± 1.3 rad, which hold the walker's gait (docs/results/aida/action_range.md), and
+#: a smaller budget, since it starts from a walk.
+ZMP_START_BUDGET = 300_000
+ZMP_START_ACTION_SCALE = 1.3
+ZMP_START_ARGS = (
+    "--demos", "50000", "--demo-walker", "zmp", "--demo-noise", "0.01", "--bc-epochs", "30",
+    "--critic-pretrain", "20000", "--start-steps", "0",
+)  # fmt: skip
+ZMP_START_SETS = ("bc_weight=10.0",)
 #: Settings of V2_SETS the SAC family does not take (its own exploration and rates).
 SAC_FREE = ("noise", "noise_sigma", "target_clip", "actor_lr", "critic_lr")
 #: The settings compared with the paper's (its AIDA preset on the paper's reward).
