@@ -129,7 +129,8 @@ def main(argv: list[str] | None = None) -> int:
         returns(["--results", str(RESULTS)])
         returns(["--results", str(RESULTS), "--reward", V3_ENV])
         report([str(RESULTS)])
-        print(f"{RESULTS / report_name(args.reward)} regenerated")
+        name = report_name(protocol.label)  # zmp_v3_runs.md for the ZMP start on v3
+        print(f"{RESULTS / name} regenerated")
     return 0
 
 

@@ -555,3 +555,44 @@ def test_v2_report_gives_the_band_each_weight_moved_in_over_seeds(tmp_path):
     assert "| hdpg | 2 | fall | 1.05-1.30 | 1.20 ± 0.07 |" in text
     assert "mhddpg" not in text  # its weights never move
     assert v2_weight_lines([constant]) == []
+
+
+def test_zmp_start_report_states_its_settings_and_is_written_once_its_runs_land(tmp_path):
+    from rewdecomp.studies.aida.comparison import Protocol, standard_protocol, train_argv
+    from rewdecomp.studies.aida.training_report import main
+    from rewdecomp.studies.aida.zmp_start_report import start_rows, zmp_start_markdown
+
+    _v2_run(tmp_path, "hdpg", 0, [-90, 10, 10, 10, 10], [0.92, 0.5], 1.5)
+    main([str(tmp_path)])
+    assert not (tmp_path / "zmp_v3_runs.md").exists()
+    # each stated change is one the driver makes: the train commands differ by exactly these
+    zmp = train_argv(standard_protocol("v3", start="zmp"), "hdpg", 0, Path("r"))
+    scratch = train_argv(Protocol(reward="v3"), "hdpg", 0, Path("r"))
+    from helpers import load_example
+
+    train_aida = load_example("train_aida")
+    a, b = (train_aida.build_parser().parse_args(x[1:]) for x in (zmp, scratch))
+    changed = {k for k in vars(a) if getattr(a, k) != getattr(b, k)} - {"set"}
+    assert changed == {"steps", "action_scale", "demos", "demo_walker", "demo_noise"} | {
+        "bc_epochs", "start_steps"
+    }  # fmt: skip (critic_pretrain: train_aida's default)
+    rows = {key: (theirs, ours) for key, theirs, ours in start_rows()}
+    assert rows["steps"] == (f"{b.steps:,}", f"{a.steps:,}")
+    assert rows["start"][0] == f"{b.start_steps:,} steps of random actions"
+    assert f"{a.demos:,} steps of the closed-loop walker (`{a.demo_walker}`" in rows["start"][1]
+    assert rows["action_scale"] == (
+        f"stand pose ± {b.action_scale:g} rad",
+        f"± {a.action_scale:g} rad",
+    )
+    assert rows["bc_weight"] == ("0", "10.0") and set(a.set) - set(b.set) == {"bc_weight=10.0"}
+    run = tmp_path / "training" / "zmp_v3_hdpg_s0"
+    (tmp_path / "training" / "v2_hdpg_s0").rename(run)
+    demos = {"episodes": 200, "falls": 0, "bc_loss_first": 0.066, "bc_loss_last": 0.0012}
+    (run / "demos.json").write_text(json.dumps(demos))
+    main([str(tmp_path)])
+    text = (tmp_path / "zmp_v3_runs.md").read_text()
+    assert text == zmp_start_markdown(tmp_path, "v3")
+    assert "| zmp_v3_hdpg_s0 | hdpg | 0 |" in text and "| hdpg | 1 | 10.0 | 1 of 1 | 1.50 |" in text
+    assert "zmp_v3_hdpg_s0: 200 demonstration episodes, 0 falls" in text
+    assert "zmp_v3_hdpg_s0" not in (tmp_path / "v2_runs.md").read_text()
+    assert not (tmp_path / "v3_runs.md").exists()

@@ -27,6 +27,7 @@ from rewdecomp.studies.aida.training_report import (
     V2_EVERY,
     V2_SELECT_TRIALS,
     ZMP_START_ACTION_SCALE,
+    ZMP_START_ALGOS,
     ZMP_START_ARGS,
     ZMP_START_BUDGET,
     ZMP_START_SETS,
@@ -35,8 +36,6 @@ from rewdecomp.studies.aida.training_report import (
 
 #: How a run starts: "scratch" (the paper's: random actions) or "zmp" (from the ZMP walker).
 STARTS = ("scratch", "zmp")
-#: The learners that can start from demonstrations (a deterministic actor: the DDPG family).
-ZMP_START_ALGOS = ("ddpg", "mhddpg", "hdpg")
 
 
 @dataclass(frozen=True)

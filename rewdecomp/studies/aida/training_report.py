@@ -329,6 +329,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         if reward == "v2" or comparison_runs(results, reward):
             write_text_atomic(results / report_name(reward), runs_markdown(results, reward))
             write_comparison_figure(results, reward)
+    from rewdecomp.studies.aida import zmp_start_report as zmp
+
+    for reward in zmp.landed_rewards(results, REWARDS):
+        write_text_atomic(
+            results / report_name(zmp.label(reward)), zmp.zmp_start_markdown(results, reward)
+        )
     if (results / "README.md").exists():
         refresh_tables(results / "README.md")
     return 0
@@ -341,7 +347,8 @@ V2_SEEDS = (0, 1, 2, 3, 4)
 
 
 def report_name(reward: str = "v2") -> str:
-    """The report of the runs on ``rewdecomp/AidaWalk-<reward>``: ``"v2_runs.md"`` for v2."""
+    """The report of the runs on ``rewdecomp/AidaWalk-<reward>``: ``"v2_runs.md"`` for v2
+    (``reward`` may be a runs' label: ``"zmp_v3_runs.md"``)."""
     return f"{reward}_runs.md"
 
 
@@ -382,6 +389,8 @@ ZMP_START_ARGS = (
     "--critic-pretrain", "20000", "--start-steps", "0",
 )  # fmt: skip
 ZMP_START_SETS = ("bc_weight=10.0",)
+#: The learners that can start from demonstrations (a deterministic actor: the DDPG family).
+ZMP_START_ALGOS = ("ddpg", "mhddpg", "hdpg")
 #: Settings of V2_SETS the SAC family does not take (its own exploration and rates).
 SAC_FREE = ("noise", "noise_sigma", "target_clip", "actor_lr", "critic_lr")
 #: The settings compared with the paper's (its AIDA preset on the paper's reward).
@@ -473,30 +482,10 @@ def runs_markdown(results: str | os.PathLike[str], reward: str = "v2") -> str:
     runs = comparison_runs(results, reward)
     if not runs:
         return "\n".join([*lines, "(none yet)"]) + "\n"
-    lines += [
-        "| run | algo | seed | steps | episodes | m_k band after the first update | selected |",
-        "|---|---|---|---|---|---|---|",
-    ]
-    algos: dict[str, str] = {}
-    for folder in runs:
-        config = json.loads((folder / "config.json").read_text())
-        algos[folder.name] = config["algo"]
-        metrics = json.loads((folder / "metrics.json").read_text())
-        band = "-"
-        if (folder / "weights.json").exists():
-            weights = json.loads((folder / "weights.json").read_text())
-            low = min(w["min"] for w in weights.values())
-            high = max(w["max"] for w in weights.values())
-            band = f"{low:.2f}-{high:.2f}"
-        chosen = "-"
-        if (folder / "selection.json").exists():
-            best = json.loads((folder / "selection.json").read_text())["selected"]
-            rate = best.get("confirm_success_rate", best["success_rate"])
-            chosen = f"{best['step'] / 1000:g}k ({rate:.2f} of its selection trials)"
-        lines.append(
-            f"| {folder.name} | {config['algo']} | {config['seed']} | {metrics['num_steps']:,} | "
-            f"{metrics['num_episodes']:,} | {band} | {chosen} |"
-        )
+    lines += landed_table(runs)
+    algos = {
+        folder.name: json.loads((folder / "config.json").read_text())["algo"] for folder in runs
+    }
     from rewdecomp.studies.aida.seed_challenges import challenge_lines, flat_failure_lines
 
     # the learners' own reward first, then the other variant's on the same trials
@@ -519,6 +508,34 @@ def runs_markdown(results: str | os.PathLike[str], reward: str = "v2") -> str:
     ]
     body = [*v2_seed_summary(runs), *figure, *v2_weight_lines(runs), *v2_rise_lines(runs), *tail]
     return "\n".join([*lines, *body]) + "\n"
+
+
+def landed_table(runs: Sequence[Path]) -> list[str]:
+    """One row per landed run: its learner, seed, steps, episodes, the band its weights m_k
+    moved in and the policy the selection chose."""
+    lines = [
+        "| run | algo | seed | steps | episodes | m_k band after the first update | selected |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for folder in runs:
+        config = json.loads((folder / "config.json").read_text())
+        metrics = json.loads((folder / "metrics.json").read_text())
+        band = "-"
+        if (folder / "weights.json").exists():
+            weights = json.loads((folder / "weights.json").read_text())
+            low = min(w["min"] for w in weights.values())
+            high = max(w["max"] for w in weights.values())
+            band = f"{low:.2f}-{high:.2f}"
+        chosen = "-"
+        if (folder / "selection.json").exists():
+            best = json.loads((folder / "selection.json").read_text())["selected"]
+            rate = best.get("confirm_success_rate", best["success_rate"])
+            chosen = f"{best['step'] / 1000:g}k ({rate:.2f} of its selection trials)"
+        lines.append(
+            f"| {folder.name} | {config['algo']} | {config['seed']} | {metrics['num_steps']:,} | "
+            f"{metrics['num_episodes']:,} | {band} | {chosen} |"
+        )
+    return lines
 
 
 def v2_weight_lines(runs: Sequence[Path]) -> list[str]:
