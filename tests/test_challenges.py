@@ -574,7 +574,8 @@ def test_zmp_start_report_states_its_settings_and_is_written_once_its_runs_land(
     a, b = (train_aida.build_parser().parse_args(x[1:]) for x in (zmp, scratch))
     changed = {k for k in vars(a) if getattr(a, k) != getattr(b, k)} - {"set"}
     assert changed == {"steps", "action_scale", "demos", "demo_walker", "demo_noise"} | {
-        "bc_epochs", "start_steps"
+        "bc_epochs",
+        "start_steps",
     }  # fmt: skip (critic_pretrain: train_aida's default)
     rows = {key: (theirs, ours) for key, theirs, ours in start_rows()}
     assert rows["steps"] == (f"{b.steps:,}", f"{a.steps:,}")
