@@ -18,6 +18,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 from rewdecomp.studies.aida.seed_challenges import REWARDS, SUMMARY_FILE, variant_id
+from rewdecomp.studies.aida.zmp_start_report import label as zmp_label
 from rewdecomp.studies.aida.training_report import (
     V2_ACTION_SCALE,
     V2_BENCH_TRIALS,
@@ -72,7 +73,7 @@ class Protocol:
     @property
     def label(self) -> str:
         """The runs' folder label: the reward ("v2"), prefixed ``zmp_`` for the ZMP start."""
-        return self.reward if self.start == "scratch" else f"zmp_{self.reward}"
+        return self.reward if self.start == "scratch" else zmp_label(self.reward)
 
 
 def standard_protocol(reward: str = "v2", start: str = "scratch") -> Protocol:
