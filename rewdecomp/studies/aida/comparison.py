@@ -18,7 +18,6 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 from rewdecomp.studies.aida.seed_challenges import REWARDS, SUMMARY_FILE, variant_id
-from rewdecomp.studies.aida.zmp_start_report import label as zmp_label
 from rewdecomp.studies.aida.training_report import (
     V2_ACTION_SCALE,
     V2_BENCH_TRIALS,
@@ -34,6 +33,7 @@ from rewdecomp.studies.aida.training_report import (
     ZMP_START_SETS,
     v2_sets,
 )
+from rewdecomp.studies.aida.zmp_start_report import label as zmp_label
 
 #: How a run starts: "scratch" (the paper's: random actions) or "zmp" (from the ZMP walker).
 STARTS = ("scratch", "zmp")
