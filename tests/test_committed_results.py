@@ -34,10 +34,10 @@ def test_there_are_committed_tables():
     assert FOLDERS, "no docs/results/*/runs.json found"
 
 
-PAPER_PPO = sorted(RESULTS.glob("paper-ppo-*"))
+PAPER = sorted(RESULTS.glob("paper-*"))
 
 
-@pytest.mark.parametrize("folder", PAPER_PPO, ids=lambda p: p.name)
+@pytest.mark.parametrize("folder", PAPER, ids=lambda p: p.name)
 def test_the_paper_budget_prose_quotes_its_table(folder):
     """Every decimal figure that docs/results/README.md's section on a paper-budget folder
     quotes is one of that folder's generated table's."""
