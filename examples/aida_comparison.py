@@ -125,10 +125,12 @@ def main(argv: list[str] | None = None) -> int:
         from rewdecomp.studies.aida.reward_returns import main as returns
         from rewdecomp.studies.aida.training_report import main as report
         from rewdecomp.studies.aida.training_report import report_name
+        from rewdecomp.studies.aida.zmp_start_report import write_reports as zmp_reports
 
         returns(["--results", str(RESULTS)])
         returns(["--results", str(RESULTS), "--reward", V3_ENV])
         report([str(RESULTS)])
+        zmp_reports(str(RESULTS))
         name = report_name(protocol.label)  # zmp_v3_runs.md for the ZMP start on v3
         print(f"{RESULTS / name} regenerated")
     return 0

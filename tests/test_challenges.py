@@ -560,11 +560,12 @@ def test_v2_report_gives_the_band_each_weight_moved_in_over_seeds(tmp_path):
 def test_zmp_start_report_states_its_settings_and_is_written_once_its_runs_land(tmp_path):
     from rewdecomp.studies.aida.comparison import Protocol, standard_protocol, train_argv
     from rewdecomp.studies.aida.training_report import main
+    from rewdecomp.studies.aida.zmp_start_report import main as zmp_main
     from rewdecomp.studies.aida.zmp_start_report import start_rows, zmp_start_markdown
 
     _v2_run(tmp_path, "hdpg", 0, [-90, 10, 10, 10, 10], [0.92, 0.5], 1.5)
     main([str(tmp_path)])
-    assert not (tmp_path / "zmp_v3_runs.md").exists()
+    assert zmp_main([str(tmp_path)]) == 0 and not (tmp_path / "zmp_v3_runs.md").exists()
     # each stated change is one the driver makes: the train commands differ by exactly these
     zmp = train_argv(standard_protocol("v3", start="zmp"), "hdpg", 0, Path("r"))
     scratch = train_argv(Protocol(reward="v3"), "hdpg", 0, Path("r"))
@@ -591,9 +592,16 @@ def test_zmp_start_report_states_its_settings_and_is_written_once_its_runs_land(
     demos = {"episodes": 200, "falls": 0, "bc_loss_first": 0.066, "bc_loss_last": 0.0012}
     (run / "demos.json").write_text(json.dumps(demos))
     main([str(tmp_path)])
+    zmp_main([str(tmp_path)])
     text = (tmp_path / "zmp_v3_runs.md").read_text()
     assert text == zmp_start_markdown(tmp_path, "v3")
     assert "| zmp_v3_hdpg_s0 | hdpg | 0 |" in text and "| hdpg | 1 | 10.0 | 1 of 1 | 1.50 |" in text
     assert "zmp_v3_hdpg_s0: 200 demonstration episodes, 0 falls" in text
     assert "zmp_v3_hdpg_s0" not in (tmp_path / "v2_runs.md").read_text()
     assert not (tmp_path / "v3_runs.md").exists()
+
+
+def test_committed_zmp_start_report_is_what_its_runs_give():
+    from rewdecomp.studies.aida.zmp_start_report import zmp_start_markdown
+
+    assert (RESULTS / "zmp_v3_runs.md").read_text() == zmp_start_markdown(RESULTS, "v3")

@@ -329,12 +329,6 @@ def main(argv: Sequence[str] | None = None) -> int:
         if reward == "v2" or comparison_runs(results, reward):
             write_text_atomic(results / report_name(reward), runs_markdown(results, reward))
             write_comparison_figure(results, reward)
-    from rewdecomp.studies.aida import zmp_start_report as zmp
-
-    for reward in zmp.landed_rewards(results, REWARDS):
-        write_text_atomic(
-            results / report_name(zmp.label(reward)), zmp.zmp_start_markdown(results, reward)
-        )
     if (results / "README.md").exists():
         refresh_tables(results / "README.md")
     return 0
@@ -348,7 +342,7 @@ V2_SEEDS = (0, 1, 2, 3, 4)
 
 def report_name(reward: str = "v2") -> str:
     """The report of the runs on ``rewdecomp/AidaWalk-<reward>``: ``"v2_runs.md"`` for v2
-    (``reward`` may be a runs' label: ``"zmp_v3_runs.md"``)."""
+    (``reward`` may be a runs' label: ``"zmp_v3_runs.md"``, zmp_start_report's)."""
     return f"{reward}_runs.md"
 
 

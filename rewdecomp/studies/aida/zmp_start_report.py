@@ -1,6 +1,8 @@
 """The report of the runs started from the ZMP walker (beyond the paper): docs/results/aida/
-zmp_<reward>_runs.md, written by ``python -m rewdecomp.studies.aida.training_report`` once
-such a run has landed (``examples/aida_comparison.py --start zmp``).
+zmp_<reward>_runs.md for each reward with a landed run (``examples/aida_comparison.py --start
+zmp`` lands them and writes it).
+
+    python -m rewdecomp.studies.aida.zmp_start_report [RESULTS]
 
 The runs follow the comparison's protocol (kept policies, selection, 100 challenge trials per
 setting) from another start; :func:`start_rows` states every setting that differs from the
@@ -9,11 +11,14 @@ comparison's, from the constants the driver trains with.
 
 from __future__ import annotations
 
+import argparse
 import json
 import os
+from collections.abc import Sequence
 from pathlib import Path
 
 from rewdecomp.studies.aida.seed_challenges import (
+    REWARDS,
     challenge_lines,
     comparison_runs,
     flat_failure_lines,
@@ -33,8 +38,10 @@ from rewdecomp.studies.aida.training_report import (
     ZMP_START_BUDGET,
     ZMP_START_SETS,
     landed_table,
+    report_name,
     v2_seed_summary,
 )
+from rewdecomp.training.checkpoint import write_text_atomic
 
 #: The pairs of learners compared over seeds: the weights' question first.
 ZMP_START_PAIRS = (("mhddpg", "hdpg"), ("ddpg", "mhddpg"), ("ddpg", "hdpg"))
@@ -117,6 +124,25 @@ def zmp_start_markdown(results: str | os.PathLike[str], reward: str = "v3") -> s
     return "\n".join([*lines, *body]) + "\n"
 
 
-def landed_rewards(results: str | os.PathLike[str], rewards: tuple[str, ...]) -> list[str]:
-    """The rewards of ``rewards`` with a run started from the ZMP walker under ``results``."""
-    return [r for r in rewards if comparison_runs(Path(results), label(r))]
+def write_reports(results: str | os.PathLike[str]) -> list[Path]:
+    """Write RESULTS/zmp_<reward>_runs.md for every reward with a landed ZMP-start run."""
+    written = []
+    for reward in REWARDS:
+        if comparison_runs(Path(results), label(reward)):
+            path = Path(results) / report_name(label(reward))
+            write_text_atomic(path, zmp_start_markdown(results, reward))
+            written.append(path)
+    return written
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m rewdecomp.studies.aida.zmp_start_report")
+    parser.add_argument("results", nargs="?", default="docs/results/aida")
+    args = parser.parse_args(argv)
+    for path in write_reports(args.results):
+        print(f"wrote {path}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
