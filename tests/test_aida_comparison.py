@@ -166,6 +166,7 @@ def test_the_zmp_start_trains_from_the_closed_loop_walker_in_its_own_folders(tmp
     with pytest.raises(ValueError, match="start must be one of"):
         Protocol(start="demo")
     base = ["--reward", "v3", "--start", "zmp", "--runs", str(tmp_path / "r"), "--dry-run"]
+    base += ["--records", str(tmp_path / "records")]  # not the committed ones: none landed here
     assert comparison.main([*base, "--algos", "hdpg", "--seeds", "2"]) == 0
     out = capsys.readouterr().out
     assert "--demo-walker zmp" in out and "zmp_v3_hdpg_s2" in out and "--steps 300000" in out
