@@ -476,13 +476,17 @@ class ZMPWalker:
             return max(low, g.min_width - gap), high
         return low, min(high, gap - g.min_width)
 
-    def action(self, env, obs: np.ndarray | None = None) -> np.ndarray:
-        """The env's normalised action; with feedback, measured from ``obs`` (its last 23-D
-        frame) or, without it, from the env's current sensors."""
+    def targets(self, env, obs: np.ndarray | None = None) -> np.ndarray:
+        """:meth:`act` on ``env``: joint targets (rad); with feedback, measured from ``obs`` (its
+        last 23-D frame) or, without it, from the env's current sensors."""
         frame = None
         if self.feedback is not None:
             frame = obs[-23:] if obs is not None else env.unwrapped._frame()
-        return env.unwrapped.targets_to_action(self.act(frame))
+        return self.act(frame)
+
+    def action(self, env, obs: np.ndarray | None = None) -> np.ndarray:
+        """The env's normalised action of :meth:`targets` (clipped to the env's action range)."""
+        return env.unwrapped.targets_to_action(self.targets(env, obs))
 
 
 #: The walkers by the challenge harness's names (rewdecomp.studies.aida.challenges.ZMP_WALKERS).

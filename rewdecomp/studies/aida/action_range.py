@@ -43,7 +43,7 @@ def joint_excursions(walker: str, seconds: float = 10.0, seed: int = 0) -> dict[
     control.reset(base.dt)
     deviations, fell = [], False
     while True:
-        targets = control.act(base._frame() if control.feedback is not None else None)
+        targets = control.targets(env)
         deviations.append(np.asarray(targets) - base.stand)
         _, _, terminated, truncated, _ = env.step(base.targets_to_action(targets))
         if terminated or truncated:
