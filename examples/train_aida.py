@@ -34,6 +34,7 @@ import torch
 from rewdecomp.algos.ddpg import DDPGAgent
 from rewdecomp.algos.off_policy import ReplayConfig, continued_run
 from rewdecomp.algos.on_policy import OnPolicyAgent, OnPolicyConfig
+from rewdecomp.control.zmp import WALKERS
 from rewdecomp.envs.aida_model import BENCHMARK_SOLE_SCALE
 from rewdecomp.errors import CheckpointError, TrainingStoppedError, WriteError, report_stop
 from rewdecomp.studies.aida.challenges import Trial, run_trial
@@ -117,7 +118,6 @@ def start_from_zmp(agent, args: argparse.Namespace, out: Path) -> None:
         keep_demonstrations,
         pretrain_critic,
     )
-    from rewdecomp.control.zmp import WALKERS
 
     walker = WALKERS[args.demo_walker](sole_scale=agent.env.unwrapped.sole_scale)
     demos = collect_demonstrations(
@@ -246,7 +246,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--demo-noise", type=float, default=0.05, help="on the ZMP's actions")
     parser.add_argument(
         "--demo-walker",
-        choices=("zmp-open", "zmp", "zmp-tall", "zmp-step"),
+        choices=tuple(WALKERS),
         default="zmp-open",
         help="the ZMP walker that demonstrates (the harness's names; zmp: the closed-loop "
         "baseline; default zmp-open, the open-loop plan)",
