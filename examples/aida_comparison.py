@@ -5,12 +5,15 @@ regenerate docs/results/aida/v2_runs.md. Every stage resumes, and a landed seed 
 ``--reward v3`` does the same on AidaWalk-v3 (folders ``v3-...``, records ``v3_...``, the
 report v3_runs.md). ``--start zmp`` (beyond the paper, the DDPG family) starts each run from
 the closed-loop ZMP walker's demonstrations (300k steps, actions of the stand pose ± 1.3 rad;
-folders ``zmp_v3-...``, records ``zmp_v3_...``).
+folders ``zmp_v3-...``, records ``zmp_v3_...``). ``--select push`` (beyond the paper) selects each
+run's policy by its worst 10 N push direction among those that walk straight on flat ground,
+from the same run folders (records ``zmp_v3_push_...``, the report zmp_v3_push_runs.md).
 
     python examples/aida_comparison.py --algos hdsac --seeds 0 1 2 3 4
     python examples/aida_comparison.py --algos ddpg mhddpg hdpg --seeds 0 --dry-run
     python examples/aida_comparison.py --reward v3 --algos hdsac --seeds 0
     python examples/aida_comparison.py --reward v3 --start zmp --algos hdpg mhddpg --seeds 0
+    python examples/aida_comparison.py --reward v3 --start zmp --select push --algos hdpg --seeds 0
 
 One process at a time, one core: run two of these (different seeds) on two cores.
 """
@@ -25,6 +28,7 @@ from pathlib import Path
 
 from rewdecomp.studies.aida.comparison import (
     REWARDS,
+    SELECTIONS,
     STARTS,
     ZMP_START_ALGOS,
     Protocol,
@@ -59,6 +63,13 @@ def main(argv: list[str] | None = None) -> int:
         choices=STARTS,
         help="scratch: the paper's; zmp: from the closed-loop ZMP walker's demonstrations",
     )
+    parser.add_argument(
+        "--select",
+        default="flat",
+        choices=SELECTIONS,
+        help="flat: by flat-ground success; push: that as a gate, then the worst 10 N push "
+        "direction on held-out seeds",
+    )
     parser.add_argument("--dry-run", action="store_true", help="print the pending commands only")
     quick = parser.add_argument_group("a quick look (its records are not the comparison's)")
     quick.add_argument("--steps", type=int, help="default: 800,000 (300,000 from the ZMP walker)")
@@ -81,7 +92,9 @@ def main(argv: list[str] | None = None) -> int:
             "--start zmp needs learners with a deterministic actor "
             f"({', '.join(ZMP_START_ALGOS)}), got {', '.join(args.algos)}"
         )
-    standard = standard_protocol(args.reward, args.start)
+    if args.select == "push" and args.start != "zmp":
+        parser.error("--select push is for the runs started from the ZMP walker (--start zmp)")
+    standard = standard_protocol(args.reward, args.start, args.select)
     protocol = Protocol(
         steps=standard.steps if args.steps is None else args.steps,
         every=args.every,
@@ -94,6 +107,7 @@ def main(argv: list[str] | None = None) -> int:
         train_extra=tuple(args.train_arg),
         reward=args.reward,
         start=args.start,
+        select=args.select,
     )
     default_records = args.records.resolve() == (RESULTS / "training").resolve()
     if default_records and not protocol.is_the_comparisons:

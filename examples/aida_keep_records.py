@@ -12,6 +12,9 @@ selection names). A
 ``weights.json`` the run lacks is written from its TensorBoard event files
 (``rewdecomp.training.curves.weight_summary``: the m_k trajectory and its band). The checkpoints
 and the other kept policies stay in the run folder.
+
+``--selection push`` keeps the push selection's ``selection_push.json`` and ``selected_push.pt``
+(``select_policy.py --criterion push``) under those two names instead.
 """
 
 from __future__ import annotations
@@ -22,6 +25,7 @@ import shutil
 import sys
 from pathlib import Path
 
+from rewdecomp.studies.aida.push_selection import PUSH_SELECTED_NAME, PUSH_SELECTION_NAME
 from rewdecomp.studies.aida.selection import file_digest
 from rewdecomp.training.checkpoint import atomic_file, write_text_atomic
 from rewdecomp.training.curves import read_scalars, weight_summary
@@ -41,10 +45,19 @@ RECORDS = (
 )
 
 
-def check_selected(run: Path) -> None:
-    """Raise ValueError when ``run/selected.pt`` is not the policy ``selection.json`` chose
-    (its SHA-256 differs: a later selection or a copy by hand); nothing to check without both."""
-    policy, selection = run / "selected.pt", run / "selection.json"
+#: Per selection, the run's files kept as ``selection.json`` and ``selected.pt``.
+SELECTIONS = {
+    "flat": ("selection.json", "selected.pt"),
+    "push": (PUSH_SELECTION_NAME, PUSH_SELECTED_NAME),
+}
+
+
+def check_selected(run: Path, selection_name: str = "flat") -> None:
+    """Raise ValueError when the run's selected policy (``selected.pt`` for ``"flat"``) is not
+    the policy its selection table chose (its SHA-256 differs: a later selection or a copy by
+    hand); nothing to check without both."""
+    table, chosen = SELECTIONS[selection_name]
+    policy, selection = run / chosen, run / table
     if not (policy.exists() and selection.exists()):
         return
     wanted = json.loads(selection.read_text())["selected"].get("sha256")
@@ -56,19 +69,29 @@ def check_selected(run: Path) -> None:
         )
 
 
-def keep_records(run: Path, dest: Path) -> list[str]:
-    """Copy :data:`RECORDS` of ``run`` that exist to ``dest`` (atomically); returns their
-    names. Raises FileNotFoundError when ``run`` has no config.json (not a run folder) and
-    ValueError when its ``selected.pt`` is not the selection's (:func:`check_selected`)."""
+def keep_records(run: Path, dest: Path, selection: str = "flat") -> list[str]:
+    """Copy :data:`RECORDS` of ``run`` that exist to ``dest`` (atomically), the ``selection``'s
+    table and policy (:data:`SELECTIONS`) as ``selection.json`` and ``selected.pt``; returns
+    their names. Raises FileNotFoundError when ``run`` has no config.json (not a run folder)
+    or lacks the push selection it is asked for, and ValueError when its selected policy is
+    not the selection's (:func:`check_selected`)."""
     if not (run / "config.json").exists():
         raise FileNotFoundError(f"{run} holds no config.json: not a run folder")
-    check_selected(run)
+    if selection not in SELECTIONS:
+        raise ValueError(f"selection must be one of {tuple(SELECTIONS)}, got {selection!r}")
+    source = dict(zip(SELECTIONS["flat"], SELECTIONS[selection], strict=True))
+    if selection != "flat" and not (run / source["selection.json"]).exists():
+        raise FileNotFoundError(
+            f"{run} holds no {source['selection.json']}: run examples/select_policy.py {run} "
+            f"--criterion {selection} first"
+        )
+    check_selected(run, selection)
     dest.mkdir(parents=True, exist_ok=True)
     kept = []
     for name in RECORDS:
-        if (run / name).exists():
+        if (run / source.get(name, name)).exists():
             with atomic_file(dest / name) as tmp:
-                shutil.copyfile(run / name, tmp)
+                shutil.copyfile(run / source.get(name, name), tmp)
             kept.append(name)
     if "weights.json" not in kept:
         names = json.loads((run / "config.json").read_text())["components"]
@@ -84,9 +107,15 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("run", type=Path, help="the run folder (train_aida.py --out)")
     parser.add_argument("dest", type=Path, help="the results folder to copy the records to")
+    parser.add_argument(
+        "--selection",
+        default="flat",
+        choices=tuple(SELECTIONS),
+        help="which selection's table and policy to keep (push: select_policy.py --criterion push)",
+    )
     args = parser.parse_args(argv)
     try:
-        kept = keep_records(args.run, args.dest)
+        kept = keep_records(args.run, args.dest, args.selection)
     except (FileNotFoundError, ValueError) as exc:
         print(f"aida_keep_records.py: error: {exc}", file=sys.stderr)
         return 2

@@ -4,6 +4,10 @@ is copied to ``<run>/selected.pt`` and the table written to ``<run>/selection.js
 
     python examples/select_policy.py runs/aida-hdpg --trials 50
     python examples/aida_benchmark.py --controllers runs/aida-hdpg/selected.pt --challenges flat
+
+``--criterion push`` gates on that flat selection and ranks the policies that pass by their worst
+10 N push direction on held-out seeds (``rewdecomp.studies.aida.push_selection``), writing
+``<run>/selected_push.pt`` and ``<run>/selection_push.json``.
 """
 
 from __future__ import annotations
@@ -11,7 +15,15 @@ from __future__ import annotations
 import argparse
 import sys
 
-from rewdecomp.studies.aida.selection import SELECTION_SEED, select_policy
+from rewdecomp.studies.aida.push_selection import (
+    CONFIRM_PUSH_TRIALS,
+    PUSH_SELECTED_NAME,
+    PUSH_TRIALS,
+    select_robust,
+)
+from rewdecomp.studies.aida.selection import SELECTED_NAME, SELECTION_SEED, select_policy
+
+CRITERIA = ("flat", "push")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -33,16 +45,44 @@ def main(argv: list[str] | None = None) -> int:
         "select by those (default 0: no second round)",
     )
     parser.add_argument("--confirm-trials", type=int, default=200)
+    parser.add_argument(
+        "--criterion",
+        default="flat",
+        choices=CRITERIA,
+        help="flat: flat-ground success; push: flat success as a gate, then the worst 10 N push "
+        "direction (needs --confirm >= 1)",
+    )
+    parser.add_argument(
+        "--push-trials", type=int, default=PUSH_TRIALS, help="pushes per direction (push)"
+    )
+    parser.add_argument(
+        "--confirm-push-trials",
+        type=int,
+        default=CONFIRM_PUSH_TRIALS,
+        help="pushes per direction in the second round (push)",
+    )
     args = parser.parse_args(argv)
     try:
-        result = select_policy(
-            args.run,
-            args.trials,
-            args.first_seed,
-            args.workers,
-            confirm=args.confirm,
-            confirm_trials=args.confirm_trials,
-        )
+        if args.criterion == "push":
+            result = select_robust(
+                args.run,
+                args.trials,
+                args.confirm,
+                args.confirm_trials,
+                args.push_trials,
+                args.confirm_push_trials,
+                args.first_seed,
+                args.workers,
+            )
+        else:
+            result = select_policy(
+                args.run,
+                args.trials,
+                args.first_seed,
+                args.workers,
+                confirm=args.confirm,
+                confirm_trials=args.confirm_trials,
+            )
     except (FileNotFoundError, ValueError) as exc:
         print(f"select_policy.py: error: {exc}", file=sys.stderr)
         return 2
@@ -51,9 +91,14 @@ def main(argv: list[str] | None = None) -> int:
         again = ""
         if "confirm_success_rate" in row:
             again = f"  {row['confirm_success_rate']:.2f}, {row['confirm_distance_mean']:.2f} m"
+        if "push_worst" in row:
+            again += f"  worst 10 N push {row['push_worst']:.2f}"
+        if "confirm_push_worst" in row:
+            again += f", again {row['confirm_push_worst']:.2f}"
         print(f"{row['step']:>9,}  {row['success_rate']:7.2f}  {row['distance_mean']:12.2f}{again}")
     best = result["selected"]
-    print(f"selected: step {best['step']:,} ({best['policy']}) -> {args.run}/selected.pt")
+    name = PUSH_SELECTED_NAME if args.criterion == "push" else SELECTED_NAME
+    print(f"selected: step {best['step']:,} ({best['policy']}) -> {args.run}/{name}")
     return 0
 
 

@@ -7,7 +7,9 @@ select, keep and benchmark, each as the example command that does it.
 ``Protocol(reward="v3")`` runs the same protocol on ``rewdecomp/AidaWalk-v3``, its folders
 named ``v3-...`` and ``v3_...`` beside v2's. ``standard_protocol("v3", start="zmp")`` is the
 ZMP-start arm (beyond the paper: training_report's ``ZMP_START_*``), its folders named
-``zmp_v3-...`` and ``zmp_v3_...``.
+``zmp_v3-...`` and ``zmp_v3_...``. ``select="push"`` selects each run's policy by the push
+selection instead (``rewdecomp.studies.aida.push_selection``, beyond the paper) from the same
+run folders, its records ``<label>_push_...`` beside the flat selection's.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
 
+from rewdecomp.studies.aida.push_selection import PUSH_SELECTION_NAME
 from rewdecomp.studies.aida.seed_challenges import REWARDS, SUMMARY_FILE, variant_id
 from rewdecomp.studies.aida.training_report import (
     V2_ACTION_SCALE,
@@ -37,6 +40,9 @@ from rewdecomp.studies.aida.zmp_start_report import label as zmp_label
 
 #: How a run starts: "scratch" (the paper's: random actions) or "zmp" (from the ZMP walker).
 STARTS = ("scratch", "zmp")
+#: How a run's policy is selected: "flat" (flat-ground success) or "push" (that as a gate, then
+#: the worst 10 N push direction).
+SELECTIONS = ("flat", "push")
 
 
 @dataclass(frozen=True)
@@ -58,29 +64,37 @@ class Protocol:
     train_extra: tuple[str, ...] = ()
     reward: str = "v2"
     start: str = "scratch"
+    select: str = "flat"
 
     def __post_init__(self) -> None:
         if self.reward not in REWARDS:
             raise ValueError(f"reward must be one of {REWARDS}, got {self.reward!r}")
         if self.start not in STARTS:
             raise ValueError(f"start must be one of {STARTS}, got {self.start!r}")
+        if self.select not in SELECTIONS:
+            raise ValueError(f"select must be one of {SELECTIONS}, got {self.select!r}")
 
     @property
     def is_the_comparisons(self) -> bool:
-        standard = standard_protocol(self.reward, self.start)
+        standard = standard_protocol(self.reward, self.start, self.select)
         return self == replace(standard, workers=self.workers)
 
     @property
-    def label(self) -> str:
-        """The runs' folder label: the reward ("v2"), prefixed ``zmp_`` for the ZMP start."""
+    def train_label(self) -> str:
+        """The run folders' label: the reward ("v2"), prefixed ``zmp_`` for the ZMP start."""
         return self.reward if self.start == "scratch" else zmp_label(self.reward)
 
+    @property
+    def label(self) -> str:
+        """The records' label: :attr:`train_label`, suffixed ``_push`` for the push selection."""
+        return self.train_label if self.select == "flat" else f"{self.train_label}_push"
 
-def standard_protocol(reward: str = "v2", start: str = "scratch") -> Protocol:
+
+def standard_protocol(reward: str = "v2", start: str = "scratch", select: str = "flat") -> Protocol:
     """The committed runs' protocol on ``reward`` from ``start`` (the ZMP start trains
-    ``ZMP_START_BUDGET`` steps)."""
+    ``ZMP_START_BUDGET`` steps), their policies chosen by ``select``."""
     steps = V2_BUDGET if start == "scratch" else ZMP_START_BUDGET
-    return Protocol(steps=steps, reward=reward, start=start)
+    return Protocol(steps=steps, reward=reward, start=start, select=select)
 
 
 @dataclass(frozen=True)
@@ -139,8 +153,9 @@ def pending_stages(
     summary; only the challenges (which resume) when the records hold a selected policy and
     the run folder is gone; otherwise training (until ``protocol.steps``), the selection
     (unless its ``selection.json`` is there), keeping the records, and every challenge."""
-    run = run_folder(runs, algo, seed, protocol.label)
+    run = run_folder(runs, algo, seed, protocol.train_label)
     dest = records_folder(records, algo, seed, protocol.label)
+    push = protocol.select == "push"
     bench = ["examples/aida_benchmark.py", "--selected", str(dest)]
     bench += ["--trials", str(protocol.bench_trials), "--workers", str(protocol.workers)]
     if protocol.challenges:
@@ -152,12 +167,14 @@ def pending_stages(
     stages = []
     if _trained_steps(run) < protocol.steps:
         stages.append(Stage("train", train_argv(protocol, algo, seed, run)))
-    if stages or not (run / "selection.json").exists():
+    if stages or not (run / (PUSH_SELECTION_NAME if push else "selection.json")).exists():
         select = ["examples/select_policy.py", str(run), "--trials", str(protocol.select_trials)]
         select += ["--confirm", str(protocol.confirm)]
         select += ["--confirm-trials", str(protocol.confirm_trials)]
+        select += ["--criterion", "push"] if push else []
         stages.append(Stage("select", [*select, "--workers", str(protocol.workers)]))
-    stages.append(Stage("keep", ["examples/aida_keep_records.py", str(run), str(dest)]))
+    keep = ["examples/aida_keep_records.py", str(run), str(dest)]
+    stages.append(Stage("keep", [*keep, *(["--selection", "push"] if push else [])]))
     stages.append(Stage("bench", bench))
     return stages
 

@@ -18,6 +18,7 @@ import dataclasses
 import gzip
 import json
 import os
+import re
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
@@ -53,9 +54,12 @@ def variant_id(reward: str) -> str:
 
 
 def comparison_runs(results: str | os.PathLike[str], reward: str = "v2") -> list[Path]:
-    """The committed runs of the comparison on ``rewdecomp/AidaWalk-<reward>``:
-    ``results/training/<reward>_*``, sorted."""
-    return sorted(p for p in (Path(results) / "training").glob(f"{reward}_*") if p.is_dir())
+    """The committed runs of the comparison on ``rewdecomp/AidaWalk-<reward>`` (``reward`` may
+    be a runs' label, ``"zmp_v3"``): ``results/training/<reward>_<algo>_s<seed>``, sorted (so
+    ``"zmp_v3"`` leaves out ``zmp_v3_push_*``)."""
+    pattern = re.compile(rf"{re.escape(reward)}_[a-z0-9]+_s\d+")
+    folders = (Path(results) / "training").glob(f"{reward}_*")
+    return sorted(p for p in folders if p.is_dir() and pattern.fullmatch(p.name))
 
 
 def _key(record: dict[str, Any]) -> tuple[str, float, str, int]:

@@ -1,6 +1,7 @@
 """The report of the runs started from the ZMP walker (beyond the paper): docs/results/aida/
 zmp_<reward>_runs.md for each reward with a landed run (``examples/aida_comparison.py --start
-zmp`` lands them and writes it).
+zmp`` lands them and writes it), and zmp_<reward>_push_runs.md for the same runs' policies
+chosen by the push selection (``--select push``, ``rewdecomp.studies.aida.push_selection``).
 
     python -m rewdecomp.studies.aida.zmp_start_report [RESULTS]
 
@@ -17,11 +18,19 @@ import os
 from collections.abc import Sequence
 from pathlib import Path
 
+from rewdecomp.studies.aida.push_selection import (
+    CONFIRM_PUSH_TRIALS,
+    PUSH_CRITERION,
+    PUSH_SEED,
+    PUSH_TRIALS,
+)
 from rewdecomp.studies.aida.seed_challenges import (
     REWARDS,
     challenge_lines,
     comparison_runs,
     flat_failure_lines,
+    read_challenge_summary,
+    seed_figures,
     variant_id,
 )
 from rewdecomp.studies.aida.training_report import (
@@ -49,17 +58,23 @@ from rewdecomp.training.checkpoint import write_text_atomic
 ZMP_START_PAIRS = (("mhddpg", "hdpg"), ("ddpg", "mhddpg"), ("ddpg", "hdpg"))
 
 
-def label(reward: str) -> str:
-    """The runs' label (folders ``training/<label>_*``): ``"zmp_v3"`` for v3."""
-    return f"zmp_{reward}"
+#: How the records' policies were selected: the comparison's flat selection, or the push one.
+SELECTS = ("flat", "push")
+
+
+def label(reward: str, select: str = "flat") -> str:
+    """The records' label (folders ``training/<label>_*``): ``"zmp_v3"`` for v3,
+    ``"zmp_v3_push"`` for its push selection."""
+    return f"zmp_{reward}" if select == "flat" else f"zmp_{reward}_push"
 
 
 def _arg(name: str) -> str:
     return ZMP_START_ARGS[ZMP_START_ARGS.index(name) + 1]
 
 
-def start_rows() -> list[tuple[str, str, str]]:
-    """(setting, the comparison's, the ZMP start's) for every setting the start changes."""
+def start_rows(select: str = "flat") -> list[tuple[str, str, str]]:
+    """(setting, the comparison's, the ZMP start's) for every setting the start (and the push
+    selection, with ``select`` "push") changes."""
     demos = (
         f"{int(_arg('--demos')):,} steps of the closed-loop walker (`{_arg('--demo-walker')}`, "
         f"action noise σ {_arg('--demo-noise')}) in the replay buffer; the actor behaviour-"
@@ -78,34 +93,84 @@ def start_rows() -> list[tuple[str, str, str]]:
     for item in ZMP_START_SETS:
         key, value = item.split("=")
         rows.append((key, "0", value))
+    if select == "push":
+        pushes = (
+            f"{PUSH_CRITERION}; {PUSH_TRIALS} pushes per direction (seeds {PUSH_SEED}-"
+            f"{PUSH_SEED + PUSH_TRIALS - 1}) for every policy through the gate, the "
+            f"{V2_CONFIRM} best {CONFIRM_PUSH_TRIALS} more (seeds {PUSH_SEED + PUSH_TRIALS}-"
+            f"{PUSH_SEED + PUSH_TRIALS + CONFIRM_PUSH_TRIALS - 1}) and {V2_CONFIRM_TRIALS} flat "
+            "trials, the best worst direction of those that still walk straight"
+        )
+        rows.append(("selection", "flat-ground success (a straight walk)", pushes))
     return rows
 
 
-def zmp_start_markdown(results: str | os.PathLike[str], reward: str = "v3") -> str:
-    """docs/results/aida/zmp_<reward>_runs.md: the start's settings, the runs that have landed,
-    the seeds' summary, the band the weights m_k moved in, when each component rose, the
-    challenge tables and the between-learner tests."""
+def selection_change_lines(results: str | os.PathLike[str], reward: str) -> list[str]:
+    """Per run with both selections' challenge trials: the step each selection chose and the
+    benchmark's worst 10 N direction, flat and obstacle 0.6 cm rates of each pick."""
+    flat = {p.name.removeprefix(label(reward)): p for p in comparison_runs(results, label(reward))}
+    push = comparison_runs(results, label(reward, "push"))
+    lines = []
+    for folder in push:
+        other = flat.get(folder.name.removeprefix(label(reward, "push")))
+        mine, theirs = read_challenge_summary(folder), other and read_challenge_summary(other)
+        if mine is None or not theirs:
+            continue
+        cells = []
+        for where, rows in ((other, theirs), (folder, mine)):
+            step = json.loads((where / "selection.json").read_text())["selected"]["step"]
+            fig = seed_figures(rows)
+            cells += [f"{step / 1000:g}k", f"{fig['worst 10 N']:.2f}", f"{fig['flat']:.2f}"]
+            cells.append(f"{fig['obstacle 0.6 cm']:.2f}")
+        lines.append(
+            f"| {folder.name.removeprefix(label(reward, 'push') + '_')} | {' | '.join(cells)} |"
+        )
+    if not lines:
+        return []
+    head = "| run | flat selection: step | worst 10 N | flat | obstacle 0.6 cm | "
+    head += "push selection: step | worst 10 N | flat | obstacle 0.6 cm |"
+    return [
+        "",
+        "The same runs under the two selections (benchmark trials, seeds 0-99):",
+        "",
+        head,
+        "|---|" + "---|" * 8,
+        *lines,
+    ]
+
+
+def zmp_start_markdown(
+    results: str | os.PathLike[str], reward: str = "v3", select: str = "flat"
+) -> str:
+    """docs/results/aida/zmp_<reward>_runs.md (``select`` "push": zmp_<reward>_push_runs.md):
+    the start's settings, the runs that have landed, the seeds' summary, the band the weights
+    m_k moved in, when each component rose, the challenge tables and the between-learner
+    tests; for the push selection also each run's picks under both selections."""
+    name = label(reward, select)
+    criterion = " --criterion push" if select == "push" else ""
     lines = [
         "<!-- generated by python -m rewdecomp.studies.aida.zmp_start_report -->",
         "",
         f"Learners {', '.join(ZMP_START_ALGOS)} started from the ZMP walker (beyond the paper) on "
         f"`{variant_id(reward)}` and the benchmark robot (18 x 7 cm soles), pelvis CoM ±1.5 cm; "
-        f"`python examples/aida_comparison.py --reward {reward} --start zmp`. Otherwise the "
+        f"`python examples/aida_comparison.py --reward {reward} --start zmp"
+        f"{' --select push' if select == 'push' else ''}`. Otherwise the "
         f"comparison's protocol ({reward}_runs.md or v2_runs.md: its learners' settings, a "
         f"policy kept every {V2_EVERY:,} steps, `examples/select_policy.py RUN --trials "
-        f"{V2_SELECT_TRIALS} --confirm {V2_CONFIRM} --confirm-trials {V2_CONFIRM_TRIALS}`, "
+        f"{V2_SELECT_TRIALS} --confirm {V2_CONFIRM} --confirm-trials {V2_CONFIRM_TRIALS}"
+        f"{criterion}`, "
         f"{V2_BENCH_TRIALS} trials per challenge setting).",
         "",
         "Settings that differ from the comparison's:",
         "",
         "| setting | the comparison's | the ZMP start's |",
         "|---|---|---|",
-        *(f"| {key} | {theirs} | {ours} |" for key, theirs, ours in start_rows()),
+        *(f"| {key} | {theirs} | {ours} |" for key, theirs, ours in start_rows(select)),
         "",
-        f"Runs that have landed (records under `training/{label(reward)}_*`):",
+        f"Runs that have landed (records under `training/{name}_*`):",
         "",
     ]
-    runs = comparison_runs(results, label(reward))
+    runs = comparison_runs(results, name)
     if not runs:
         return "\n".join([*lines, "(none yet)"]) + "\n"
     demos = []
@@ -125,18 +190,21 @@ def zmp_start_markdown(results: str | os.PathLike[str], reward: str = "v3") -> s
         *v2_rise_lines(runs),
         *challenge_lines(runs, ZMP_START_ALGOS, ZMP_START_PAIRS),
         *flat_failure_lines(runs, ZMP_START_ALGOS),
+        *(selection_change_lines(results, reward) if select == "push" else []),
     ]
     return "\n".join([*lines, *body]) + "\n"
 
 
 def write_reports(results: str | os.PathLike[str]) -> list[Path]:
-    """Write RESULTS/zmp_<reward>_runs.md for every reward with a landed ZMP-start run."""
+    """Write RESULTS/zmp_<reward>_runs.md (and zmp_<reward>_push_runs.md) for every reward
+    (and selection) with a landed ZMP-start run."""
     written = []
     for reward in REWARDS:
-        if comparison_runs(Path(results), label(reward)):
-            path = Path(results) / report_name(label(reward))
-            write_text_atomic(path, zmp_start_markdown(results, reward))
-            written.append(path)
+        for select in SELECTS:
+            if comparison_runs(Path(results), label(reward, select)):
+                path = Path(results) / report_name(label(reward, select))
+                write_text_atomic(path, zmp_start_markdown(results, reward, select))
+                written.append(path)
     return written
 
 
