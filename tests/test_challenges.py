@@ -1,4 +1,5 @@
 import json
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -601,7 +602,59 @@ def test_zmp_start_report_states_its_settings_and_is_written_once_its_runs_land(
     assert not (tmp_path / "v3_runs.md").exists()
 
 
+def _summary(run, flat, push, obstacle):
+    """A challenges.json of one run: ``flat``, every 10 N direction ``push``, ``obstacle``."""
+    from rewdecomp.studies.aida.seed_challenges import SHOWN
+
+    rates = {"flat": flat, "push": push, "obstacle": obstacle, "slope": 0.5}
+    rows = [
+        {
+            "challenge": challenge,
+            "direction": direction,
+            "value": value,
+            "trials": 100,
+            "success_rate": rates[challenge],
+            "ci_low": 0.0,
+            "ci_high": 1.0,
+            "distance_mean": 1.1,
+            "distance_std": 0.01,
+            "airborne_mean": 0.001,
+        }
+        for _, challenge, direction, value in SHOWN
+    ]
+    (run / "challenges.json").write_text(json.dumps(rows))
+
+
+def test_push_selection_report_sets_each_runs_picks_side_by_side(tmp_path):
+    from rewdecomp.studies.aida.zmp_start_report import main as zmp_main
+    from rewdecomp.studies.aida.zmp_start_report import start_rows, zmp_start_markdown
+
+    _v2_run(tmp_path, "hdpg", 0, [-90, 10, 10, 10, 10], [0.92, 0.5], 1.5)
+    flat = tmp_path / "training" / "zmp_v3_hdpg_s0"
+    (tmp_path / "training" / "v2_hdpg_s0").rename(flat)
+    push = tmp_path / "training" / "zmp_v3_push_hdpg_s0"
+    shutil.copytree(flat, push)
+    selection = json.loads((push / "selection.json").read_text())
+    selection["selected"] |= {"step": 125_000, "confirm_push_worst": 0.62}
+    (push / "selection.json").write_text(json.dumps(selection))
+    _summary(flat, 1.0, 0.2, 0.7)
+    _summary(push, 0.99, 0.55, 0.8)
+    assert zmp_main([str(tmp_path)]) == 0
+    text = (tmp_path / "zmp_v3_push_runs.md").read_text()
+    assert text == zmp_start_markdown(tmp_path, "v3", "push")
+    assert "--start zmp --select push`" in text and "--criterion push`" in text
+    assert "records under `training/zmp_v3_push_*`" in text
+    assert "| hdpg_s0 | 775k | 0.20 | 1.00 | 0.70 | 125k | 0.55 | 0.99 | 0.80 | 0.62 |" in text
+    assert "| selection | flat-ground success (a straight walk) |" in text
+    assert "seeds 1250-1274" in dict((k, o) for k, _, o in start_rows("push"))["selection"]
+    # the flat report holds the flat selection's run only
+    assert "zmp_v3_push_hdpg_s0" not in (tmp_path / "zmp_v3_runs.md").read_text()
+    assert "selection" not in dict((k, o) for k, _, o in start_rows())
+
+
 def test_committed_zmp_start_report_is_what_its_runs_give():
     from rewdecomp.studies.aida.zmp_start_report import zmp_start_markdown
 
     assert (RESULTS / "zmp_v3_runs.md").read_text() == zmp_start_markdown(RESULTS, "v3")
+    push = RESULTS / "zmp_v3_push_runs.md"
+    assert push.read_text() == zmp_start_markdown(RESULTS, "v3", "push")

@@ -118,23 +118,30 @@ def selection_change_lines(results: str | os.PathLike[str], reward: str) -> list
             continue
         cells = []
         for where, rows in ((other, theirs), (folder, mine)):
-            step = json.loads((where / "selection.json").read_text())["selected"]["step"]
+            chosen = json.loads((where / "selection.json").read_text())["selected"]
             fig = seed_figures(rows)
-            cells += [f"{step / 1000:g}k", f"{fig['worst 10 N']:.2f}", f"{fig['flat']:.2f}"]
-            cells.append(f"{fig['obstacle 0.6 cm']:.2f}")
+            cells += [f"{chosen['step'] / 1000:g}k", f"{fig['worst 10 N']:.2f}"]
+            cells += [f"{fig['flat']:.2f}", f"{fig['obstacle 0.6 cm']:.2f}"]
+        picked = json.loads((folder / "selection.json").read_text())["selected"]
+        cells.append(
+            f"{picked['confirm_push_worst']:.2f}" if "confirm_push_worst" in picked else "-"
+        )
         lines.append(
             f"| {folder.name.removeprefix(label(reward, 'push') + '_')} | {' | '.join(cells)} |"
         )
     if not lines:
         return []
     head = "| run | flat selection: step | worst 10 N | flat | obstacle 0.6 cm | "
-    head += "push selection: step | worst 10 N | flat | obstacle 0.6 cm |"
+    head += "push selection: step | worst 10 N | flat | obstacle 0.6 cm | "
+    head += "its selection trials: worst 10 N |"
     return [
         "",
-        "The same runs under the two selections (benchmark trials, seeds 0-99):",
+        "The same runs under the two selections (benchmark trials, seeds 0-99; the last column: "
+        f"the push pick's worst direction in its {CONFIRM_PUSH_TRIALS} second-round pushes per "
+        "direction, seeds held out from the benchmark's):",
         "",
         head,
-        "|---|" + "---|" * 8,
+        "|---|" + "---|" * 9,
         *lines,
     ]
 
