@@ -96,8 +96,9 @@ def select_robust(
        >= :data:`GOAL_FLAT` of them (all candidates when none does), the best worst direction
        of the second push figures is selected.
 
-    The push figures of an earlier ``selection_push.json`` of the same policy files and
-    trials are reused, so that a stopped selection resumes."""
+    The figures of an earlier ``selection_push.json`` of the same policy files and trials are
+    reused, so that selecting again (the run went on, or more candidates) costs only the new
+    trials."""
     run = Path(run_dir)
     if min(push_trials, confirm_push_trials, confirm) < 1:
         raise ValueError(
