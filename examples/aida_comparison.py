@@ -8,6 +8,9 @@ the closed-loop ZMP walker's demonstrations (300k steps, actions of the stand po
 folders ``zmp_v3-...``, records ``zmp_v3_...``). ``--select push`` (beyond the paper) selects each
 run's policy by its worst 10 N push direction among those that walk straight on flat ground,
 from the same run folders (records ``zmp_v3_push_...``, the report zmp_v3_push_runs.md).
+``--sharpness 4`` (beyond the paper, HDPG from the ZMP walker) trains with the weights' sharpness
+β = 4 (folders ``zmp_v3_b4-...``, records ``zmp_v3_b4_...``, the report zmp_v3_b4_runs.md,
+which compares it with the constant-weight learners' runs).
 
     python examples/aida_comparison.py --algos hdsac --seeds 0 1 2 3 4
     python examples/aida_comparison.py --algos ddpg mhddpg hdpg --seeds 0 --dry-run
@@ -70,6 +73,13 @@ def main(argv: list[str] | None = None) -> int:
         help="flat: by flat-ground success; push: that as a gate, then the worst 10 N push "
         "direction on held-out seeds",
     )
+    parser.add_argument(
+        "--sharpness",
+        type=float,
+        default=1.0,
+        help="the weights' sharpness beta (weight_sharpness; 1: the paper's m_k), for HDPG from "
+        "the ZMP walker",
+    )
     parser.add_argument("--dry-run", action="store_true", help="print the pending commands only")
     quick = parser.add_argument_group("a quick look (its records are not the comparison's)")
     quick.add_argument("--steps", type=int, help="default: 800,000 (300,000 from the ZMP walker)")
@@ -94,21 +104,27 @@ def main(argv: list[str] | None = None) -> int:
         )
     if args.select == "push" and args.start != "zmp":
         parser.error("--select push is for the runs started from the ZMP walker (--start zmp)")
+    if args.sharpness != 1.0 and (args.start != "zmp" or set(args.algos) != {"hdpg"}):
+        parser.error("--sharpness is an arm of HDPG from the ZMP walker (--start zmp --algos hdpg)")
     standard = standard_protocol(args.reward, args.start, args.select)
-    protocol = Protocol(
-        steps=standard.steps if args.steps is None else args.steps,
-        every=args.every,
-        select_trials=args.select_trials,
-        confirm=args.confirm,
-        confirm_trials=args.confirm_trials,
-        bench_trials=args.bench_trials,
-        challenges=tuple(args.challenges),
-        workers=args.workers,
-        train_extra=tuple(args.train_arg),
-        reward=args.reward,
-        start=args.start,
-        select=args.select,
-    )
+    try:
+        protocol = Protocol(
+            steps=standard.steps if args.steps is None else args.steps,
+            every=args.every,
+            select_trials=args.select_trials,
+            confirm=args.confirm,
+            confirm_trials=args.confirm_trials,
+            bench_trials=args.bench_trials,
+            challenges=tuple(args.challenges),
+            workers=args.workers,
+            train_extra=tuple(args.train_arg),
+            reward=args.reward,
+            start=args.start,
+            select=args.select,
+            sharpness=args.sharpness,
+        )
+    except ValueError as exc:
+        parser.error(str(exc))
     default_records = args.records.resolve() == (RESULTS / "training").resolve()
     if default_records and not protocol.is_the_comparisons:
         parser.error(

@@ -652,6 +652,25 @@ def test_push_selection_report_sets_each_runs_picks_side_by_side(tmp_path):
     assert "selection" not in dict((k, o) for k, _, o in start_rows())
 
 
+def test_a_sharpness_arm_report_sets_hdpg_beside_the_constant_weight_runs(tmp_path):
+    from rewdecomp.studies.aida.zmp_start_report import main as zmp_main
+    from rewdecomp.studies.aida.zmp_start_report import sharpness_arms
+
+    _v2_run(tmp_path, "mhddpg", 0, [-90, 10, 10, 10, 10], [0.92, 0.5], 1.5)
+    _v2_run(tmp_path, "hdpg", 0, [-90, 10, 10, 10, 10], [0.92, 0.5], 1.5)
+    training = tmp_path / "training"
+    (training / "v2_mhddpg_s0").rename(training / "zmp_v3_mhddpg_s0")
+    (training / "v2_hdpg_s0").rename(training / "zmp_v3_b4_hdpg_s0")
+    assert sharpness_arms(tmp_path, "v3") == [4.0]
+    assert zmp_main([str(tmp_path)]) == 0
+    sharp = (tmp_path / "zmp_v3_b4_runs.md").read_text()
+    assert "--start zmp --sharpness 4`" in sharp
+    assert "| weight_sharpness | 1 (the paper's m_k) | 4 (HDPG; MHDDPG has none) |" in sharp
+    assert "| zmp_v3_b4_hdpg_s0 | hdpg |" in sharp and "| zmp_v3_mhddpg_s0 | mhddpg |" in sharp
+    paper = (tmp_path / "zmp_v3_runs.md").read_text()
+    assert "zmp_v3_b4_hdpg_s0" not in paper and "weight_sharpness" not in paper
+
+
 def test_committed_zmp_start_report_is_what_its_runs_give():
     from rewdecomp.studies.aida.zmp_start_report import zmp_start_markdown
 

@@ -184,3 +184,36 @@ def test_the_driver_takes_the_push_selection_for_the_zmp_start_only(tmp_path, ca
     with pytest.raises(SystemExit):
         comparison.main(base)
     assert "--select push is for the runs started from the ZMP walker" in capsys.readouterr().err
+
+
+def test_the_sharpness_arm_trains_hdpg_with_sharper_weights_in_its_own_folders(tmp_path, capsys):
+    from rewdecomp.studies.aida.comparison import run_folder, train_argv
+
+    train_aida = load_example("train_aida")
+    sharp = Protocol(steps=300_000, reward="v3", start="zmp", sharpness=4.0)
+    assert sharp.is_the_comparisons
+    assert (sharp.train_label, sharp.label) == ("zmp_v3_b4", "zmp_v3_b4")
+    assert Protocol(reward="v3", start="zmp", select="push", sharpness=4.0).label == (
+        "zmp_v3_b4_push"
+    )
+    assert run_folder(tmp_path, "hdpg", 0, sharp.train_label).name == "zmp_v3_b4-hdpg-s0"
+    argv = train_argv(sharp, "hdpg", 0, Path("r"))
+    paper = train_argv(standard_protocol("v3", "zmp"), "hdpg", 0, Path("r"))
+    assert set(argv) - set(paper) == {"weight_sharpness=4"}
+    config = train_aida.build_config(train_aida.build_parser().parse_args(argv[1:]))
+    assert config.weight_sharpness == 4.0  # hdpg: weights "dynamic" by its preset
+    with pytest.raises(ValueError, match="needs a learner with dynamic weights"):
+        train_argv(sharp, "mhddpg", 0, Path("r"))
+    with pytest.raises(ValueError, match="an arm of the ZMP start"):
+        Protocol(sharpness=4.0)
+    with pytest.raises(ValueError, match="positive number"):
+        Protocol(start="zmp", sharpness=0.0)
+    comparison = load_example("aida_comparison")
+    base = ["--reward", "v3", "--start", "zmp", "--runs", str(tmp_path / "r"), "--dry-run"]
+    base += ["--records", str(tmp_path / "rec"), "--seeds", "0", "--sharpness", "4"]
+    assert comparison.main([*base, "--algos", "hdpg"]) == 0
+    out = capsys.readouterr().out
+    assert "weight_sharpness=4" in out and "zmp_v3_b4_hdpg_s0" in out
+    with pytest.raises(SystemExit):
+        comparison.main([*base, "--algos", "mhddpg"])
+    assert "--sharpness is an arm of HDPG from the ZMP walker" in capsys.readouterr().err

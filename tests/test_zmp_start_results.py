@@ -11,9 +11,9 @@ ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "docs" / "results" / "aida"
 
 
-def landed() -> dict[str, list[Path]]:
+def landed(label: str = "zmp_v3") -> dict[str, list[Path]]:
     by_algo: dict[str, list[Path]] = {}
-    for run in comparison_runs(RESULTS, "zmp_v3"):
+    for run in comparison_runs(RESULTS, label):
         algo = json.loads((run / "config.json").read_text())["algo"]
         by_algo.setdefault(algo, []).append(run)
     return by_algo
@@ -50,3 +50,28 @@ def test_the_docs_paragraph_quotes_the_report_and_the_teachers_table():
     assert len(quoted) >= 10
     for figure in quoted:
         assert figure in sources, figure
+
+
+PUSH_PARAGRAPH = "Chosen by the push selection instead"
+
+
+def test_the_push_selections_seed_counts_and_figures_are_its_reports():
+    by_algo = landed("zmp_v3_push")
+    counts = f"push selection, seeds landed: HDPG {len(by_algo.get('hdpg', []))}, MHDDPG "
+    counts += f"{len(by_algo.get('mhddpg', []))}"
+    readme = " ".join((ROOT / "README.md").read_text().split())
+    aida = " ".join((ROOT / "docs" / "aida.md").read_text().split())
+    assert counts in readme and counts in aida
+    para = paragraph((ROOT / "docs" / "aida.md").read_text(), PUSH_PARAGRAPH)
+    sources = (RESULTS / "zmp_v3_push_runs.md").read_text()
+    quoted = re.findall(r"\d+\.\d+", para)
+    assert len(quoted) >= 6
+    for figure in quoted:
+        assert figure in sources, figure
+    # each push-selected run is a landed run of the flat selection, chosen from the same policies
+    flat = {p.name.removeprefix("zmp_v3_") for runs in landed().values() for p in runs}
+    for runs in by_algo.values():
+        for run in runs:
+            assert run.name.removeprefix("zmp_v3_push_") in flat, run.name
+            selection = json.loads((run / "selection.json").read_text())
+            assert selection["push"]["first_seed"] >= 1250 and selection["gate"] == 0.9

@@ -9,12 +9,15 @@ named ``v3-...`` and ``v3_...`` beside v2's. ``standard_protocol("v3", start="zm
 ZMP-start arm (beyond the paper: training_report's ``ZMP_START_*``), its folders named
 ``zmp_v3-...`` and ``zmp_v3_...``. ``select="push"`` selects each run's policy by the push
 selection instead (``rewdecomp.studies.aida.push_selection``, beyond the paper) from the same
-run folders, its records ``<label>_push_...`` beside the flat selection's.
+run folders, its records ``<label>_push_...`` beside the flat selection's. ``sharpness=4.0``
+(the ZMP start's HDPG, beyond the paper) trains with the weights' sharpness β = 4
+(``weight_sharpness``), in folders ``zmp_v3_b4-...`` and ``zmp_v3_b4_...``.
 """
 
 from __future__ import annotations
 
 import json
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -37,6 +40,7 @@ from rewdecomp.studies.aida.training_report import (
     v2_sets,
 )
 from rewdecomp.studies.aida.zmp_start_report import label as zmp_label
+from rewdecomp.training.registry import algorithm_class
 
 #: How a run starts: "scratch" (the paper's: random actions) or "zmp" (from the ZMP walker).
 STARTS = ("scratch", "zmp")
@@ -65,6 +69,7 @@ class Protocol:
     reward: str = "v2"
     start: str = "scratch"
     select: str = "flat"
+    sharpness: float = 1.0
 
     def __post_init__(self) -> None:
         if self.reward not in REWARDS:
@@ -73,21 +78,30 @@ class Protocol:
             raise ValueError(f"start must be one of {STARTS}, got {self.start!r}")
         if self.select not in SELECTIONS:
             raise ValueError(f"select must be one of {SELECTIONS}, got {self.select!r}")
+        if not (math.isfinite(self.sharpness) and self.sharpness > 0):
+            raise ValueError(f"sharpness must be a positive number, got {self.sharpness!r}")
+        if self.sharpness != 1.0 and self.start != "zmp":
+            raise ValueError("another weight sharpness is an arm of the ZMP start (start='zmp')")
 
     @property
     def is_the_comparisons(self) -> bool:
         standard = standard_protocol(self.reward, self.start, self.select)
-        return self == replace(standard, workers=self.workers)
+        return self == replace(standard, workers=self.workers, sharpness=self.sharpness)
 
     @property
     def train_label(self) -> str:
-        """The run folders' label: the reward ("v2"), prefixed ``zmp_`` for the ZMP start."""
-        return self.reward if self.start == "scratch" else zmp_label(self.reward)
+        """The run folders' label: the reward ("v2"), prefixed ``zmp_`` for the ZMP start (and
+        suffixed ``_b<sharpness>`` for another weight sharpness: ``zmp_v3_b4``)."""
+        if self.start == "scratch":
+            return self.reward
+        return zmp_label(self.reward, sharpness=self.sharpness)
 
     @property
     def label(self) -> str:
         """The records' label: :attr:`train_label`, suffixed ``_push`` for the push selection."""
-        return self.train_label if self.select == "flat" else f"{self.train_label}_push"
+        if self.start == "scratch":
+            return self.reward if self.select == "flat" else f"{self.reward}_push"
+        return zmp_label(self.reward, self.select, self.sharpness)
 
 
 def standard_protocol(reward: str = "v2", start: str = "scratch", select: str = "flat") -> Protocol:
@@ -125,13 +139,16 @@ def train_argv(protocol: Protocol, algo: str, seed: int, run: Path) -> list[str]
             f"the ZMP start needs a learner with a deterministic actor {ZMP_START_ALGOS}, "
             f"not {algo}"
         )
+    if protocol.sharpness != 1.0 and algorithm_class(algo).PRESET.get("weights") != "dynamic":
+        raise ValueError(f"the weight sharpness needs a learner with dynamic weights, not {algo}")
+    sharp = [f"weight_sharpness={protocol.sharpness:g}"] if protocol.sharpness != 1.0 else []
     scale = ZMP_START_ACTION_SCALE if zmp else V2_ACTION_SCALE
     return [
         "examples/train_aida.py",
         "--algo", algo, "--seed", str(seed), "--steps", str(protocol.steps),
         "--action-scale", f"{scale:g}",
         "--eval-every", every, "--checkpoint-every", every,
-        "--set", *v2_sets(algo), *(ZMP_START_SETS if zmp else ()),
+        "--set", *v2_sets(algo), *(ZMP_START_SETS if zmp else ()), *sharp,
         "--out", str(run), "--no-progress",
         *([] if protocol.reward == "v2" else ["--env", variant_id(protocol.reward)]),
         *(ZMP_START_ARGS if zmp else ()),

@@ -1,7 +1,9 @@
 """The report of the runs started from the ZMP walker (beyond the paper): docs/results/aida/
 zmp_<reward>_runs.md for each reward with a landed run (``examples/aida_comparison.py --start
 zmp`` lands them and writes it), and zmp_<reward>_push_runs.md for the same runs' policies
-chosen by the push selection (``--select push``, ``rewdecomp.studies.aida.push_selection``).
+chosen by the push selection (``--select push``, ``rewdecomp.studies.aida.push_selection``);
+zmp_<reward>_b<β>_runs.md (and ``_push``) for HDPG trained with the weight sharpness β
+(``--sharpness``).
 
     python -m rewdecomp.studies.aida.zmp_start_report [RESULTS]
 
@@ -15,6 +17,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import re
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -54,6 +57,8 @@ from rewdecomp.studies.aida.training_report import (
 )
 from rewdecomp.training.checkpoint import write_text_atomic
 
+#: The learners of :data:`ZMP_START_ALGOS` whose weights m_k adapt (a sharpness arm's own).
+DYNAMIC_ALGOS = ("hdpg",)
 #: The pairs of learners compared over seeds: the weights' question first.
 ZMP_START_PAIRS = (("mhddpg", "hdpg"), ("ddpg", "mhddpg"), ("ddpg", "hdpg"))
 
@@ -62,19 +67,45 @@ ZMP_START_PAIRS = (("mhddpg", "hdpg"), ("ddpg", "mhddpg"), ("ddpg", "hdpg"))
 SELECTS = ("flat", "push")
 
 
-def label(reward: str, select: str = "flat") -> str:
+def label(reward: str, select: str = "flat", sharpness: float = 1.0) -> str:
     """The records' label (folders ``training/<label>_*``): ``"zmp_v3"`` for v3,
-    ``"zmp_v3_push"`` for its push selection."""
-    return f"zmp_{reward}" if select == "flat" else f"zmp_{reward}_push"
+    ``"zmp_v3_push"`` for its push selection, ``"zmp_v3_b4"`` and ``"zmp_v3_b4_push"`` for the
+    weight sharpness β = 4."""
+    sharp = "" if sharpness == 1.0 else f"_b{sharpness:g}"
+    return f"zmp_{reward}{sharp}" + ("_push" if select == "push" else "")
+
+
+def sharpness_arms(results: str | os.PathLike[str], reward: str) -> list[float]:
+    """The weight sharpnesses other than the paper's (1) with landed records on ``reward``."""
+    pattern = re.compile(rf"zmp_{re.escape(reward)}_b([0-9.]+)(_push)?_[a-z0-9]+_s\d+")
+    found = {
+        float(m.group(1))
+        for p in (Path(results) / "training").glob(f"zmp_{reward}_b*")
+        if (m := pattern.fullmatch(p.name))
+    }
+    return sorted(found)
+
+
+def arm_runs(
+    results: str | os.PathLike[str], reward: str, select: str, sharpness: float
+) -> list[Path]:
+    """The runs of one report: the label's, and with another sharpness also the constant-weight
+    learners' runs of the paper's form (what the sharpened HDPG is compared with)."""
+    runs = comparison_runs(results, label(reward, select, sharpness))
+    if sharpness != 1.0:
+        for run in comparison_runs(results, label(reward, select)):
+            if json.loads((run / "config.json").read_text())["algo"] not in DYNAMIC_ALGOS:
+                runs.append(run)
+    return runs
 
 
 def _arg(name: str) -> str:
     return ZMP_START_ARGS[ZMP_START_ARGS.index(name) + 1]
 
 
-def start_rows(select: str = "flat") -> list[tuple[str, str, str]]:
+def start_rows(select: str = "flat", sharpness: float = 1.0) -> list[tuple[str, str, str]]:
     """(setting, the comparison's, the ZMP start's) for every setting the start (and the push
-    selection, with ``select`` "push") changes."""
+    selection, with ``select`` "push", and another weight ``sharpness``) changes."""
     demos = (
         f"{int(_arg('--demos')):,} steps of the closed-loop walker (`{_arg('--demo-walker')}`, "
         f"action noise σ {_arg('--demo-noise')}) in the replay buffer; the actor behaviour-"
@@ -102,33 +133,38 @@ def start_rows(select: str = "flat") -> list[tuple[str, str, str]]:
             "trials, the best worst direction of those that still walk straight"
         )
         rows.append(("selection", "flat-ground success (a straight walk)", pushes))
+    if sharpness != 1.0:
+        rows.append(
+            ("weight_sharpness", "1 (the paper's m_k)", f"{sharpness:g} (HDPG; MHDDPG has none)")
+        )
     return rows
 
 
-def selection_change_lines(results: str | os.PathLike[str], reward: str) -> list[str]:
+def selection_change_lines(
+    results: str | os.PathLike[str], reward: str, sharpness: float = 1.0
+) -> list[str]:
     """Per run with both selections' challenge trials: the step each selection chose and the
     benchmark's worst 10 N direction, flat and obstacle 0.6 cm rates of each pick."""
-    flat = {p.name.removeprefix(label(reward)): p for p in comparison_runs(results, label(reward))}
-    push = comparison_runs(results, label(reward, "push"))
+    mine, theirs = label(reward, "push", sharpness), label(reward, "flat", sharpness)
+    flat = {p.name.removeprefix(theirs): p for p in comparison_runs(results, theirs)}
+    push = comparison_runs(results, mine)
     lines = []
     for folder in push:
-        other = flat.get(folder.name.removeprefix(label(reward, "push")))
-        mine, theirs = read_challenge_summary(folder), other and read_challenge_summary(other)
-        if mine is None or not theirs:
+        other = flat.get(folder.name.removeprefix(mine))
+        rows, others = read_challenge_summary(folder), other and read_challenge_summary(other)
+        if rows is None or not others:
             continue
         cells = []
-        for where, rows in ((other, theirs), (folder, mine)):
+        for where, summary in ((other, others), (folder, rows)):
             chosen = json.loads((where / "selection.json").read_text())["selected"]
-            fig = seed_figures(rows)
+            fig = seed_figures(summary)
             cells += [f"{chosen['step'] / 1000:g}k", f"{fig['worst 10 N']:.2f}"]
             cells += [f"{fig['flat']:.2f}", f"{fig['obstacle 0.6 cm']:.2f}"]
         picked = json.loads((folder / "selection.json").read_text())["selected"]
         cells.append(
             f"{picked['confirm_push_worst']:.2f}" if "confirm_push_worst" in picked else "-"
         )
-        lines.append(
-            f"| {folder.name.removeprefix(label(reward, 'push') + '_')} | {' | '.join(cells)} |"
-        )
+        lines.append(f"| {folder.name.removeprefix(mine + '_')} | {' | '.join(cells)} |")
     if not lines:
         return []
     head = "| run | flat selection: step | worst 10 N | flat | obstacle 0.6 cm | "
@@ -147,21 +183,31 @@ def selection_change_lines(results: str | os.PathLike[str], reward: str) -> list
 
 
 def zmp_start_markdown(
-    results: str | os.PathLike[str], reward: str = "v3", select: str = "flat"
+    results: str | os.PathLike[str],
+    reward: str = "v3",
+    select: str = "flat",
+    sharpness: float = 1.0,
 ) -> str:
-    """docs/results/aida/zmp_<reward>_runs.md (``select`` "push": zmp_<reward>_push_runs.md):
-    the start's settings, the runs that have landed, the seeds' summary, the band the weights
-    m_k moved in, when each component rose, the challenge tables and the between-learner
-    tests; for the push selection also each run's picks under both selections."""
-    name = label(reward, select)
+    """docs/results/aida/zmp_<reward>_runs.md (``select`` "push": zmp_<reward>_push_runs.md;
+    another ``sharpness``: zmp_<reward>_b<sharpness>_runs.md, HDPG's runs with it beside the
+    constant-weight learners' runs): the start's settings, the runs that have landed, the
+    seeds' summary, the band the weights m_k moved in, when each component rose, the challenge
+    tables and the between-learner tests; for the push selection also each run's picks under
+    both selections."""
+    name = label(reward, select, sharpness)
     criterion = " --criterion push" if select == "push" else ""
+    arm = " --select push" if select == "push" else ""
+    arm += f" --sharpness {sharpness:g}" if sharpness != 1.0 else ""
+    shared = ""
+    if sharpness != 1.0:
+        shared = f", and the constant-weight learners' under `training/{label(reward, select)}_*`"
     lines = [
         "<!-- generated by python -m rewdecomp.studies.aida.zmp_start_report -->",
         "",
         f"Learners {', '.join(ZMP_START_ALGOS)} started from the ZMP walker (beyond the paper) on "
         f"`{variant_id(reward)}` and the benchmark robot (18 x 7 cm soles), pelvis CoM ±1.5 cm; "
         f"`python examples/aida_comparison.py --reward {reward} --start zmp"
-        f"{' --select push' if select == 'push' else ''}`. Otherwise the "
+        f"{arm}`. Otherwise the "
         f"comparison's protocol ({reward}_runs.md or v2_runs.md: its learners' settings, a "
         f"policy kept every {V2_EVERY:,} steps, `examples/select_policy.py RUN --trials "
         f"{V2_SELECT_TRIALS} --confirm {V2_CONFIRM} --confirm-trials {V2_CONFIRM_TRIALS}"
@@ -172,12 +218,12 @@ def zmp_start_markdown(
         "",
         "| setting | the comparison's | the ZMP start's |",
         "|---|---|---|",
-        *(f"| {key} | {theirs} | {ours} |" for key, theirs, ours in start_rows(select)),
+        *(f"| {key} | {theirs} | {ours} |" for key, theirs, ours in start_rows(select, sharpness)),
         "",
-        f"Runs that have landed (records under `training/{name}_*`):",
+        f"Runs that have landed (records under `training/{name}_*`{shared}):",
         "",
     ]
-    runs = comparison_runs(results, name)
+    runs = arm_runs(results, reward, select, sharpness)
     if not runs:
         return "\n".join([*lines, "(none yet)"]) + "\n"
     demos = []
@@ -197,7 +243,7 @@ def zmp_start_markdown(
         *v2_rise_lines(runs),
         *challenge_lines(runs, ZMP_START_ALGOS, ZMP_START_PAIRS),
         *flat_failure_lines(runs, ZMP_START_ALGOS),
-        *(selection_change_lines(results, reward) if select == "push" else []),
+        *(selection_change_lines(results, reward, sharpness) if select == "push" else []),
     ]
     return "\n".join([*lines, *body]) + "\n"
 
@@ -207,11 +253,14 @@ def write_reports(results: str | os.PathLike[str]) -> list[Path]:
     (and selection) with a landed ZMP-start run."""
     written = []
     for reward in REWARDS:
-        for select in SELECTS:
-            if comparison_runs(Path(results), label(reward, select)):
-                path = Path(results) / report_name(label(reward, select))
-                write_text_atomic(path, zmp_start_markdown(results, reward, select))
-                written.append(path)
+        for sharpness in [1.0, *sharpness_arms(results, reward)]:
+            for select in SELECTS:
+                name = label(reward, select, sharpness)
+                if comparison_runs(Path(results), name):
+                    path = Path(results) / report_name(name)
+                    text = zmp_start_markdown(results, reward, select, sharpness)
+                    write_text_atomic(path, text)
+                    written.append(path)
     return written
 
 
