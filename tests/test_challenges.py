@@ -672,8 +672,13 @@ def test_a_sharpness_arm_report_sets_hdpg_beside_the_constant_weight_runs(tmp_pa
 
 
 def test_committed_zmp_start_report_is_what_its_runs_give():
-    from rewdecomp.studies.aida.zmp_start_report import zmp_start_markdown
+    from rewdecomp.studies.aida.training_report import report_name
+    from rewdecomp.studies.aida.zmp_start_report import label, summary_markdown, zmp_start_markdown
 
     assert (RESULTS / "zmp_v3_runs.md").read_text() == zmp_start_markdown(RESULTS, "v3")
     push = RESULTS / "zmp_v3_push_runs.md"
     assert push.read_text() == zmp_start_markdown(RESULTS, "v3", "push")
+    for select in ("flat", "push"):  # the README's table, the report's per-learner lines
+        summary = (RESULTS / f"{label('v3', select)}_summary.md").read_text()
+        assert summary == summary_markdown(RESULTS, "v3", select)
+        assert summary in (RESULTS / report_name(label("v3", select))).read_text()

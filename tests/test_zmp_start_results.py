@@ -64,6 +64,8 @@ def test_the_push_selections_seed_counts_and_figures_are_its_reports():
     assert counts in readme and counts in aida
     para = paragraph((ROOT / "docs" / "aida.md").read_text(), PUSH_PARAGRAPH)
     sources = (RESULTS / "zmp_v3_push_runs.md").read_text()
+    sources += (RESULTS / "zmp_v3_runs.md").read_text()  # the flat selection's, compared
+    sources += (RESULTS / "benchmark" / "headline.md").read_text()  # the teacher's
     quoted = re.findall(r"\d+\.\d+", para)
     assert len(quoted) >= 6
     for figure in quoted:

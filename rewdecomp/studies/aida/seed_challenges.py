@@ -174,6 +174,35 @@ def seed_figures(rows: list[dict[str, Any]]) -> dict[str, float]:
 
 
 NOT_KEPT = "its selected policy was not kept with its records"
+#: The per-learner table's columns: keys of :func:`seed_figures`.
+LEARNER_COLUMNS = ("flat", "worst 10 N", "obstacle 0.6 cm", "slope 6°", "flat x (m)")
+
+
+def seed_figures_by_algo(runs: Sequence[Path]) -> dict[str, list[dict[str, float]]]:
+    """Per learner, :func:`seed_figures` of each run of ``runs`` with its challenge trials."""
+    by_algo: dict[str, list[dict[str, float]]] = {}
+    for folder in runs:
+        rows = read_challenge_summary(folder)
+        if rows is not None:
+            algo = json.loads((folder / "config.json").read_text())["algo"]
+            by_algo.setdefault(algo, []).append(seed_figures(rows))
+    return by_algo
+
+
+def learner_table(by_algo: dict[str, list[dict[str, float]]], algos: Sequence[str]) -> list[str]:
+    """One row per learner of ``algos`` in ``by_algo`` (:func:`seed_figures_by_algo`): its
+    seeds, the mean ± sd over seeds of each :data:`LEARNER_COLUMNS` figure, and the seeds that
+    meet the goal."""
+    lines = [
+        "| learner | seeds | " + " | ".join(LEARNER_COLUMNS) + " | goal met |",
+        "|---|---|" + "---|" * (len(LEARNER_COLUMNS) + 1),
+    ]
+    for algo in [a for a in algos if a in by_algo]:
+        seeds = by_algo[algo]
+        cells = [mean_sd([s[k] for s in seeds], 2) for k in LEARNER_COLUMNS]
+        met = int(sum(s["goal"] for s in seeds))
+        lines.append(f"| {algo} | {len(seeds)} | {' | '.join(cells)} | {met} of {len(seeds)} |")
+    return lines
 
 
 def challenge_lines(
@@ -222,21 +251,14 @@ def challenge_lines(
         by_algo.setdefault(algo, []).append(seed_figures(rows))
     if missing:
         lines += ["", f"Without challenge trials: {', '.join(missing)}."]
-    labels = ["flat", "worst 10 N", "obstacle 0.6 cm", "slope 6°", "flat x (m)"]
     lines += [
         "",
         f"Per learner over seeds (mean ± sd of the success rates; worst 10 N: the lowest of the "
         f"four directions; goal: flat >= {GOAL_FLAT:.2f} and every 10 N direction >= "
         f"{GOAL_PUSH:.2f}):",
         "",
-        "| learner | seeds | " + " | ".join(labels) + " | goal met |",
-        "|---|---|" + "---|" * (len(labels) + 1),
+        *learner_table(by_algo, algos),
     ]
-    for algo in [a for a in algos if a in by_algo]:
-        seeds = by_algo[algo]
-        cells = [mean_sd([s[k] for s in seeds], 2) for k in labels]
-        met = int(sum(s["goal"] for s in seeds))
-        lines.append(f"| {algo} | {len(seeds)} | {' | '.join(cells)} | {met} of {len(seeds)} |")
     shown = comparable_pairs(pairs, by_algo)
     if shown:
         lines += [

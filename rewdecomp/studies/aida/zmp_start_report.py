@@ -32,8 +32,10 @@ from rewdecomp.studies.aida.seed_challenges import (
     challenge_lines,
     comparison_runs,
     flat_failure_lines,
+    learner_table,
     read_challenge_summary,
     seed_figures,
+    seed_figures_by_algo,
     variant_id,
 )
 from rewdecomp.studies.aida.training_report import (
@@ -248,9 +250,24 @@ def zmp_start_markdown(
     return "\n".join([*lines, *body]) + "\n"
 
 
+def summary_markdown(
+    results: str | os.PathLike[str],
+    reward: str = "v3",
+    select: str = "flat",
+    sharpness: float = 1.0,
+) -> str:
+    """<label>_summary.md: the report's per-learner challenge table alone (the README's): per
+    learner over seeds, the mean ± sd of the success rates in the benchmark's trials (worst
+    10 N: the lowest of the four directions) and the seeds that meet the goal (flat >=
+    GOAL_FLAT and every 10 N direction >= GOAL_PUSH)."""
+    runs = arm_runs(results, reward, select, sharpness)
+    return "\n".join(learner_table(seed_figures_by_algo(runs), ZMP_START_ALGOS)) + "\n"
+
+
 def write_reports(results: str | os.PathLike[str]) -> list[Path]:
-    """Write RESULTS/zmp_<reward>_runs.md (and zmp_<reward>_push_runs.md) for every reward
-    (and selection) with a landed ZMP-start run."""
+    """Write RESULTS/zmp_<reward>_runs.md (and zmp_<reward>_push_runs.md, and the arms of
+    another sharpness) for every reward (and selection) with a landed ZMP-start run, each with
+    its per-learner table as <label>_summary.md."""
     written = []
     for reward in REWARDS:
         for sharpness in [1.0, *sharpness_arms(results, reward)]:
@@ -260,7 +277,9 @@ def write_reports(results: str | os.PathLike[str]) -> list[Path]:
                     path = Path(results) / report_name(name)
                     text = zmp_start_markdown(results, reward, select, sharpness)
                     write_text_atomic(path, text)
-                    written.append(path)
+                    summary = Path(results) / f"{name}_summary.md"
+                    write_text_atomic(summary, summary_markdown(results, reward, select, sharpness))
+                    written += [path, summary]
     return written
 
 
