@@ -113,7 +113,7 @@ def select_robust(
     gate = [r for r in rows if r["success_rate"] >= GOAL_FLAT] or rows
     earlier = _earlier(run)
     push = {"force": PUSH_FORCE, "trials": push_trials, "first_seed": PUSH_SEED}
-    _measure(run, gate, "push_rates", push, earlier, workers, echo)
+    _measure(run, gate, "push_rates", ("push", push), earlier, workers, echo)
     for r in gate:
         r["push_worst"], r["push_mean"] = _score(r["push_rates"])
     ranked = sorted(
@@ -122,7 +122,7 @@ def select_robust(
     candidates = ranked[::-1][:confirm]
     again = {"candidates": len(candidates), "trials": confirm_push_trials}
     again["first_seed"] = PUSH_SEED + push_trials
-    _measure(run, candidates, "confirm_push_rates", again, earlier, workers, echo)
+    _measure(run, candidates, "confirm_push_rates", ("push_confirm", again), earlier, workers, echo)
     _reuse_flat_confirm(candidates, flat["confirm"], earlier)
     flat_todo = [str(run / r["policy"]) for r in candidates if "confirm_success_rate" not in r]
     if flat_todo:
@@ -191,14 +191,15 @@ def _measure(
     run: Path,
     rows: list[dict[str, Any]],
     key: str,
-    settings: dict[str, Any],
+    round_: tuple[str, dict[str, Any]],
     earlier: dict[str, Any],
     workers: int | None,
     echo: Callable[[str], None],
 ) -> None:
     """Fill ``row[key]`` (rates per direction) for every row: from ``earlier`` where it holds
-    them for the same file (SHA-256) and trials, otherwise by :func:`push_rates`."""
-    where = "push" if key == "push_rates" else "push_confirm"
+    them for the same file (SHA-256) and the same trials (``round_``: the table's key for the
+    round's settings, and those settings), otherwise by :func:`push_rates`."""
+    where, settings = round_
     same = {k: v for k, v in earlier.get(where, {}).items() if k != "candidates"}
     mine = {k: v for k, v in settings.items() if k != "candidates"}
     old = {}
