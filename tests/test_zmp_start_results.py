@@ -77,3 +77,21 @@ def test_the_push_selections_seed_counts_and_figures_are_its_reports():
             assert run.name.removeprefix("zmp_v3_push_") in flat, run.name
             selection = json.loads((run / "selection.json").read_text())
             assert selection["push"]["first_seed"] >= 1250 and selection["gate"] == 0.9
+
+
+SHARP_PARAGRAPH = "With the weights' sharpness at 4"
+
+
+def test_the_sharpness_arms_figures_are_its_reports():
+    runs = landed("zmp_v3_b4")
+    if not runs:  # the arm has not landed: the docs say nothing of its results
+        assert SHARP_PARAGRAPH not in (ROOT / "docs" / "aida.md").read_text()
+        return
+    para = paragraph((ROOT / "docs" / "aida.md").read_text(), SHARP_PARAGRAPH)
+    counts = f"seeds landed: HDPG {len(runs['hdpg'])}"
+    assert counts in " ".join(para.split())
+    sources = (RESULTS / "zmp_v3_b4_runs.md").read_text() + (RESULTS / "zmp_v3_runs.md").read_text()
+    quoted = re.findall(r"\d+\.\d+", para)
+    assert len(quoted) >= 4
+    for figure in quoted:
+        assert figure in sources, figure
