@@ -30,8 +30,8 @@ import time
 from pathlib import Path
 
 from rewdecomp.studies.aida.comparison import (
+    CRITERIA,
     REWARDS,
-    SELECTIONS,
     STARTS,
     ZMP_START_ALGOS,
     Protocol,
@@ -40,6 +40,7 @@ from rewdecomp.studies.aida.comparison import (
     standard_protocol,
 )
 from rewdecomp.studies.aida.training_report import V2_ALGOS, V2_SEEDS
+from rewdecomp.studies.aida.zmp_start_report import dynamic_weights
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "docs" / "results" / "aida"
@@ -69,7 +70,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--select",
         default="flat",
-        choices=SELECTIONS,
+        choices=CRITERIA,
         help="flat: by flat-ground success; push: that as a gate, then the worst 10 N push "
         "direction on held-out seeds",
     )
@@ -104,7 +105,7 @@ def main(argv: list[str] | None = None) -> int:
         )
     if args.select == "push" and args.start != "zmp":
         parser.error("--select push is for the runs started from the ZMP walker (--start zmp)")
-    if args.sharpness != 1.0 and (args.start != "zmp" or set(args.algos) != {"hdpg"}):
+    if args.sharpness != 1.0 and (args.start != "zmp" or not all(map(dynamic_weights, args.algos))):
         parser.error("--sharpness is an arm of HDPG from the ZMP walker (--start zmp --algos hdpg)")
     standard = standard_protocol(args.reward, args.start, args.select)
     try:

@@ -26,7 +26,7 @@ import sys
 from pathlib import Path
 
 from rewdecomp.studies.aida.push_selection import PUSH_SELECTED_NAME, PUSH_SELECTION_NAME
-from rewdecomp.studies.aida.selection import file_digest
+from rewdecomp.studies.aida.selection import SELECTED_NAME, SELECTION_NAME, file_digest
 from rewdecomp.training.checkpoint import atomic_file, write_text_atomic
 from rewdecomp.training.curves import read_scalars, weight_summary
 
@@ -47,7 +47,7 @@ RECORDS = (
 
 #: Per selection, the run's files kept as ``selection.json`` and ``selected.pt``.
 SELECTIONS = {
-    "flat": ("selection.json", "selected.pt"),
+    "flat": (SELECTION_NAME, SELECTED_NAME),
     "push": (PUSH_SELECTION_NAME, PUSH_SELECTED_NAME),
 }
 
@@ -89,9 +89,10 @@ def keep_records(run: Path, dest: Path, selection: str = "flat") -> list[str]:
     dest.mkdir(parents=True, exist_ok=True)
     kept = []
     for name in RECORDS:
-        if (run / source.get(name, name)).exists():
+        path = run / source.get(name, name)
+        if path.exists():
             with atomic_file(dest / name) as tmp:
-                shutil.copyfile(run / source.get(name, name), tmp)
+                shutil.copyfile(path, tmp)
             kept.append(name)
     if "weights.json" not in kept:
         names = json.loads((run / "config.json").read_text())["components"]

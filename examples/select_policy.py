@@ -17,13 +17,12 @@ import sys
 
 from rewdecomp.studies.aida.push_selection import (
     CONFIRM_PUSH_TRIALS,
+    CRITERIA,
     PUSH_SELECTED_NAME,
     PUSH_TRIALS,
     select_robust,
 )
 from rewdecomp.studies.aida.selection import SELECTED_NAME, SELECTION_SEED, select_policy
-
-CRITERIA = ("flat", "push")
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -154,6 +154,8 @@ def test_the_push_protocol_selects_from_the_same_run_folders(tmp_path):
     assert push.train_label == "zmp_v3" and push.steps == 300_000
     with pytest.raises(ValueError, match="select must be one of"):
         Protocol(select="best")
+    with pytest.raises(ValueError, match="push selection is for the runs from the ZMP walker"):
+        Protocol(select="push")
     runs, records = tmp_path / "runs", tmp_path / "records"
     run = runs / "zmp_v3-hdpg-s0"
     run.mkdir(parents=True)

@@ -22,8 +22,9 @@ from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
 
-from rewdecomp.studies.aida.push_selection import PUSH_SELECTION_NAME
+from rewdecomp.studies.aida.push_selection import CRITERIA, PUSH_SELECTION_NAME
 from rewdecomp.studies.aida.seed_challenges import REWARDS, SUMMARY_FILE, variant_id
+from rewdecomp.studies.aida.selection import SELECTION_NAME
 from rewdecomp.studies.aida.training_report import (
     V2_ACTION_SCALE,
     V2_BENCH_TRIALS,
@@ -39,14 +40,11 @@ from rewdecomp.studies.aida.training_report import (
     ZMP_START_SETS,
     v2_sets,
 )
+from rewdecomp.studies.aida.zmp_start_report import dynamic_weights
 from rewdecomp.studies.aida.zmp_start_report import label as zmp_label
-from rewdecomp.training.registry import algorithm_class
 
 #: How a run starts: "scratch" (the paper's: random actions) or "zmp" (from the ZMP walker).
 STARTS = ("scratch", "zmp")
-#: How a run's policy is selected: "flat" (flat-ground success) or "push" (that as a gate, then
-#: the worst 10 N push direction).
-SELECTIONS = ("flat", "push")
 
 
 @dataclass(frozen=True)
@@ -76,8 +74,10 @@ class Protocol:
             raise ValueError(f"reward must be one of {REWARDS}, got {self.reward!r}")
         if self.start not in STARTS:
             raise ValueError(f"start must be one of {STARTS}, got {self.start!r}")
-        if self.select not in SELECTIONS:
-            raise ValueError(f"select must be one of {SELECTIONS}, got {self.select!r}")
+        if self.select not in CRITERIA:
+            raise ValueError(f"select must be one of {CRITERIA}, got {self.select!r}")
+        if self.select == "push" and self.start != "zmp":
+            raise ValueError("the push selection is for the runs from the ZMP walker (start='zmp')")
         if not (math.isfinite(self.sharpness) and self.sharpness > 0):
             raise ValueError(f"sharpness must be a positive number, got {self.sharpness!r}")
         if self.sharpness != 1.0 and self.start != "zmp":
@@ -100,7 +100,7 @@ class Protocol:
     def label(self) -> str:
         """The records' label: :attr:`train_label`, suffixed ``_push`` for the push selection."""
         if self.start == "scratch":
-            return self.reward if self.select == "flat" else f"{self.reward}_push"
+            return self.reward
         return zmp_label(self.reward, self.select, self.sharpness)
 
 
@@ -139,7 +139,7 @@ def train_argv(protocol: Protocol, algo: str, seed: int, run: Path) -> list[str]
             f"the ZMP start needs a learner with a deterministic actor {ZMP_START_ALGOS}, "
             f"not {algo}"
         )
-    if protocol.sharpness != 1.0 and algorithm_class(algo).PRESET.get("weights") != "dynamic":
+    if protocol.sharpness != 1.0 and not dynamic_weights(algo):
         raise ValueError(f"the weight sharpness needs a learner with dynamic weights, not {algo}")
     sharp = [f"weight_sharpness={protocol.sharpness:g}"] if protocol.sharpness != 1.0 else []
     scale = ZMP_START_ACTION_SCALE if zmp else V2_ACTION_SCALE
@@ -184,7 +184,7 @@ def pending_stages(
     stages = []
     if _trained_steps(run) < protocol.steps:
         stages.append(Stage("train", train_argv(protocol, algo, seed, run)))
-    if stages or not (run / (PUSH_SELECTION_NAME if push else "selection.json")).exists():
+    if stages or not (run / (PUSH_SELECTION_NAME if push else SELECTION_NAME)).exists():
         select = ["examples/select_policy.py", str(run), "--trials", str(protocol.select_trials)]
         select += ["--confirm", str(protocol.confirm)]
         select += ["--confirm-trials", str(protocol.confirm_trials)]

@@ -28,6 +28,9 @@ from rewdecomp.studies.aida.selection import (
 )
 from rewdecomp.training.checkpoint import atomic_file, write_text_atomic
 
+#: How a run's policy is selected: "flat" (select_policy: flat-ground success) or "push"
+#: (select_robust: that as a gate, then the worst 10 N push direction).
+CRITERIA = ("flat", "push")
 PUSH_SELECTED_NAME = "selected_push.pt"
 PUSH_SELECTION_NAME = "selection_push.json"
 #: Pushes per direction in the first push round and in the second.
@@ -169,17 +172,25 @@ def _earlier(run: Path) -> dict[str, Any]:
     return earlier if isinstance(earlier, dict) else {}
 
 
+def _earlier_rows(
+    earlier: dict[str, Any], where: str, settings: dict[str, Any]
+) -> dict[tuple[str, str | None], dict[str, Any]]:
+    """``earlier``'s policy rows by (policy, SHA-256), where it is a push selection whose
+    ``where`` round ran the same trials as ``settings`` (its number of candidates aside);
+    otherwise none."""
+    same = {k: v for k, v in earlier.get(where, {}).items() if k != "candidates"}
+    mine = {k: v for k, v in settings.items() if k != "candidates"}
+    if earlier.get("criterion") != PUSH_CRITERION or same != mine:
+        return {}
+    return {(r["policy"], r.get("sha256")): r for r in earlier["policies"]}
+
+
 def _reuse_flat_confirm(
     rows: list[dict[str, Any]], confirm: dict[str, Any], earlier: dict[str, Any]
 ) -> None:
     """Fill the flat confirmation figures of ``rows`` that lack them from ``earlier``'s rows
     of the same file, where it ran the same confirmation trials."""
-    same = {k: v for k, v in earlier.get("confirm", {}).items() if k != "candidates"}
-    if earlier.get("criterion") != PUSH_CRITERION or same != {
-        k: v for k, v in confirm.items() if k != "candidates"
-    }:
-        return
-    old = {(r["policy"], r.get("sha256")): r for r in earlier["policies"]}
+    old = _earlier_rows(earlier, "confirm", confirm)
     for r in rows:
         found = old.get((r["policy"], r.get("sha256")), {})
         if "confirm_success_rate" not in r and "confirm_success_rate" in found:
@@ -200,16 +211,12 @@ def _measure(
     them for the same file (SHA-256) and the same trials (``round_``: the table's key for the
     round's settings, and those settings), otherwise by :func:`push_rates`."""
     where, settings = round_
-    same = {k: v for k, v in earlier.get(where, {}).items() if k != "candidates"}
-    mine = {k: v for k, v in settings.items() if k != "candidates"}
-    old = {}
-    if earlier.get("criterion") == PUSH_CRITERION and same == mine:
-        old = {(r["policy"], r.get("sha256")): r[key] for r in earlier["policies"] if key in r}
+    old = _earlier_rows(earlier, where, settings)
     todo = []
     for r in rows:
-        found = old.get((r["policy"], r.get("sha256")))
-        if found is not None:
-            r[key] = found
+        found = old.get((r["policy"], r.get("sha256")), {})
+        if key in found:
+            r[key] = found[key]
         else:
             todo.append(str(run / r["policy"]))
     if len(todo) < len(rows):

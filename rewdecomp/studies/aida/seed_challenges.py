@@ -180,12 +180,18 @@ LEARNER_COLUMNS = ("flat", "worst 10 N", "obstacle 0.6 cm", "slope 6°", "flat x
 
 def seed_figures_by_algo(runs: Sequence[Path]) -> dict[str, list[dict[str, float]]]:
     """Per learner, :func:`seed_figures` of each run of ``runs`` with its challenge trials."""
+    summaries = [(r, read_challenge_summary(r)) for r in runs]
+    return _by_algo([(r, rows) for r, rows in summaries if rows is not None])
+
+
+def _by_algo(
+    kept: Sequence[tuple[Path, list[dict[str, Any]]]],
+) -> dict[str, list[dict[str, float]]]:
+    """Per learner (its run's config.json), :func:`seed_figures` of each (run, summary rows)."""
     by_algo: dict[str, list[dict[str, float]]] = {}
-    for folder in runs:
-        rows = read_challenge_summary(folder)
-        if rows is not None:
-            algo = json.loads((folder / "config.json").read_text())["algo"]
-            by_algo.setdefault(algo, []).append(seed_figures(rows))
+    for folder, rows in kept:
+        algo = json.loads((folder / "config.json").read_text())["algo"]
+        by_algo.setdefault(algo, []).append(seed_figures(rows))
     return by_algo
 
 
@@ -235,7 +241,6 @@ def challenge_lines(
         "| run | " + " | ".join(label for label, *_ in SHOWN) + " | flat: x (m) | flat: airborne |",
         "|---|" + "---|" * (len(SHOWN) + 2),
     ]
-    by_algo: dict[str, list[dict[str, float]]] = {}
     for folder, rows in kept:
         cells = []
         for _, *setting in SHOWN:
@@ -247,8 +252,7 @@ def challenge_lines(
             f"{flat['airborne_mean']:.1%}",
         ]
         lines.append(f"| {folder.name} | {' | '.join(cells)} |")
-        algo = json.loads((folder / "config.json").read_text())["algo"]
-        by_algo.setdefault(algo, []).append(seed_figures(rows))
+    by_algo = _by_algo(kept)
     if missing:
         lines += ["", f"Without challenge trials: {', '.join(missing)}."]
     lines += [

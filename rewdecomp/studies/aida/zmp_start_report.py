@@ -23,6 +23,7 @@ from pathlib import Path
 
 from rewdecomp.studies.aida.push_selection import (
     CONFIRM_PUSH_TRIALS,
+    CRITERIA,
     PUSH_CRITERION,
     PUSH_SEED,
     PUSH_TRIALS,
@@ -59,14 +60,8 @@ from rewdecomp.studies.aida.training_report import (
 )
 from rewdecomp.training.checkpoint import write_text_atomic
 
-#: The learners of :data:`ZMP_START_ALGOS` whose weights m_k adapt (a sharpness arm's own).
-DYNAMIC_ALGOS = ("hdpg",)
 #: The pairs of learners compared over seeds: the weights' question first.
 ZMP_START_PAIRS = (("mhddpg", "hdpg"), ("ddpg", "mhddpg"), ("ddpg", "hdpg"))
-
-
-#: How the records' policies were selected: the comparison's flat selection, or the push one.
-SELECTS = ("flat", "push")
 
 
 def label(reward: str, select: str = "flat", sharpness: float = 1.0) -> str:
@@ -75,6 +70,14 @@ def label(reward: str, select: str = "flat", sharpness: float = 1.0) -> str:
     weight sharpness β = 4."""
     sharp = "" if sharpness == 1.0 else f"_b{sharpness:g}"
     return f"zmp_{reward}{sharp}" + ("_push" if select == "push" else "")
+
+
+def dynamic_weights(algo: str) -> bool:
+    """Whether ``algo``'s weights m_k adapt (its preset's ``weights`` is "dynamic"): the
+    learners a weight sharpness applies to."""
+    from rewdecomp.training.registry import algorithm_class
+
+    return algorithm_class(algo).PRESET.get("weights") == "dynamic"
 
 
 def sharpness_arms(results: str | os.PathLike[str], reward: str) -> list[float]:
@@ -96,7 +99,7 @@ def arm_runs(
     runs = comparison_runs(results, label(reward, select, sharpness))
     if sharpness != 1.0:
         for run in comparison_runs(results, label(reward, select)):
-            if json.loads((run / "config.json").read_text())["algo"] not in DYNAMIC_ALGOS:
+            if not dynamic_weights(json.loads((run / "config.json").read_text())["algo"]):
                 runs.append(run)
     return runs
 
@@ -271,7 +274,7 @@ def write_reports(results: str | os.PathLike[str]) -> list[Path]:
     written = []
     for reward in REWARDS:
         for sharpness in [1.0, *sharpness_arms(results, reward)]:
-            for select in SELECTS:
+            for select in CRITERIA:
                 name = label(reward, select, sharpness)
                 if comparison_runs(Path(results), name):
                     path = Path(results) / report_name(name)
