@@ -258,7 +258,7 @@ def test_committed_training_tables_match_their_runs():
     zmp_md = folder.parents[1] / "zmp.md"
     assert zmp_md.read_text() == readme_with_tables(zmp_md.read_text(), zmp_md.parent)
     top = folder.parents[2] / "README.md"  # the project README's AIDA tables
-    assert "<!-- table: docs/results/aida/benchmark/headline.md -->" in top.read_text()
+    assert "<!-- table: docs/results/aida/zmp_v3_push_headline.md -->" in top.read_text()
     assert top.read_text() == readme_with_tables(top.read_text(), top.parent)
 
 
@@ -673,7 +673,12 @@ def test_a_sharpness_arm_report_sets_hdpg_beside_the_constant_weight_runs(tmp_pa
 
 def test_committed_zmp_start_report_is_what_its_runs_give():
     from rewdecomp.studies.aida.training_report import report_name
-    from rewdecomp.studies.aida.zmp_start_report import label, summary_markdown, zmp_start_markdown
+    from rewdecomp.studies.aida.zmp_start_report import (
+        headline_markdown,
+        label,
+        summary_markdown,
+        zmp_start_markdown,
+    )
 
     assert (RESULTS / "zmp_v3_runs.md").read_text() == zmp_start_markdown(RESULTS, "v3")
     push = RESULTS / "zmp_v3_push_runs.md"
@@ -682,3 +687,54 @@ def test_committed_zmp_start_report_is_what_its_runs_give():
         summary = (RESULTS / f"{label('v3', select)}_summary.md").read_text()
         assert summary == summary_markdown(RESULTS, "v3", select)
         assert summary in (RESULTS / report_name(label("v3", select))).read_text()
+        headline = (RESULTS / f"{label('v3', select)}_headline.md").read_text()
+        assert headline == headline_markdown(RESULTS, "v3", select)
+
+
+def _full_summary(run, rates):
+    """A challenges.json of one run with every HEADLINE setting: ``rates[challenge]``, pushes
+    by direction (``rates["push"][direction]``), sideward the mean of left and right."""
+    from rewdecomp.studies.aida.challenges import HEADLINE
+
+    rows = []
+    for *_, challenge, settings in HEADLINE:
+        for direction, value in settings:
+            if challenge == "push":
+                sides = ("left", "right") if direction == "sideward" else (direction,)
+                rate = sum(rates["push"][d] for d in sides) / len(sides)
+            else:
+                rate = rates[challenge]
+            rows.append(
+                {"challenge": challenge, "direction": direction, "value": value}
+                | {"trials": 100, "success_rate": rate}
+            )
+    (run / "challenges.json").write_text(json.dumps(rows))
+    return rows
+
+
+def test_the_headline_table_sets_each_learners_mean_beside_the_zmp_walker(tmp_path):
+    from rewdecomp.studies.aida.zmp_start_report import headline_markdown, teacher_rows
+
+    push = {"forward": 0.2, "backward": 0.6, "left": 0.4, "right": 0.6}
+    training = tmp_path / "training"
+    for algo, seed, flat in (("hdpg", 0, 1.0), ("hdpg", 1, 0.8), ("mhddpg", 0, 0.9)):
+        run = training / f"zmp_v3_push_{algo}_s{seed}"
+        run.mkdir(parents=True)
+        (run / "config.json").write_text(json.dumps({"algo": algo, "seed": seed}))
+        rates = {"flat": flat, "push": push, "obstacle": 0.7, "slope": 0.3}
+        _full_summary(run, rates)
+    assert teacher_rows(tmp_path) == {}  # no benchmark yet: the learners alone
+    text = headline_markdown(tmp_path, "v3", "push")
+    assert "zmp walker" not in text
+    assert "| hdpg | 2 | 0.90 | 0.20 / 0.60 / 0.50 | 0.20 / 0.60 / 0.50 | 0.70 / 0.70 |" in text
+    assert "| mhddpg | 1 | 0.90 |" in text
+    bench = tmp_path / "benchmark"
+    bench.mkdir()
+    teacher = _full_summary(bench, {"flat": 1.0, "push": push, "obstacle": 0.9, "slope": 1.0})
+    other = [r | {"controller": "stand"} for r in teacher]
+    rows = [r | {"controller": "zmp"} for r in teacher] + other
+    (bench / "summary.json").write_text(json.dumps(rows))
+    text = headline_markdown(tmp_path, "v3", "push")
+    lines = text.splitlines()
+    assert lines[2].startswith("| zmp walker | - | 1.00 | 0.20 / 0.60 / 0.50 |")
+    assert "stand" not in text and len(lines) == 5

@@ -25,6 +25,7 @@ from typing import Any
 
 from rewdecomp.studies.aida.challenges import (
     CHALLENGES,
+    HEADLINE,
     MIN_DISTANCE,
     Trial,
     parse_trials_csv,
@@ -208,6 +209,55 @@ def learner_table(by_algo: dict[str, list[dict[str, float]]], algos: Sequence[st
         cells = [mean_sd([s[k] for s in seeds], 2) for k in LEARNER_COLUMNS]
         met = int(sum(s["goal"] for s in seeds))
         lines.append(f"| {algo} | {len(seeds)} | {' | '.join(cells)} | {met} of {len(seeds)} |")
+    return lines
+
+
+def headline_rates(rows: list[dict[str, Any]]) -> list[list[float | None]]:
+    """The success rates of summary ``rows`` at each :data:`~rewdecomp.studies.aida.challenges.
+    HEADLINE` column's settings (sideward: left and right pooled; None where a setting was not
+    run)."""
+    rates = {(r["challenge"], r["direction"], float(r["value"])): r["success_rate"] for r in rows}
+    return [[rates.get((ch, d, v)) for d, v in settings] for *_, ch, settings in HEADLINE]
+
+
+def _headline_cell(values: Sequence[float | None], spread: bool) -> str:
+    """Over seeds: the mean (``spread``: ± sd) of the values present, "-" for none."""
+    present = [v for v in values if v is not None]
+    if not present:
+        return "-"
+    return mean_sd(present, 2) if spread else f"{sum(present) / len(present):.2f}"
+
+
+def learner_headline(
+    runs: Sequence[Path],
+    algos: Sequence[str],
+    reference: dict[str, list[dict[str, Any]]] | None = None,
+    spread: bool = False,
+) -> list[str]:
+    """The benchmark's headline settings (:data:`~rewdecomp.studies.aida.challenges.HEADLINE`),
+    one row per ``reference`` controller (its summary rows, e.g. the ZMP walker's) and per
+    learner of ``algos`` with challenge trials among ``runs``: its seeds and the mean success
+    rate over them (``spread``: mean ± sd; "-" for a setting none of its seeds ran)."""
+    per_algo: dict[str, list[list[list[float | None]]]] = {}
+    for folder in runs:
+        rows = read_challenge_summary(folder)
+        if rows is not None:
+            algo = json.loads((folder / "config.json").read_text())["algo"]
+            per_algo.setdefault(algo, []).append(headline_rates(rows))
+    lines = [
+        "| controller | seeds | " + " | ".join(h[0] for h in HEADLINE) + " |",
+        "|---|---|" + "---|" * len(HEADLINE),
+    ]
+    table = [(name, "-", [headline_rates(rows)]) for name, rows in (reference or {}).items()]
+    table += [(a, str(len(per_algo[a])), per_algo[a]) for a in algos if a in per_algo]
+    for name, seeds, rates in table:
+        cells = [
+            " / ".join(
+                _headline_cell([s[c][i] for s in rates], spread) for i in range(len(settings))
+            )
+            for c, (*_, settings) in enumerate(HEADLINE)
+        ]
+        lines.append(f"| {name} | {seeds} | {' | '.join(cells)} |")
     return lines
 
 

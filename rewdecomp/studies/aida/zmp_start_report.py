@@ -33,6 +33,7 @@ from rewdecomp.studies.aida.seed_challenges import (
     challenge_lines,
     comparison_runs,
     flat_failure_lines,
+    learner_headline,
     learner_table,
     read_challenge_summary,
     seed_figures,
@@ -145,6 +146,29 @@ def start_rows(select: str = "flat", sharpness: float = 1.0) -> list[tuple[str, 
     return rows
 
 
+#: The benchmark's summary (docs/results/aida/benchmark), whose ZMP walker the learners' table
+#: sets beside them.
+BENCHMARK_SUMMARY = Path("benchmark") / "summary.json"
+TEACHER = "zmp"
+
+
+def teacher_rows(results: str | os.PathLike[str]) -> dict[str, list[dict]]:
+    """The ZMP walker's summary rows in the benchmark's results (none before it has run)."""
+    path = Path(results) / BENCHMARK_SUMMARY
+    if not path.exists():
+        return {}
+    rows = [r for r in json.loads(path.read_text()) if r["controller"] == TEACHER]
+    return {"zmp walker": rows} if rows else {}
+
+
+def headline_lines(
+    results: str | os.PathLike[str], runs: Sequence[Path], spread: bool = False
+) -> list[str]:
+    """The benchmark's headline settings for the ZMP walker and each learner of ``runs`` (mean
+    over seeds; ``spread``: ± sd): :func:`.seed_challenges.learner_headline`."""
+    return learner_headline(runs, ZMP_START_ALGOS, teacher_rows(results), spread)
+
+
 def selection_change_lines(
     results: str | os.PathLike[str], reward: str, sharpness: float = 1.0
 ) -> list[str]:
@@ -248,6 +272,12 @@ def zmp_start_markdown(
         *v2_rise_lines(runs),
         *challenge_lines(runs, ZMP_START_ALGOS, ZMP_START_PAIRS),
         *flat_failure_lines(runs, ZMP_START_ALGOS),
+        "",
+        "The benchmark's headline settings (the README's; 100 trials per setting, sideward: left "
+        "and right pooled), the ZMP walker the learners started from beside each learner's "
+        "success rates (mean ± sd over seeds):",
+        "",
+        *headline_lines(results, runs, spread=True),
         *(selection_change_lines(results, reward, sharpness) if select == "push" else []),
     ]
     return "\n".join([*lines, *body]) + "\n"
@@ -267,10 +297,23 @@ def summary_markdown(
     return "\n".join(learner_table(seed_figures_by_algo(runs), ZMP_START_ALGOS)) + "\n"
 
 
+def headline_markdown(
+    results: str | os.PathLike[str],
+    reward: str = "v3",
+    select: str = "flat",
+    sharpness: float = 1.0,
+) -> str:
+    """<label>_headline.md (the README's): the benchmark's headline settings, the ZMP walker's
+    success rates and each learner's mean over seeds."""
+    runs = arm_runs(results, reward, select, sharpness)
+    return "\n".join(headline_lines(results, runs)) + "\n"
+
+
 def write_reports(results: str | os.PathLike[str]) -> list[Path]:
     """Write RESULTS/zmp_<reward>_runs.md (and zmp_<reward>_push_runs.md, and the arms of
     another sharpness) for every reward (and selection) with a landed ZMP-start run, each with
-    its per-learner table as <label>_summary.md."""
+    its per-learner table as <label>_summary.md and its headline settings as
+    <label>_headline.md."""
     written = []
     for reward in REWARDS:
         for sharpness in [1.0, *sharpness_arms(results, reward)]:
@@ -282,7 +325,10 @@ def write_reports(results: str | os.PathLike[str]) -> list[Path]:
                     write_text_atomic(path, text)
                     summary = Path(results) / f"{name}_summary.md"
                     write_text_atomic(summary, summary_markdown(results, reward, select, sharpness))
-                    written += [path, summary]
+                    headline = Path(results) / f"{name}_headline.md"
+                    text = headline_markdown(results, reward, select, sharpness)
+                    write_text_atomic(headline, text)
+                    written += [path, summary, headline]
     return written
 
 
