@@ -24,10 +24,19 @@ def paragraph(text: str, start: str) -> str:
     return text[i : text.index("\n\n", i)]
 
 
+def seed_counts(by_algo: dict[str, list[Path]]) -> str:
+    """"seeds landed: DDPG 1, MHDDPG 5, HDPG 5", the learners in the comparison's order."""
+    from rewdecomp.studies.aida.training_report import ZMP_START_ALGOS
+
+    assert set(by_algo) <= set(ZMP_START_ALGOS)
+    cells = [f"{a.upper()} {len(by_algo[a])}" for a in ZMP_START_ALGOS if a in by_algo]
+    return "seeds landed: " + ", ".join(cells)
+
+
 def test_the_seed_counts_stated_are_the_landed_records():
     by_algo = landed()
-    assert set(by_algo) == {"hdpg", "mhddpg"}
-    counts = f"seeds landed: HDPG {len(by_algo['hdpg'])}, MHDDPG {len(by_algo['mhddpg'])}"
+    assert {"hdpg", "mhddpg"} <= set(by_algo)
+    counts = seed_counts(by_algo)
     readme = " ".join((ROOT / "README.md").read_text().split())
     aida = " ".join((ROOT / "docs" / "aida.md").read_text().split())
     assert counts in readme and counts in aida
@@ -57,8 +66,7 @@ PUSH_PARAGRAPH = "Chosen by the push selection instead"
 
 def test_the_push_selections_seed_counts_and_figures_are_its_reports():
     by_algo = landed("zmp_v3_push")
-    counts = f"push selection, seeds landed: HDPG {len(by_algo.get('hdpg', []))}, MHDDPG "
-    counts += f"{len(by_algo.get('mhddpg', []))}"
+    counts = f"push selection, {seed_counts(by_algo)}"
     readme = " ".join((ROOT / "README.md").read_text().split())
     aida = " ".join((ROOT / "docs" / "aida.md").read_text().split())
     assert counts in readme and counts in aida
