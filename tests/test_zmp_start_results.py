@@ -25,7 +25,7 @@ def paragraph(text: str, start: str) -> str:
 
 
 def seed_counts(by_algo: dict[str, list[Path]]) -> str:
-    """"seeds landed: DDPG 1, MHDDPG 5, HDPG 5", the learners in the comparison's order."""
+    """ "seeds landed: DDPG 1, MHDDPG 5, HDPG 5", the learners in the comparison's order."""
     from rewdecomp.studies.aida.training_report import ZMP_START_ALGOS
 
     assert set(by_algo) <= set(ZMP_START_ALGOS)
@@ -96,9 +96,19 @@ def test_the_sharpness_arms_figures_are_its_reports():
         assert SHARP_PARAGRAPH not in (ROOT / "docs" / "aida.md").read_text()
         return
     para = paragraph((ROOT / "docs" / "aida.md").read_text(), SHARP_PARAGRAPH)
-    counts = f"seeds landed: HDPG {len(runs['hdpg'])}"
+    counts = f"flat selection, seeds landed: HDPG {len(runs['hdpg'])}"
     assert counts in " ".join(para.split())
-    sources = (RESULTS / "zmp_v3_b4_runs.md").read_text() + (RESULTS / "zmp_v3_runs.md").read_text()
+    push = landed("zmp_v3_b4_push")
+    if push:
+        counts = f"push selection, seeds landed: HDPG {len(push['hdpg'])}"
+        assert counts in " ".join(para.split())
+    reports = (
+        "zmp_v3_b4_runs.md",
+        "zmp_v3_runs.md",
+        "zmp_v3_b4_push_runs.md",
+        "zmp_v3_push_runs.md",
+    )
+    sources = "".join((RESULTS / r).read_text() for r in reports if (RESULTS / r).exists())
     quoted = re.findall(r"\d+\.\d+", para)
     assert len(quoted) >= 4
     for figure in quoted:
