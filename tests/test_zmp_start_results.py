@@ -25,7 +25,8 @@ def paragraph(text: str, start: str) -> str:
 
 
 def seed_counts(by_algo: dict[str, list[Path]]) -> str:
-    """ "seeds landed: DDPG 1, MHDDPG 5, HDPG 5", the learners in the comparison's order."""
+    """The docs' count of landed seeds per learner, in the comparison's order: "seeds landed:
+    DDPG 1, MHDDPG 5, HDPG 5"."""
     from rewdecomp.studies.aida.training_report import ZMP_START_ALGOS
 
     assert set(by_algo) <= set(ZMP_START_ALGOS)
