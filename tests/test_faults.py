@@ -302,7 +302,9 @@ def test_two_fresh_runs_on_one_folder_one_trains_and_one_is_refused(tmp_path):
     first = subprocess.Popen(cmds[0], env=ENV, stderr=subprocess.PIPE, text=True)
     _wait_for(lambda: run_lock.holder(folder) is not None)
     second = subprocess.run(cmds[1], env=ENV, capture_output=True, text=True)
-    assert second.returncode == 2 and f"in use by process {first.pid}" in second.stderr
+    # refused by the lock, or (on a loaded machine, once the first has checkpointed) by its run
+    refusals = (f"in use by process {first.pid}", f"{folder} already holds a run")
+    assert second.returncode == 2 and any(r in second.stderr for r in refusals), second.stderr
     _, err = first.communicate(timeout=300)
     assert first.returncode == 0, err
     assert json.loads((folder / "config.json").read_text())["seed"] == 0
