@@ -179,20 +179,25 @@ NOT_KEPT = "its selected policy was not kept with its records"
 LEARNER_COLUMNS = ("flat", "worst 10 N", "obstacle 0.6 cm", "slope 6°", "flat x (m)")
 
 
-def seed_figures_by_algo(runs: Sequence[Path]) -> dict[str, list[dict[str, float]]]:
-    """Per learner, :func:`seed_figures` of each run of ``runs`` with its challenge trials."""
+def seed_figures_by_algo(
+    runs: Sequence[Path], figures: Callable[[list[dict[str, Any]]], Any] = seed_figures
+) -> dict[str, list[Any]]:
+    """Per learner, ``figures`` (:func:`seed_figures`) of each run of ``runs`` with its
+    challenge trials."""
     summaries = [(r, read_challenge_summary(r)) for r in runs]
-    return _by_algo([(r, rows) for r, rows in summaries if rows is not None])
+    return _by_algo([(r, rows) for r, rows in summaries if rows is not None], figures)
 
 
 def _by_algo(
     kept: Sequence[tuple[Path, list[dict[str, Any]]]],
-) -> dict[str, list[dict[str, float]]]:
-    """Per learner (its run's config.json), :func:`seed_figures` of each (run, summary rows)."""
-    by_algo: dict[str, list[dict[str, float]]] = {}
+    figures: Callable[[list[dict[str, Any]]], Any] = seed_figures,
+) -> dict[str, list[Any]]:
+    """Per learner (its run's config.json), ``figures`` (:func:`seed_figures`) of each (run,
+    summary rows)."""
+    by_algo: dict[str, list[Any]] = {}
     for folder, rows in kept:
         algo = json.loads((folder / "config.json").read_text())["algo"]
-        by_algo.setdefault(algo, []).append(seed_figures(rows))
+        by_algo.setdefault(algo, []).append(figures(rows))
     return by_algo
 
 
@@ -238,12 +243,7 @@ def learner_headline(
     one row per ``reference`` controller (its summary rows, e.g. the ZMP walker's) and per
     learner of ``algos`` with challenge trials among ``runs``: its seeds and the mean success
     rate over them (``spread``: mean ± sd; "-" for a setting none of its seeds ran)."""
-    per_algo: dict[str, list[list[list[float | None]]]] = {}
-    for folder in runs:
-        rows = read_challenge_summary(folder)
-        if rows is not None:
-            algo = json.loads((folder / "config.json").read_text())["algo"]
-            per_algo.setdefault(algo, []).append(headline_rates(rows))
+    per_algo = seed_figures_by_algo(runs, headline_rates)
     lines = [
         "| controller | seeds | " + " | ".join(h[0] for h in HEADLINE) + " |",
         "|---|---|" + "---|" * len(HEADLINE),
