@@ -10,7 +10,11 @@ run's policy by its worst 10 N push direction among those that walk straight on 
 from the same run folders (records ``zmp_v3_push_...``, the report zmp_v3_push_runs.md).
 ``--sharpness 4`` (beyond the paper, HDPG from the ZMP walker) trains with the weights' sharpness
 β = 4 (folders ``zmp_v3_b4-...``, records ``zmp_v3_b4_...``, the report zmp_v3_b4_runs.md,
-which compares it with the constant-weight learners' runs).
+which compares it with the constant-weight learners' runs). ``--train-pushes`` (beyond the paper,
+from the ZMP walker) pushes the pelvis at random while training (one 6-14 N push per episode
+in one of the four directions: ``train_aida.py --train-pushes benchmark``; folders
+``zmp_v3_pt-...``, records ``zmp_v3_pt_...``, the report zmp_v3_pt_runs.md, which sets each
+learner beside its runs without the pushes).
 
     python examples/aida_comparison.py --algos hdsac --seeds 0 1 2 3 4
     python examples/aida_comparison.py --algos ddpg mhddpg hdpg --seeds 0 --dry-run
@@ -81,6 +85,12 @@ def main(argv: list[str] | None = None) -> int:
         help="the weights' sharpness beta (weight_sharpness; 1: the paper's m_k), for HDPG from "
         "the ZMP walker",
     )
+    parser.add_argument(
+        "--train-pushes",
+        action="store_true",
+        help="push the pelvis at random while training (train_aida.py --train-pushes "
+        "benchmark), for the runs from the ZMP walker",
+    )
     parser.add_argument("--dry-run", action="store_true", help="print the pending commands only")
     quick = parser.add_argument_group("a quick look (its records are not the comparison's)")
     quick.add_argument("--steps", type=int, help="default: 800,000 (300,000 from the ZMP walker)")
@@ -107,6 +117,8 @@ def main(argv: list[str] | None = None) -> int:
         parser.error("--select push is for the runs started from the ZMP walker (--start zmp)")
     if args.sharpness != 1.0 and (args.start != "zmp" or not all(map(dynamic_weights, args.algos))):
         parser.error("--sharpness is an arm of HDPG from the ZMP walker (--start zmp --algos hdpg)")
+    if args.train_pushes and args.start != "zmp":
+        parser.error("--train-pushes is an arm of the runs from the ZMP walker (--start zmp)")
     standard = standard_protocol(args.reward, args.start, args.select)
     try:
         protocol = Protocol(
@@ -123,6 +135,7 @@ def main(argv: list[str] | None = None) -> int:
             start=args.start,
             select=args.select,
             sharpness=args.sharpness,
+            train_pushes=args.train_pushes,
         )
     except ValueError as exc:
         parser.error(str(exc))

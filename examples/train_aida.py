@@ -36,6 +36,7 @@ from rewdecomp.algos.off_policy import ReplayConfig, continued_run
 from rewdecomp.algos.on_policy import OnPolicyAgent, OnPolicyConfig
 from rewdecomp.control.zmp import WALKERS
 from rewdecomp.envs.aida_model import BENCHMARK_SOLE_SCALE
+from rewdecomp.envs.push_training import random_pushes_setting
 from rewdecomp.errors import CheckpointError, TrainingStoppedError, WriteError, report_stop
 from rewdecomp.studies.aida.challenges import Trial, run_trial
 from rewdecomp.training.agent import CHECKPOINT_NAME, algorithm_class, resume_mismatch
@@ -83,6 +84,8 @@ def build_config(args: argparse.Namespace) -> ReplayConfig | OnPolicyConfig:
     env_kwargs["sole_scale"] = [args.sole_length, args.sole_width]
     if args.loop_faults:
         env_kwargs["loop_faults"] = _loop_faults(args.loop_faults)
+    if args.train_pushes:
+        env_kwargs["random_pushes"] = random_pushes_setting(args.train_pushes, "--train-pushes")
     cls = algorithm_class(args.algo)
     schedule = {
         "eval_every": args.eval_every,
@@ -236,6 +239,13 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="JSON",
         help='train through a real loop\'s faults: {"latency": 1, "gyro_noise": 0.02, ...} '
         "(rewdecomp.envs.loop_faults.LoopFaults), or deploy: one period and the sensor noise",
+    )
+    parser.add_argument(
+        "--train-pushes",
+        metavar="JSON",
+        help="push the pelvis at random while training (beyond the paper): benchmark (one push "
+        "per episode, 6-14 N, forward, backward, left or right, 0.2 s, within 2-8 s) or "
+        '{"count": 2, "force": [8, 12], ...} (rewdecomp.envs.push_training.RandomPushes)',
     )
     parser.add_argument("--start-steps", type=int, default=10_000)
     parser.add_argument("--eval-every", type=int, default=10_000)

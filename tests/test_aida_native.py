@@ -34,8 +34,10 @@ def state(env: AidaWalkEnv) -> list[np.ndarray]:
     [
         {"com_offset": 0.015, "action_scale": 0.7, "step_reward": "velocity"},
         {"carry_velocity": True, "kp_scale": (0.9, 1.1), "slope_deg": 6.0, "frame_stack": 3},
+        {"pushes": [(0.5, (12.0, 0.0, 0.0), 0.2), (1.13, (0.0, -9.0, 0.0), 0.05)]},
+        {"random_pushes": {"count": 2, "window": (0.2, 3.0), "force": (20.0, 30.0)}},
     ],
-    ids=["v1-like", "slope-carry"],
+    ids=["v1-like", "slope-carry", "pushes", "random-pushes"],
 )
 def test_native_physics_equals_the_python_loop_bit_for_bit(built, kwargs, monkeypatch):
     module, calls = native_physics.load(), []
@@ -68,7 +70,11 @@ def test_native_physics_equals_the_python_loop_bit_for_bit(built, kwargs, monkey
                 np.testing.assert_array_equal(a, b)
             if out_f[2] or out_f[3]:
                 break
-    assert calls.count("integrate") >= 3 and calls.count("plan") == calls.count("integrate")
+    assert calls.count("integrate") >= 3
+    if "pushes" in kwargs or "random_pushes" in kwargs:  # the pushed periods run in Python
+        assert calls.count("plan") > calls.count("integrate")
+    else:
+        assert calls.count("plan") == calls.count("integrate")
 
 
 def test_native_plan_equals_min_jerk_coeffs_and_eval(built):
@@ -89,18 +95,25 @@ def test_native_plan_equals_min_jerk_coeffs_and_eval(built):
         module.plan(np.zeros((2, 10)), targets, env.dt, env._plan_consts, False, plan, end)
 
 
-def test_pushes_and_the_switch_keep_the_python_loop(built, monkeypatch):
+def test_a_pushed_period_and_the_switch_keep_the_python_loop(built, monkeypatch):
     calls = []
-    monkeypatch.setattr(AidaWalkEnv, "_integrate_python", lambda self, c: calls.append(1) or 0.0)
-    env = AidaWalkEnv(pushes=[(0.1, (5.0, 0.0, 0.0), 0.2)])
+    python_loop = AidaWalkEnv._integrate_python
+    monkeypatch.setattr(
+        AidaWalkEnv,
+        "_integrate_python",
+        lambda self, c: calls.append(self.t) or python_loop(self, c),
+    )
+    env = AidaWalkEnv(pushes=[(0.1, (5.0, 0.0, 0.0), 0.2)])  # periods of 0.04 s: steps 2-7
     env.reset(seed=0)
-    env.step(np.zeros(10))
-    assert calls == [1]
+    for _ in range(10):
+        env.step(np.zeros(10))
+    assert calls == [2, 3, 4, 5, 6, 7]
+    assert not env.data.xfrc_applied.any()
     monkeypatch.setenv("REWDECOMP_NATIVE", "0")
     env = AidaWalkEnv()
     env.reset(seed=0)
     env.step(np.zeros(10))
-    assert calls == [1, 1]
+    assert calls[6:] == [0]
 
 
 def test_settling_in_one_call_equals_the_step_by_step_loop(monkeypatch):

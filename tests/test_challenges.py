@@ -653,15 +653,15 @@ def test_push_selection_report_sets_each_runs_picks_side_by_side(tmp_path):
 
 
 def test_a_sharpness_arm_report_sets_hdpg_beside_the_constant_weight_runs(tmp_path):
+    from rewdecomp.studies.aida.zmp_start_report import Arm, landed_arms
     from rewdecomp.studies.aida.zmp_start_report import main as zmp_main
-    from rewdecomp.studies.aida.zmp_start_report import sharpness_arms
 
     _v2_run(tmp_path, "mhddpg", 0, [-90, 10, 10, 10, 10], [0.92, 0.5], 1.5)
     _v2_run(tmp_path, "hdpg", 0, [-90, 10, 10, 10, 10], [0.92, 0.5], 1.5)
     training = tmp_path / "training"
     (training / "v2_mhddpg_s0").rename(training / "zmp_v3_mhddpg_s0")
     (training / "v2_hdpg_s0").rename(training / "zmp_v3_b4_hdpg_s0")
-    assert sharpness_arms(tmp_path, "v3") == [4.0]
+    assert landed_arms(tmp_path, "v3") == [Arm(sharpness=4.0)]
     assert zmp_main([str(tmp_path)]) == 0
     sharp = (tmp_path / "zmp_v3_b4_runs.md").read_text()
     assert "--start zmp --sharpness 4`" in sharp
@@ -669,6 +669,37 @@ def test_a_sharpness_arm_report_sets_hdpg_beside_the_constant_weight_runs(tmp_pa
     assert "| zmp_v3_b4_hdpg_s0 | hdpg |" in sharp and "| zmp_v3_mhddpg_s0 | mhddpg |" in sharp
     paper = (tmp_path / "zmp_v3_runs.md").read_text()
     assert "zmp_v3_b4_hdpg_s0" not in paper and "weight_sharpness" not in paper
+
+
+def test_a_pushes_arm_report_sets_each_learner_beside_its_runs_without_the_pushes(tmp_path):
+    from rewdecomp.studies.aida.zmp_start_report import Arm, landed_arms, start_rows
+    from rewdecomp.studies.aida.zmp_start_report import main as zmp_main
+
+    training = tmp_path / "training"
+    cases = [("zmp_v3", 0, 0.2), ("zmp_v3", 1, 0.3), ("zmp_v3_pt", 0, 0.6), ("zmp_v3_pt", 1, 0.7)]
+    for name, seed, push in cases:
+        _v2_run(tmp_path, "hdpg", seed, [-90, 10, 10, 10, 10], [0.92, 0.5], 1.5)
+        run = training / f"{name}_hdpg_s{seed}"
+        (training / f"v2_hdpg_s{seed}").rename(run)
+        _summary(run, 1.0, push, 0.8)
+    _v2_run(tmp_path, "mhddpg", 0, [-90, 10, 10, 10, 10], [0.92, 0.5], 1.5)
+    (training / "v2_mhddpg_s0").rename(training / "zmp_v3_mhddpg_s0")
+    assert landed_arms(tmp_path, "v3") == [Arm(pushes=True)]
+    assert zmp_main([str(tmp_path)]) == 0
+    pushed = (tmp_path / "zmp_v3_pt_runs.md").read_text()
+    assert "--start zmp --train-pushes`" in pushed
+    rows = dict((k, o) for k, _, o in start_rows(arm=Arm(pushes=True)))
+    assert rows["pushes in training"].startswith("1 per episode (100% of episodes), 6-14 N")
+    assert "| pushes in training | none (the pelvis CoM randomised only) |" in pushed
+    # its own runs only (no constant-weight learners' runs beside them), then the comparison
+    assert "zmp_v3_mhddpg_s0" not in pushed and "| zmp_v3_pt_hdpg_s1 | hdpg |" in pushed
+    assert "| hdpg (pushes in training) | 2 | 1.00 ± 0.00 | 0.65 ± 0.07 |" in pushed
+    assert "| hdpg | 2 | 1.00 ± 0.00 | 0.25 ± 0.07 |" in pushed
+    # 2 seeds against 2: 6 splits, the observed one and its mirror the most extreme
+    row = "| hdpg | +0.00 | [+0.00, +0.00] | 1.00 (0.33) | +0.40 | [+0.30, +0.50] | 0.33 (0.33)"
+    assert f"{row} | 2 / 2 |" in pushed
+    paper = (tmp_path / "zmp_v3_runs.md").read_text()
+    assert "zmp_v3_pt_hdpg_s0" not in paper and "pushes in training" not in paper
 
 
 def test_committed_zmp_start_report_is_what_its_runs_give():

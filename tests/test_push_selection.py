@@ -7,6 +7,7 @@ from pathlib import Path
 import pytest
 from helpers import load_example
 
+from rewdecomp.errors import ConfigError
 from rewdecomp.studies.aida import push_selection
 from rewdecomp.studies.aida.comparison import Protocol, pending_stages, standard_protocol
 from rewdecomp.studies.aida.push_selection import (
@@ -219,3 +220,38 @@ def test_the_sharpness_arm_trains_hdpg_with_sharper_weights_in_its_own_folders(t
     with pytest.raises(SystemExit):
         comparison.main([*base, "--algos", "mhddpg"])
     assert "--sharpness is an arm of HDPG from the ZMP walker" in capsys.readouterr().err
+
+
+def test_the_pushes_arm_trains_under_random_pushes_in_its_own_folders(tmp_path, capsys):
+    from rewdecomp.studies.aida.comparison import run_folder, train_argv
+
+    train_aida = load_example("train_aida")
+    pushed = Protocol(steps=300_000, reward="v3", start="zmp", train_pushes=True)
+    assert pushed.is_the_comparisons
+    assert (pushed.train_label, pushed.label) == ("zmp_v3_pt", "zmp_v3_pt")
+    both = Protocol(reward="v3", start="zmp", select="push", sharpness=4.0, train_pushes=True)
+    assert both.label == "zmp_v3_b4_pt_push"
+    assert run_folder(tmp_path, "mhddpg", 2, pushed.train_label).name == "zmp_v3_pt-mhddpg-s2"
+    argv = train_argv(pushed, "mhddpg", 0, Path("r"))
+    paper = train_argv(standard_protocol("v3", "zmp"), "mhddpg", 0, Path("r"))
+    assert [a for a in argv if a not in paper] == ["--train-pushes", "benchmark"]
+    config = train_aida.build_config(train_aida.build_parser().parse_args(argv[1:]))
+    assert config.env_kwargs["random_pushes"]["force"] == [6.0, 14.0]
+    assert (
+        "random_pushes"
+        not in train_aida.build_config(train_aida.build_parser().parse_args(paper[1:])).env_kwargs
+    )
+    with pytest.raises(ValueError, match="an arm of the ZMP start"):
+        Protocol(train_pushes=True)
+    comparison = load_example("aida_comparison")
+    base = ["--reward", "v3", "--runs", str(tmp_path / "r"), "--dry-run"]
+    base += ["--records", str(tmp_path / "rec"), "--seeds", "0", "--train-pushes"]
+    assert comparison.main([*base, "--start", "zmp", "--select", "push", "--algos", "hdpg"]) == 0
+    out = capsys.readouterr().out
+    assert "--train-pushes benchmark" in out and "zmp_v3_pt_push_hdpg_s0" in out
+    assert "zmp_v3_pt-hdpg-s0" in out
+    with pytest.raises(SystemExit):
+        comparison.main([*base, "--algos", "hdpg"])
+    assert "--train-pushes is an arm of the runs from the ZMP walker" in capsys.readouterr().err
+    with pytest.raises(ConfigError, match=r"--train-pushes=\[1\]: expected null, 'benchmark'"):
+        train_aida.build_config(train_aida.build_parser().parse_args(["--train-pushes", "[1]"]))

@@ -21,6 +21,7 @@ from rewdecomp.decomposition import Component, Decomposition
 from rewdecomp.envs import aida_model as am
 from rewdecomp.envs import native_physics
 from rewdecomp.envs.loop_faults import FaultyLoop, LoopFaults
+from rewdecomp.envs.push_training import RandomPushes
 from rewdecomp.errors import SnapshotUnsupportedError
 
 G = 9.81
@@ -175,6 +176,10 @@ class AidaWalkEnv(gym.Env):
         slope_deg, slope_start: a slope rising with x from ``slope_start`` (m).
         obstacles: (x, height) of thin boxes across the path.
         pushes: (time s, (fx, fy, fz) N, duration s) applied to the pelvis.
+        random_pushes: pushes drawn anew at every reset, beside ``pushes``
+            (:class:`rewdecomp.envs.push_training.RandomPushes`' keys: ``probability``,
+            ``count``, ``force`` (low, high) N, ``duration``, ``window`` (first, last) s,
+            ``directions``): for training against the push challenge; None: none.
         com_offset: the pelvis CoM is moved uniformly within +-com_offset (m) per axis at reset
             (the paper's randomisation).
         mass_scale, kp_scale, friction_range: optional ranges (low, high) for randomisation.
@@ -236,6 +241,7 @@ class AidaWalkEnv(gym.Env):
         slope_start: float = 0.3,
         obstacles: Sequence[tuple[float, float]] = (),
         pushes: Sequence[tuple[float, Sequence[float], float]] = (),
+        random_pushes: Mapping[str, Any] | None = None,
         com_offset: float = 0.0,
         mass_scale: tuple[float, float] | None = None,
         kp_scale: tuple[float, float] | None = None,
@@ -268,7 +274,10 @@ class AidaWalkEnv(gym.Env):
         self.max_steps = round(duration / self.dt)
         self.frame_stack = frame_stack
         self.slope_deg, self.slope_start = float(slope_deg), float(slope_start)
-        self.pushes = [(float(t), np.asarray(f, np.float64), float(d)) for t, f, d in pushes]
+        self._fixed_pushes = [(float(t), np.asarray(f, np.float64), float(d)) for t, f, d in pushes]
+        #: This episode's pushes: the fixed ones and, with ``random_pushes``, the drawn ones.
+        self.pushes = list(self._fixed_pushes)
+        self.random_pushes = None if random_pushes is None else RandomPushes.of(random_pushes)
         self.com_offset = com_offset
         if action_scale is not None and not action_scale > 0:
             raise ValueError(
@@ -475,6 +484,8 @@ class AidaWalkEnv(gym.Env):
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
         self._randomise()
+        if self.random_pushes is not None:
+            self.pushes = self._fixed_pushes + self.random_pushes.draw(self.np_random)
         mujoco.mj_resetData(self.model, self.data)
         d = self.data
         d.qpos[2] = H0 + 0.004 + self.terrain_height(0.0)
@@ -565,13 +576,20 @@ class AidaWalkEnv(gym.Env):
             "pelvis_xy": self._pelvis_xy.copy(),
             "frames": np.stack(self._frames),
             **({"loop": self._loop.state()} if self._loop is not None else {}),
+            **({"drawn_pushes": self._drawn_pushes()} if self.random_pushes is not None else {}),
         }
+
+    def _drawn_pushes(self) -> np.ndarray:
+        """This episode's drawn pushes, (n, 5): start s, force (3,) N, duration s."""
+        drawn = self.pushes[len(self._fixed_pushes) :]
+        return np.array([[t, *f, d] for t, f, d in drawn], dtype=np.float64).reshape(-1, 5)
 
     def _build_fingerprint(self) -> np.ndarray:
         """The numbers that tell this env's build apart: the control period, the slope, the
-        pushes and the geometry (bodies' and geoms' placements and sizes: obstacles, soles)."""
+        fixed pushes and the geometry (bodies' and geoms' placements and sizes: obstacles,
+        soles)."""
         m = self.model
-        pushes = [[t, *f, d] for t, f, d in self.pushes]
+        pushes = [[t, *f, d] for t, f, d in self._fixed_pushes]
         head = [self.dt, self.slope_deg, self.slope_start, len(pushes)]
         parts = [np.ravel(pushes), m.body_pos, m.body_quat, m.geom_pos, m.geom_quat, m.geom_size]
         return np.concatenate([head, *(np.ravel(p) for p in parts)])
@@ -605,6 +623,17 @@ class AidaWalkEnv(gym.Env):
             raise SnapshotUnsupportedError(
                 "the snapshot was taken of an AIDA env without loop_faults, this one has them"
             )
+        if (self.random_pushes is None) != ("drawn_pushes" not in state):
+            raise SnapshotUnsupportedError(
+                "the snapshot was taken of an AIDA env "
+                + ("without random_pushes, this one has them" if self.random_pushes is not None
+                   else "with random_pushes, this one has none")
+            )  # fmt: skip
+        drawn = np.asarray(state.get("drawn_pushes", np.zeros((0, 5))), dtype=np.float64)
+        if drawn.ndim != 2 or drawn.shape[1] != 5:
+            raise SnapshotUnsupportedError(
+                f"the snapshot's drawn pushes have shape {drawn.shape}, expected (n, 5)"
+            )
         for k, value in fields.items():
             getattr(m, k)[:] = value
         self._plan_state = np.asarray(state["plan_state"], dtype=np.float64).copy()
@@ -618,6 +647,9 @@ class AidaWalkEnv(gym.Env):
         self._frames = list(frames.copy())
         if self._loop is not None:
             self._loop.restore(state["loop"])
+        self.pushes = self._fixed_pushes + [
+            (float(p[0]), p[1:4].copy(), float(p[4])) for p in drawn
+        ]
 
     def _replan(self, targets: np.ndarray) -> tuple[np.ndarray, Any]:
         """The control period's minimum-jerk plan (6, 10) from the planner's state to
@@ -636,13 +668,16 @@ class AidaWalkEnv(gym.Env):
 
     def _integrate(self) -> float:
         """The physics steps of one control period, tracking ``self._plan`` (all its controls
-        evaluated in one product); returns the mean of sum_i |tau_i| over them. Without pushes
-        the steps run in one native call (:mod:`rewdecomp.envs.native_physics`) where it
+        evaluated in one product); returns the mean of sum_i |tau_i| over them. A period no
+        push acts in runs in one native call (:mod:`rewdecomp.envs.native_physics`) where it
         builds, the same trajectory as the Python loop."""
         controls = self._powers @ self._plan
-        physics = None if self.pushes or not self.native_physics else native_physics.load()
+        pushed = self._pushed_period()
+        physics = None if pushed or not self.native_physics else native_physics.load()
         if physics is None:
             return self._integrate_python(controls)
+        if self.pushes:  # a push that ended with the last period leaves its force behind
+            self.data.xfrc_applied[self.pelvis, :3] = 0.0
         physics.integrate(self.model._address, self.data._address, controls, self._forces)
         torque = 0.0
         for per_step in np.abs(self._forces).sum(axis=1).tolist():
@@ -662,6 +697,13 @@ class AidaWalkEnv(gym.Env):
             mujoco.mj_step(m, d)
             torque += float(np.abs(d.actuator_force).sum())
         return torque / self.substeps
+
+    def _pushed_period(self) -> bool:
+        """Whether a push acts at any physics step of the coming control period: the steps at
+        times (t substeps + k) timestep, k = 1..substeps, as :meth:`_integrate_python` has them."""
+        first = (self.t * self.substeps + 1) * am.TIMESTEP
+        last = (self.t * self.substeps + self.substeps) * am.TIMESTEP
+        return any(start <= last and first < start + duration for start, _, duration in self.pushes)
 
     def _push_force(self, time_s: float) -> np.ndarray:
         f = np.zeros(3)

@@ -28,16 +28,11 @@ import numpy as np
 from rewdecomp.control.zmp import WALKERS
 from rewdecomp.envs.aida import sole_scales
 from rewdecomp.envs.aida_model import BENCHMARK_SOLE_SCALE, sole_size_cm
+from rewdecomp.envs.push_training import PUSH_DIRECTIONS as PUSH_DIRECTIONS
 from rewdecomp.studies.aida.gait_metrics import METRIC_KEYS, GaitTrace, straight_walk
 from rewdecomp.studies.aida.gait_metrics import STRAIGHT_LIMITS as STRAIGHT_LIMITS
 
 PUSH_FORCES = (6.0, 8.0, 10.0, 12.0, 14.0)
-PUSH_DIRECTIONS = {
-    "forward": (1, 0, 0),
-    "backward": (-1, 0, 0),
-    "left": (0, 1, 0),
-    "right": (0, -1, 0),
-}
 OBSTACLE_HEIGHTS_CM = (0.6, 0.8, 1.0, 1.2, 1.4)
 SLOPES_DEG = (3.0, 6.0, 9.0, 12.0, 15.0)
 ENV_ID = "rewdecomp/AidaWalk-v2"  # zmp and stand; a policy runs on the id it was trained on

@@ -11,7 +11,9 @@ ZMP-start arm (beyond the paper: training_report's ``ZMP_START_*``), its folders
 selection instead (``rewdecomp.studies.aida.push_selection``, beyond the paper) from the same
 run folders, its records ``<label>_push_...`` beside the flat selection's. ``sharpness=4.0``
 (the ZMP start's HDPG, beyond the paper) trains with the weights' sharpness β = 4
-(``weight_sharpness``), in folders ``zmp_v3_b4-...`` and ``zmp_v3_b4_...``.
+(``weight_sharpness``), in folders ``zmp_v3_b4-...`` and ``zmp_v3_b4_...``; ``train_pushes=True``
+(the ZMP start, beyond the paper) trains under random pushes on the pelvis (``--train-pushes
+benchmark``), in folders ``zmp_v3_pt-...`` and ``zmp_v3_pt_...``.
 """
 
 from __future__ import annotations
@@ -40,7 +42,7 @@ from rewdecomp.studies.aida.training_report import (
     ZMP_START_SETS,
     v2_sets,
 )
-from rewdecomp.studies.aida.zmp_start_report import dynamic_weights
+from rewdecomp.studies.aida.zmp_start_report import Arm, dynamic_weights
 from rewdecomp.studies.aida.zmp_start_report import label as zmp_label
 
 #: How a run starts: "scratch" (the paper's: random actions) or "zmp" (from the ZMP walker).
@@ -68,6 +70,7 @@ class Protocol:
     start: str = "scratch"
     select: str = "flat"
     sharpness: float = 1.0
+    train_pushes: bool = False
 
     def __post_init__(self) -> None:
         if self.reward not in REWARDS:
@@ -82,26 +85,34 @@ class Protocol:
             raise ValueError(f"sharpness must be a positive number, got {self.sharpness!r}")
         if self.sharpness != 1.0 and self.start != "zmp":
             raise ValueError("another weight sharpness is an arm of the ZMP start (start='zmp')")
+        if self.train_pushes and self.start != "zmp":
+            raise ValueError("pushes in training are an arm of the ZMP start (start='zmp')")
 
     @property
     def is_the_comparisons(self) -> bool:
         standard = standard_protocol(self.reward, self.start, self.select)
-        return self == replace(standard, workers=self.workers, sharpness=self.sharpness)
+        arm = {"sharpness": self.sharpness, "train_pushes": self.train_pushes}
+        return self == replace(standard, workers=self.workers, **arm)
+
+    @property
+    def arm(self) -> Arm:
+        return Arm(self.sharpness, self.train_pushes)
 
     @property
     def train_label(self) -> str:
         """The run folders' label: the reward ("v2"), prefixed ``zmp_`` for the ZMP start (and
-        suffixed ``_b<sharpness>`` for another weight sharpness: ``zmp_v3_b4``)."""
+        suffixed by its arm: ``_b<sharpness>`` for another weight sharpness, ``zmp_v3_b4``;
+        ``_pt`` for pushes in training)."""
         if self.start == "scratch":
             return self.reward
-        return zmp_label(self.reward, sharpness=self.sharpness)
+        return zmp_label(self.reward, arm=self.arm)
 
     @property
     def label(self) -> str:
         """The records' label: :attr:`train_label`, suffixed ``_push`` for the push selection."""
         if self.start == "scratch":
             return self.reward
-        return zmp_label(self.reward, self.select, self.sharpness)
+        return zmp_label(self.reward, self.select, self.arm)
 
 
 def standard_protocol(reward: str = "v2", start: str = "scratch", select: str = "flat") -> Protocol:
@@ -142,6 +153,7 @@ def train_argv(protocol: Protocol, algo: str, seed: int, run: Path) -> list[str]
     if protocol.sharpness != 1.0 and not dynamic_weights(algo):
         raise ValueError(f"the weight sharpness needs a learner with dynamic weights, not {algo}")
     sharp = [f"weight_sharpness={protocol.sharpness:g}"] if protocol.sharpness != 1.0 else []
+    pushes = ["--train-pushes", "benchmark"] if protocol.train_pushes else []
     scale = ZMP_START_ACTION_SCALE if zmp else V2_ACTION_SCALE
     return [
         "examples/train_aida.py",
@@ -152,6 +164,7 @@ def train_argv(protocol: Protocol, algo: str, seed: int, run: Path) -> list[str]
         "--out", str(run), "--no-progress",
         *([] if protocol.reward == "v2" else ["--env", variant_id(protocol.reward)]),
         *(ZMP_START_ARGS if zmp else ()),
+        *pushes,
         *protocol.train_extra,
     ]  # fmt: skip
 

@@ -3,7 +3,8 @@ zmp_<reward>_runs.md for each reward with a landed run (``examples/aida_comparis
 zmp`` lands them and writes it), and zmp_<reward>_push_runs.md for the same runs' policies
 chosen by the push selection (``--select push``, ``rewdecomp.studies.aida.push_selection``);
 zmp_<reward>_b<β>_runs.md (and ``_push``) for HDPG trained with the weight sharpness β
-(``--sharpness``).
+(``--sharpness``), zmp_<reward>_pt_runs.md (and ``_push``) for learners trained under random
+pushes (``--train-pushes``): the arms (:class:`Arm`) beyond the paper's form.
 
     python -m rewdecomp.studies.aida.zmp_start_report [RESULTS]
 
@@ -19,8 +20,10 @@ import json
 import os
 import re
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
+from rewdecomp.envs.push_training import RandomPushes
 from rewdecomp.studies.aida.push_selection import (
     CONFIRM_PUSH_TRIALS,
     CRITERIA,
@@ -40,6 +43,7 @@ from rewdecomp.studies.aida.seed_challenges import (
     seed_figures_by_algo,
     variant_id,
 )
+from rewdecomp.studies.aida.stats import difference_cells
 from rewdecomp.studies.aida.training_report import (
     V2_ACTION_SCALE,
     V2_BENCH_TRIALS,
@@ -65,12 +69,43 @@ from rewdecomp.training.checkpoint import write_text_atomic
 ZMP_START_PAIRS = (("mhddpg", "hdpg"), ("ddpg", "mhddpg"), ("ddpg", "hdpg"))
 
 
-def label(reward: str, select: str = "flat", sharpness: float = 1.0) -> str:
+@dataclass(frozen=True)
+class Arm:
+    """How the ZMP start's runs train beyond its own form: the weights' sharpness β
+    (``weight_sharpness``, HDPG; 1 the paper's m_k) and random pushes on the pelvis while
+    training (``--train-pushes benchmark``: :class:`rewdecomp.envs.push_training.RandomPushes`'
+    defaults)."""
+
+    sharpness: float = 1.0
+    pushes: bool = False
+
+    @property
+    def suffix(self) -> str:
+        """The labels' suffix: "" for the ZMP start's form, ``_b4`` for β = 4, ``_pt`` for
+        pushes in training (``_b4_pt`` for both)."""
+        sharp = "" if self.sharpness == 1.0 else f"_b{self.sharpness:g}"
+        return sharp + ("_pt" if self.pushes else "")
+
+    @property
+    def options(self) -> str:
+        """examples/aida_comparison.py's options for the arm."""
+        sharp = f" --sharpness {self.sharpness:g}" if self.sharpness != 1.0 else ""
+        return sharp + (" --train-pushes" if self.pushes else "")
+
+    @property
+    def is_base(self) -> bool:
+        return self == Arm()
+
+
+#: The ZMP start's own form: the paper's m_k, no pushes in training.
+BASE = Arm()
+
+
+def label(reward: str, select: str = "flat", arm: Arm = BASE) -> str:
     """The records' label (folders ``training/<label>_*``): ``"zmp_v3"`` for v3,
     ``"zmp_v3_push"`` for its push selection, ``"zmp_v3_b4"`` and ``"zmp_v3_b4_push"`` for the
-    weight sharpness β = 4."""
-    sharp = "" if sharpness == 1.0 else f"_b{sharpness:g}"
-    return f"zmp_{reward}{sharp}" + ("_push" if select == "push" else "")
+    weight sharpness β = 4, ``"zmp_v3_pt"`` and ``"zmp_v3_pt_push"`` for pushes in training."""
+    return f"zmp_{reward}{arm.suffix}" + ("_push" if select == "push" else "")
 
 
 def dynamic_weights(algo: str) -> bool:
@@ -81,27 +116,35 @@ def dynamic_weights(algo: str) -> bool:
     return algorithm_class(algo).PRESET.get("weights") == "dynamic"
 
 
-def sharpness_arms(results: str | os.PathLike[str], reward: str) -> list[float]:
-    """The weight sharpnesses other than the paper's (1) with landed records on ``reward``."""
-    pattern = re.compile(rf"zmp_{re.escape(reward)}_b([0-9.]+)(_push)?_[a-z0-9]+_s\d+")
+def landed_arms(results: str | os.PathLike[str], reward: str) -> list[Arm]:
+    """The arms other than :data:`BASE` with landed records on ``reward``, sharpness first."""
+    pattern = re.compile(rf"zmp_{re.escape(reward)}(?:_b([0-9.]+))?(_pt)?(?:_push)?_[a-z0-9]+_s\d+")
     found = {
-        float(m.group(1))
-        for p in (Path(results) / "training").glob(f"zmp_{reward}_b*")
+        Arm(float(m.group(1) or 1.0), bool(m.group(2)))
+        for p in (Path(results) / "training").glob(f"zmp_{reward}_*")
         if (m := pattern.fullmatch(p.name))
     }
-    return sorted(found)
+    return sorted(found - {BASE}, key=lambda arm: (arm.pushes, arm.sharpness))
+
+
+def _algo(run: Path) -> str:
+    return json.loads((run / "config.json").read_text())["algo"]
 
 
 def arm_runs(
-    results: str | os.PathLike[str], reward: str, select: str, sharpness: float
+    results: str | os.PathLike[str], reward: str, select: str, arm: Arm = BASE
 ) -> list[Path]:
-    """The runs of one report: the label's, and with another sharpness also the constant-weight
-    learners' runs of the paper's form (what the sharpened HDPG is compared with)."""
-    runs = comparison_runs(results, label(reward, select, sharpness))
-    if sharpness != 1.0:
-        for run in comparison_runs(results, label(reward, select)):
-            if not dynamic_weights(json.loads((run / "config.json").read_text())["algo"]):
-                runs.append(run)
+    """The runs of one report: the label's, and for a sharpness arm also the constant-weight
+    learners' runs of the ZMP start's form (what the sharpened HDPG is compared with; β does
+    not change them). An arm with pushes in training is compared with its own learners' runs
+    without them apart (:func:`pushes_lines`)."""
+    runs = comparison_runs(results, label(reward, select, arm))
+    if arm.sharpness != 1.0 and not arm.pushes:
+        runs += [
+            r
+            for r in comparison_runs(results, label(reward, select))
+            if not dynamic_weights(_algo(r))
+        ]
     return runs
 
 
@@ -109,9 +152,20 @@ def _arg(name: str) -> str:
     return ZMP_START_ARGS[ZMP_START_ARGS.index(name) + 1]
 
 
-def start_rows(select: str = "flat", sharpness: float = 1.0) -> list[tuple[str, str, str]]:
+def train_pushes_text() -> str:
+    """The pushes in training (``--train-pushes benchmark``) in words."""
+    pushes = RandomPushes()
+    return (
+        f"{pushes.count} per episode ({pushes.probability:.0%} of episodes), "
+        f"{pushes.force[0]:g}-{pushes.force[1]:g} N, {' / '.join(pushes.directions)}, "
+        f"{pushes.duration:g} s, starting within {pushes.window[0]:g}-{pushes.window[1]:g} s "
+        "(`--train-pushes benchmark`)"
+    )
+
+
+def start_rows(select: str = "flat", arm: Arm = BASE) -> list[tuple[str, str, str]]:
     """(setting, the comparison's, the ZMP start's) for every setting the start (and the push
-    selection, with ``select`` "push", and another weight ``sharpness``) changes."""
+    selection, with ``select`` "push", and the ``arm``) changes."""
     demos = (
         f"{int(_arg('--demos')):,} steps of the closed-loop walker (`{_arg('--demo-walker')}`, "
         f"action noise σ {_arg('--demo-noise')}) in the replay buffer; the actor behaviour-"
@@ -139,9 +193,17 @@ def start_rows(select: str = "flat", sharpness: float = 1.0) -> list[tuple[str, 
             "trials, the best worst direction of those that still walk straight"
         )
         rows.append(("selection", "flat-ground success (a straight walk)", pushes))
-    if sharpness != 1.0:
+    if arm.sharpness != 1.0:
         rows.append(
-            ("weight_sharpness", "1 (the paper's m_k)", f"{sharpness:g} (HDPG; MHDDPG has none)")
+            (
+                "weight_sharpness",
+                "1 (the paper's m_k)",
+                f"{arm.sharpness:g} (HDPG; MHDDPG has none)",
+            )
+        )
+    if arm.pushes:
+        rows.append(
+            ("pushes in training", "none (the pelvis CoM randomised only)", train_pushes_text())
         )
     return rows
 
@@ -170,11 +232,11 @@ def headline_lines(
 
 
 def selection_change_lines(
-    results: str | os.PathLike[str], reward: str, sharpness: float = 1.0
+    results: str | os.PathLike[str], reward: str, arm: Arm = BASE
 ) -> list[str]:
     """Per run with both selections' challenge trials: the step each selection chose and the
     benchmark's worst 10 N direction, flat and obstacle 0.6 cm rates of each pick."""
-    mine, theirs = label(reward, "push", sharpness), label(reward, "flat", sharpness)
+    mine, theirs = label(reward, "push", arm), label(reward, "flat", arm)
     flat = {p.name.removeprefix(theirs): p for p in comparison_runs(results, theirs)}
     push = comparison_runs(results, mine)
     lines = []
@@ -211,24 +273,67 @@ def selection_change_lines(
     ]
 
 
+def pushes_lines(results: str | os.PathLike[str], reward: str, select: str, arm: Arm) -> list[str]:
+    """For an arm with pushes in training: each of its learners beside the same learners' runs
+    without the pushes (the arm's other settings, the same selection), and for a learner with
+    two seeds or more on both sides the differences over seeds."""
+    if not arm.pushes:
+        return []
+    without = Arm(arm.sharpness)
+    mine = seed_figures_by_algo(comparison_runs(results, label(reward, select, arm)))
+    theirs = seed_figures_by_algo(comparison_runs(results, label(reward, select, without)))
+    algos = [a for a in ZMP_START_ALGOS if a in mine and a in theirs]
+    if not algos:
+        return []
+    pushed = {f"{a} (pushes in training)": mine[a] for a in algos}
+    table = learner_table(
+        {**pushed, **theirs}, [n for a in algos for n in (f"{a} (pushes in training)", a)]
+    )
+    lines = [
+        "",
+        "Against the same learners trained without the pushes "
+        f"(`training/{label(reward, select, without)}_*`, mean ± sd over seeds):",
+        "",
+        *table,
+    ]
+    compared = [a for a in algos if len(mine[a]) >= 2 and len(theirs[a]) >= 2]
+    if compared:
+        lines += [
+            "",
+            "With pushes in training − without, over seeds (its 95% bootstrap interval and the "
+            "two-sided permutation p with the smallest p the seed counts allow):",
+            "",
+            "| learner | flat | interval | p (smallest) | worst 10 N | interval | p (smallest) "
+            "| seeds |",
+            "|---|" + "---|" * 7,
+        ]
+        for a in compared:
+            cells = []
+            for key in ("flat", "worst 10 N"):
+                cells += difference_cells(
+                    [s[key] for s in theirs[a]], [s[key] for s in mine[a]], 2, interval=True
+                )
+            lines.append(f"| {a} | {' | '.join(cells)} | {len(mine[a])} / {len(theirs[a])} |")
+    return lines
+
+
 def zmp_start_markdown(
     results: str | os.PathLike[str],
     reward: str = "v3",
     select: str = "flat",
-    sharpness: float = 1.0,
+    arm: Arm = BASE,
 ) -> str:
     """docs/results/aida/zmp_<reward>_runs.md (``select`` "push": zmp_<reward>_push_runs.md;
-    another ``sharpness``: zmp_<reward>_b<sharpness>_runs.md, HDPG's runs with it beside the
-    constant-weight learners' runs): the start's settings, the runs that have landed, the
-    seeds' summary, the band the weights m_k moved in, when each component rose, the challenge
-    tables and the between-learner tests; for the push selection also each run's picks under
-    both selections."""
-    name = label(reward, select, sharpness)
+    an ``arm``: zmp_<reward><arm.suffix>_runs.md, a sharpness arm's HDPG runs beside the
+    constant-weight learners' runs, a pushes arm's beside its learners' runs without them):
+    the start's settings, the runs that have landed, the seeds' summary, the band the weights
+    m_k moved in, when each component rose, the challenge tables and the between-learner
+    tests; for the push selection also each run's picks under both selections."""
+    name = label(reward, select, arm)
     criterion = " --criterion push" if select == "push" else ""
-    arm = " --select push" if select == "push" else ""
-    arm += f" --sharpness {sharpness:g}" if sharpness != 1.0 else ""
+    options = (" --select push" if select == "push" else "") + arm.options
     shared = ""
-    if sharpness != 1.0:
+    if arm.sharpness != 1.0 and not arm.pushes:
         shared = f", and the constant-weight learners' under `training/{label(reward, select)}_*`"
     lines = [
         "<!-- generated by python -m rewdecomp.studies.aida.zmp_start_report -->",
@@ -236,7 +341,7 @@ def zmp_start_markdown(
         f"Learners {', '.join(ZMP_START_ALGOS)} started from the ZMP walker (beyond the paper) on "
         f"`{variant_id(reward)}` and the benchmark robot (18 x 7 cm soles), pelvis CoM ±1.5 cm; "
         f"`python examples/aida_comparison.py --reward {reward} --start zmp"
-        f"{arm}`. Otherwise the "
+        f"{options}`. Otherwise the "
         f"comparison's protocol ({reward}_runs.md or v2_runs.md: its learners' settings, a "
         f"policy kept every {V2_EVERY:,} steps, `examples/select_policy.py RUN --trials "
         f"{V2_SELECT_TRIALS} --confirm {V2_CONFIRM} --confirm-trials {V2_CONFIRM_TRIALS}"
@@ -247,12 +352,12 @@ def zmp_start_markdown(
         "",
         "| setting | the comparison's | the ZMP start's |",
         "|---|---|---|",
-        *(f"| {key} | {theirs} | {ours} |" for key, theirs, ours in start_rows(select, sharpness)),
+        *(f"| {key} | {theirs} | {ours} |" for key, theirs, ours in start_rows(select, arm)),
         "",
         f"Runs that have landed (records under `training/{name}_*`{shared}):",
         "",
     ]
-    runs = arm_runs(results, reward, select, sharpness)
+    runs = arm_runs(results, reward, select, arm)
     if not runs:
         return "\n".join([*lines, "(none yet)"]) + "\n"
     demos = []
@@ -271,6 +376,7 @@ def zmp_start_markdown(
         *v2_weight_lines(runs),
         *v2_rise_lines(runs),
         *challenge_lines(runs, ZMP_START_ALGOS, ZMP_START_PAIRS),
+        *pushes_lines(results, reward, select, arm),
         *flat_failure_lines(runs, ZMP_START_ALGOS),
         "",
         "The benchmark's headline settings (the README's; 100 trials per setting, sideward: left "
@@ -278,7 +384,7 @@ def zmp_start_markdown(
         "success rates (mean ± sd over seeds):",
         "",
         *headline_lines(results, runs, spread=True),
-        *(selection_change_lines(results, reward, sharpness) if select == "push" else []),
+        *(selection_change_lines(results, reward, arm) if select == "push" else []),
     ]
     return "\n".join([*lines, *body]) + "\n"
 
@@ -287,13 +393,13 @@ def summary_markdown(
     results: str | os.PathLike[str],
     reward: str = "v3",
     select: str = "flat",
-    sharpness: float = 1.0,
+    arm: Arm = BASE,
 ) -> str:
     """<label>_summary.md: the report's per-learner challenge table alone (the README's): per
     learner over seeds, the mean ± sd of the success rates in the benchmark's trials (worst
     10 N: the lowest of the four directions) and the seeds that meet the goal (flat >=
     GOAL_FLAT and every 10 N direction >= GOAL_PUSH)."""
-    runs = arm_runs(results, reward, select, sharpness)
+    runs = arm_runs(results, reward, select, arm)
     return "\n".join(learner_table(seed_figures_by_algo(runs), ZMP_START_ALGOS)) + "\n"
 
 
@@ -301,32 +407,32 @@ def headline_markdown(
     results: str | os.PathLike[str],
     reward: str = "v3",
     select: str = "flat",
-    sharpness: float = 1.0,
+    arm: Arm = BASE,
 ) -> str:
     """<label>_headline.md (the README's): the benchmark's headline settings, the ZMP walker's
     success rates and each learner's mean over seeds."""
-    runs = arm_runs(results, reward, select, sharpness)
+    runs = arm_runs(results, reward, select, arm)
     return "\n".join(headline_lines(results, runs)) + "\n"
 
 
 def write_reports(results: str | os.PathLike[str]) -> list[Path]:
-    """Write RESULTS/zmp_<reward>_runs.md (and zmp_<reward>_push_runs.md, and the arms of
-    another sharpness) for every reward (and selection) with a landed ZMP-start run, each with
+    """Write RESULTS/zmp_<reward>_runs.md (and zmp_<reward>_push_runs.md, and the other arms'
+    reports) for every reward (and selection) with a landed ZMP-start run, each with
     its per-learner table as <label>_summary.md and its headline settings as
     <label>_headline.md."""
     written = []
     for reward in REWARDS:
-        for sharpness in [1.0, *sharpness_arms(results, reward)]:
+        for arm in [BASE, *landed_arms(results, reward)]:
             for select in CRITERIA:
-                name = label(reward, select, sharpness)
+                name = label(reward, select, arm)
                 if comparison_runs(Path(results), name):
                     path = Path(results) / report_name(name)
-                    text = zmp_start_markdown(results, reward, select, sharpness)
+                    text = zmp_start_markdown(results, reward, select, arm)
                     write_text_atomic(path, text)
                     summary = Path(results) / f"{name}_summary.md"
-                    write_text_atomic(summary, summary_markdown(results, reward, select, sharpness))
+                    write_text_atomic(summary, summary_markdown(results, reward, select, arm))
                     headline = Path(results) / f"{name}_headline.md"
-                    text = headline_markdown(results, reward, select, sharpness)
+                    text = headline_markdown(results, reward, select, arm)
                     write_text_atomic(headline, text)
                     written += [path, summary, headline]
     return written
