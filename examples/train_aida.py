@@ -18,6 +18,8 @@ curves), ``rise.json`` (the episode at which each component's return rose:
 N steps of its (noisy) walking go into the replay buffer, the actor is behaviour-cloned on them
 and the critic pretrained on them before HDPG's own updates begin (``demos.json`` records it);
 ``--set bc_weight=W`` keeps a behaviour-cloning term in the actor loss during training.
+``--train-pushes benchmark`` (beyond the paper) pushes the pelvis at random in every training
+episode (rewdecomp.envs.push_training.RandomPushes; the ZMP walker still demonstrates unpushed).
 """
 
 from __future__ import annotations
@@ -122,15 +124,20 @@ def start_from_zmp(agent, args: argparse.Namespace, out: Path) -> None:
         pretrain_critic,
     )
 
-    walker = WALKERS[args.demo_walker](sole_scale=agent.env.unwrapped.sole_scale)
-    demos = collect_demonstrations(
-        agent,
-        controller=walker.action,
-        steps=args.demos,
-        reset=lambda env: walker.reset(env.unwrapped.dt),
-        noise_sigma=args.demo_noise,
-        seed=agent.seed + 7_000_000,
-    )
+    env = agent.env.unwrapped
+    walker = WALKERS[args.demo_walker](sole_scale=env.sole_scale)
+    pushes, env.random_pushes = env.random_pushes, None  # the walker demonstrates unpushed
+    try:
+        demos = collect_demonstrations(
+            agent,
+            controller=walker.action,
+            steps=args.demos,
+            reset=lambda env: walker.reset(env.unwrapped.dt),
+            noise_sigma=args.demo_noise,
+            seed=agent.seed + 7_000_000,
+        )
+    finally:
+        env.random_pushes = pushes
     keep_demonstrations(agent, demos["obs"], demos["actions"])
     bc = behaviour_clone(agent, demos["obs"], demos["actions"], epochs=args.bc_epochs)
     critic = pretrain_critic(agent, args.critic_pretrain)

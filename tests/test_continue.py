@@ -121,7 +121,7 @@ def test_train_aida_continue_from(tmp_path, capsys):
     ckpt = first / "checkpoint.pt"
     fine = ["--continue-from", str(ckpt), "--steps", "600"]
     fine += ["--set", "actor_lr=3e-6", "env.com_offset=0.025", "env.mass_scale=[0.9, 1.1]"]
-    fine += ['env.loop_faults={"latency": 1, "gyro_noise": 0.02}']
+    fine += ['env.loop_faults={"latency": 1, "gyro_noise": 0.02}', "env.random_pushes=benchmark"]
     fine += ["--walk-episodes", "0", "--no-progress"]
     assert train_aida.main([*fine, "--out", str(tmp_path / "fine")]) == 0
     assert "continuing" in capsys.readouterr().err
@@ -135,6 +135,7 @@ def test_train_aida_continue_from(tmp_path, capsys):
     assert saved["continued_from"]["changed"]["env.mass_scale"] == [None, [0.9, 1.1]]
     faults = saved["config"]["env_kwargs"]["loop_faults"]
     assert faults["latency"] == 1 and faults["gyro_noise"] == 0.02 and faults["drop_rate"] == 0
+    assert saved["config"]["env_kwargs"]["random_pushes"]["force"] == [6.0, 14.0]
     fine[3] = "800"
     assert train_aida.main([*fine, "--out", str(tmp_path / "fine")]) == 0
     assert "resuming" in capsys.readouterr().err
@@ -150,6 +151,7 @@ def test_train_aida_continue_from(tmp_path, capsys):
         'env.loop_faults={"latency": -1}': "latency must be a whole number of periods",
         'env.loop_faults={"delay": 1}': "unknown loop_faults keys ['delay']",
         "env.loop_faults=1": "env.loop_faults=1: expected null or an object",
+        'env.random_pushes={"force": [9, 3]}': "force must be (low, high) N",
     }
     for setting, message in refusals.items():
         bad[-3] = setting

@@ -140,3 +140,15 @@ def test_a_snapshot_carries_the_episode_s_drawn_pushes(tmp_path):
         restore_env(plain, snap)
     with pytest.raises(SnapshotUnsupportedError, match="without random_pushes, this one has them"):
         restore_env(second, snapshot_env(plain))
+
+
+def test_a_continued_run_may_train_on_under_pushes():
+    from rewdecomp.algos.off_policy import ReplayConfig
+    from rewdecomp.training.loading import continued_changes, continued_config
+
+    saved = ReplayConfig(env_kwargs={"com_offset": 0.015})
+    pushed = continued_config(saved, {"env.random_pushes": "benchmark"})
+    assert pushed.env_kwargs == {"com_offset": 0.015, "random_pushes": RandomPushes().to_dict()}
+    assert continued_changes(saved, pushed)["env.random_pushes"][0] is None
+    with pytest.raises(ConfigError, match=r"env.random_pushes=.*count must be a whole number"):
+        continued_config(saved, {"env.random_pushes": '{"count": 0}'})

@@ -453,6 +453,32 @@ def test_demos_from_the_closed_loop_walker_are_recorded_and_cloned(tmp_path):
     assert record["bc_loss_last"] < record["bc_loss_first"]
 
 
+def test_under_pushes_in_training_the_walker_still_demonstrates_unpushed(tmp_path, monkeypatch):
+    from rewdecomp.envs.aida import AidaWalkEnv
+    from rewdecomp.envs.push_training import RandomPushes
+
+    drawn = []
+    draw = RandomPushes.draw
+    monkeypatch.setattr(RandomPushes, "draw", lambda s, rng: drawn.append(1) or draw(s, rng))
+    resets = []
+    reset = AidaWalkEnv.reset
+    monkeypatch.setattr(
+        AidaWalkEnv, "reset", lambda s, **kw: resets.append(s.random_pushes) or reset(s, **kw)
+    )
+    out = tmp_path / "run"
+    argv = [
+        "--steps", "60", "--start-steps", "0", "--eval-every", "0", "--checkpoint-every", "0",
+        "--walk-episodes", "0", "--action-scale", "1.3", "--duration", "1", "--no-progress",
+        "--demos", "50", "--demo-walker", "zmp", "--demo-noise", "0", "--bc-epochs", "1",
+        "--critic-pretrain", "1", "--train-pushes", '{"window": [0.1, 0.5]}', "--out", str(out),
+    ]  # fmt: skip
+    assert train_aida.main(argv) == 0
+    assert json.loads((out / "demos.json").read_text())["falls"] == 0
+    demo_resets = 3  # two 25-step episodes: the first reset and one after each
+    assert resets[:demo_resets] == [None] * demo_resets
+    assert all(r is not None for r in resets[demo_resets:]) and len(drawn) >= 2
+
+
 def test_demo_walker_names_the_harness_walkers():
     with pytest.raises(SystemExit):
         train_aida.build_parser().parse_args(["--demo-walker", "zmp-fast"])

@@ -53,6 +53,7 @@ ENV_TUNABLE_ON_CONTINUE = {
     "kp_scale": "range",
     "friction_range": "range",
     "loop_faults": "faults",
+    "random_pushes": "pushes",
 }
 ENV_PREFIX = "env."
 #: What each kind of :data:`ENV_TUNABLE_ON_CONTINUE` value must be, as the error says it.
@@ -109,6 +110,10 @@ def _loop_faults_value(key: str, value: Any) -> dict[str, Any] | None:
 def _env_value(key: str, value: Any) -> Any:
     """An ``env.NAME`` value, read as JSON if a string, and checked against its kind in
     :data:`ENV_TUNABLE_ON_CONTINUE` (:data:`_ENV_EXPECTED`)."""
+    if ENV_TUNABLE_ON_CONTINUE[key] == "pushes":  # also the word "benchmark"
+        from rewdecomp.envs.push_training import random_pushes_setting
+
+        return random_pushes_setting(value, f"{ENV_PREFIX}{key}")
     if isinstance(value, str):
         try:
             value = json.loads(value)
