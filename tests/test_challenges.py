@@ -722,6 +722,35 @@ def test_committed_zmp_start_report_is_what_its_runs_give():
         assert headline == headline_markdown(RESULTS, "v3", select)
 
 
+def test_every_committed_arm_report_is_what_its_runs_give():
+    from rewdecomp.studies.aida.push_selection import CRITERIA
+    from rewdecomp.studies.aida.seed_challenges import comparison_runs
+    from rewdecomp.studies.aida.training_report import report_name
+    from rewdecomp.studies.aida.zmp_start_report import (
+        headline_markdown,
+        label,
+        landed_arms,
+        summary_markdown,
+        zmp_start_markdown,
+    )
+
+    arms = landed_arms(RESULTS, "v3")
+    assert arms  # the sharpness arm at least
+    for arm in arms:
+        for select in CRITERIA:
+            name = label("v3", select, arm)
+            if not comparison_runs(RESULTS, name):
+                assert not (RESULTS / report_name(name)).exists(), name
+                continue
+            assert (RESULTS / report_name(name)).read_text() == zmp_start_markdown(
+                RESULTS, "v3", select, arm
+            )
+            summary = (RESULTS / f"{name}_summary.md").read_text()
+            assert summary == summary_markdown(RESULTS, "v3", select, arm)
+            headline = (RESULTS / f"{name}_headline.md").read_text()
+            assert headline == headline_markdown(RESULTS, "v3", select, arm)
+
+
 def _full_summary(run, rates):
     """A challenges.json of one run with every HEADLINE setting: ``rates[challenge]``, pushes
     by direction (``rates["push"][direction]``), sideward the mean of left and right."""
