@@ -253,5 +253,7 @@ def test_the_pushes_arm_trains_under_random_pushes_in_its_own_folders(tmp_path, 
     with pytest.raises(SystemExit):
         comparison.main([*base, "--algos", "hdpg"])
     assert "--train-pushes is an arm of the runs from the ZMP walker" in capsys.readouterr().err
-    with pytest.raises(ConfigError, match=r"--train-pushes=\[1\]: expected null, 'benchmark'"):
+    with pytest.raises(
+        ConfigError, match=r"--train-pushes=\[1\]: expected null or an object .*, or 'benchmark'"
+    ):
         train_aida.build_config(train_aida.build_parser().parse_args(["--train-pushes", "[1]"]))

@@ -52,7 +52,7 @@ def test_probability_directions_and_the_harness_share_one_table():
         ({"window": (5.0, 1.0)}, "window must be"),
         ({"directions": ["up"]}, "directions must be a non-empty list"),
         ({"strength": 3}, "unknown random_pushes keys"),
-        ("[1, 2]", "expected null, 'benchmark' or an object"),
+        ("[1, 2]", "expected null or an object"),
         ("{not json", "not JSON"),
     ],
 )

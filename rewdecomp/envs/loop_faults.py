@@ -13,12 +13,13 @@ the loop. Which entries are joints and which the IMU's comes from the frame's la
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
+
+from rewdecomp.envs.settings import from_fields
 
 __all__ = ["SENSOR_NOISE", "FaultyLoop", "LoopFaults", "quat_from_rpy"]
 
@@ -61,11 +62,7 @@ class LoopFaults:
             return cls()
         if isinstance(value, cls):
             return value
-        unknown = set(value) - {f.name for f in dataclasses.fields(cls)}
-        if unknown:
-            known = [f.name for f in dataclasses.fields(cls)]
-            raise ValueError(f"unknown loop_faults keys {sorted(unknown)}; known: {known}")
-        return cls(**value)
+        return from_fields(cls, value, "loop_faults")
 
     @property
     def active(self) -> bool:
@@ -86,27 +83,10 @@ def loop_faults_setting(value: Any, name: str = "loop_faults") -> dict[str, Any]
     None, ``"deploy"`` (the deployment table's one period of latency and :data:`SENSOR_NOISE`),
     a JSON object's text or a mapping of :class:`LoopFaults`'s fields. Anything else raises
     ConfigError naming ``name`` (the option or setting it came from) and the fields."""
-    from rewdecomp.errors import ConfigError
+    from rewdecomp.envs.settings import option_setting
 
-    if value == "deploy":
-        return LoopFaults(latency=1, **SENSOR_NOISE).to_dict()
-    if isinstance(value, str):
-        try:
-            value = json.loads(value)
-        except json.JSONDecodeError as exc:
-            raise ConfigError(f"{name}={value!r}: not JSON ({exc})") from exc
-    if value is None:
-        return None
-    if not isinstance(value, Mapping):
-        fields = ", ".join(f.name for f in dataclasses.fields(LoopFaults))
-        raise ConfigError(
-            f"{name}={value!r}: expected null or an object of "
-            f"rewdecomp.envs.loop_faults.LoopFaults's fields ({fields}), or 'deploy'"
-        )
-    try:
-        return LoopFaults.of(value).to_dict()
-    except (TypeError, ValueError) as exc:
-        raise ConfigError(f"{name}={value!r}: {exc}") from exc
+    deploy = lambda: LoopFaults(latency=1, **SENSOR_NOISE).to_dict()  # noqa: E731
+    return option_setting(value, name, LoopFaults, {"deploy": deploy})
 
 
 def quat_from_rpy(roll: float, pitch: float, yaw: float) -> np.ndarray:

@@ -9,12 +9,13 @@ the policy meets the benchmark's push challenge before it is scored on it. NumPy
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
+
+from rewdecomp.envs.settings import from_fields
 
 __all__ = ["PUSH_DIRECTIONS", "RandomPushes", "random_pushes_setting"]
 
@@ -75,11 +76,7 @@ class RandomPushes:
     def of(cls, value: RandomPushes | Mapping[str, Any]) -> RandomPushes:
         if isinstance(value, cls):
             return value
-        unknown = set(value) - {f.name for f in dataclasses.fields(cls)}
-        if unknown:
-            known = [f.name for f in dataclasses.fields(cls)]
-            raise ValueError(f"unknown random_pushes keys {sorted(unknown)}; known: {known}")
-        return cls(**value)
+        return from_fields(cls, value, "random_pushes")
 
     def draw(self, rng: np.random.Generator) -> Schedule:
         """One episode's pushes, in start order (empty for an unpushed episode)."""
@@ -115,24 +112,8 @@ def random_pushes_setting(value: Any, name: str = "random_pushes") -> dict[str, 
     from None, ``"benchmark"`` (one push per episode, 6-14 N in one of the four directions,
     0.2 s, starting within 2-8 s: :class:`RandomPushes`' defaults), a JSON object's text or a
     mapping of its fields. Anything else raises ConfigError naming ``name`` and the fields."""
-    from rewdecomp.errors import ConfigError
+    from rewdecomp.envs.settings import option_setting
 
-    if value == "benchmark":
-        return RandomPushes().to_dict()
-    if isinstance(value, str):
-        try:
-            value = json.loads(value)
-        except json.JSONDecodeError as exc:
-            raise ConfigError(f"{name}={value!r}: not JSON ({exc})") from exc
-    if value is None:
-        return None
-    if not isinstance(value, Mapping):
-        fields = ", ".join(f.name for f in dataclasses.fields(RandomPushes))
-        raise ConfigError(
-            f"{name}={value!r}: expected null, 'benchmark' or an object of "
-            f"rewdecomp.envs.push_training.RandomPushes's fields ({fields})"
-        )
-    try:
-        return RandomPushes.of(value).to_dict()
-    except (TypeError, ValueError) as exc:
-        raise ConfigError(f"{name}={value!r}: {exc}") from exc
+    return option_setting(
+        value, name, RandomPushes, {"benchmark": lambda: RandomPushes().to_dict()}
+    )
