@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from rewdecomp.envs.loop_faults import LoopFaults
+from rewdecomp.envs.push_training import trial_kwargs
 from rewdecomp.errors import ConfigError
 
 __all__ = ["BundleController", "PolicyBundle", "latency_summary"]
@@ -133,7 +134,7 @@ class BundleController:
         env = self.bundle.manifest["env"]
         recipe = env["recipe"]
         env_id = recipe["id"] if isinstance(recipe, dict) else recipe
-        merged = {**env["env_kwargs"], **kwargs, **self.env_overrides}
+        merged = {**trial_kwargs(env["env_kwargs"]), **kwargs, **self.env_overrides}
         # the loop's faults are this runner's, never those the policy was trained through
         merged.pop("loop_faults", None)
         if self.faults.active:

@@ -152,3 +152,16 @@ def test_a_continued_run_may_train_on_under_pushes():
     assert continued_changes(saved, pushed)["env.random_pushes"][0] is None
     with pytest.raises(ConfigError, match=r"env.random_pushes=.*count must be a whole number"):
         continued_config(saved, {"env.random_pushes": '{"count": 0}'})
+
+
+def test_the_exported_policy_runner_leaves_the_training_pushes_out():
+    from types import SimpleNamespace
+
+    from rewdecomp.bundle import BundleController
+
+    trained = {"com_offset": 0.015, "random_pushes": RandomPushes().to_dict()}
+    manifest = {"env": {"recipe": {"id": "rewdecomp/AidaWalk-v3"}, "env_kwargs": trained}}
+    runner = BundleController(SimpleNamespace(manifest=manifest))
+    env_id, kwargs = runner.env_id_and_kwargs({"pushes": [(3.0, (10.0, 0.0, 0.0), 0.2)]})
+    assert env_id == "rewdecomp/AidaWalk-v3"
+    assert kwargs == {"com_offset": 0.015, "pushes": [(3.0, (10.0, 0.0, 0.0), 0.2)]}

@@ -477,6 +477,16 @@ def test_under_pushes_in_training_the_walker_still_demonstrates_unpushed(tmp_pat
     demo_resets = 3  # two 25-step episodes: the first reset and one after each
     assert resets[:demo_resets] == [None] * demo_resets
     assert all(r is not None for r in resets[demo_resets:]) and len(drawn) >= 2
+    # a trial of the trained policy (the harness's, the selection's) has only the trial's pushes
+    from rewdecomp.studies.aida.challenges import Controller, Trial, trial_env_kwargs
+
+    policy = Controller(str(out / "policy.pt"))
+    assert policy.agent.config.env_kwargs["random_pushes"] is not None
+    push = Trial(str(out / "policy.pt"), "push", 10.0, "left", 3)
+    env = policy.make_env(trial_env_kwargs(push)[0])
+    assert env.unwrapped.random_pushes is None
+    env.reset(seed=3)
+    assert [tuple(f) for _, f, _ in env.unwrapped.pushes] == [(0.0, 10.0, 0.0)]
 
 
 def test_demo_walker_names_the_harness_walkers():

@@ -17,7 +17,13 @@ import numpy as np
 
 from rewdecomp.envs.settings import from_fields
 
-__all__ = ["PUSH_DIRECTIONS", "RandomPushes", "random_pushes_setting"]
+__all__ = [
+    "PUSH_DIRECTIONS",
+    "TRAINING_ONLY",
+    "RandomPushes",
+    "random_pushes_setting",
+    "trial_kwargs",
+]
 
 #: Horizontal unit directions of a push on the pelvis (the robot walks along +x; left is +y).
 PUSH_DIRECTIONS: dict[str, tuple[int, int, int]] = {
@@ -26,6 +32,10 @@ PUSH_DIRECTIONS: dict[str, tuple[int, int, int]] = {
     "left": (0, 1, 0),
     "right": (0, -1, 0),
 }
+
+#: The env options that shape training only: a trial of a trained policy (the harness's, the
+#: selection's, the exported-policy runner's) builds its env without them, its pushes its own.
+TRAINING_ONLY = ("random_pushes",)
 
 #: One push schedule: (start time s, force (3,) N, duration s) per push.
 Schedule = list[tuple[float, np.ndarray, float]]
@@ -117,3 +127,8 @@ def random_pushes_setting(value: Any, name: str = "random_pushes") -> dict[str, 
     return option_setting(
         value, name, RandomPushes, {"benchmark": lambda: RandomPushes().to_dict()}
     )
+
+
+def trial_kwargs(env_kwargs: Mapping[str, Any]) -> dict[str, Any]:
+    """A trained policy's env options for a trial: ``env_kwargs`` without :data:`TRAINING_ONLY`."""
+    return {k: v for k, v in env_kwargs.items() if k not in TRAINING_ONLY}

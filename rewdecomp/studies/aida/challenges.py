@@ -29,6 +29,7 @@ from rewdecomp.control.zmp import WALKERS
 from rewdecomp.envs.aida import sole_scales
 from rewdecomp.envs.aida_model import BENCHMARK_SOLE_SCALE, sole_size_cm
 from rewdecomp.envs.push_training import PUSH_DIRECTIONS as PUSH_DIRECTIONS
+from rewdecomp.envs.push_training import trial_kwargs
 from rewdecomp.studies.aida.gait_metrics import METRIC_KEYS, GaitTrace, straight_walk
 from rewdecomp.studies.aida.gait_metrics import STRAIGHT_LIMITS as STRAIGHT_LIMITS
 
@@ -217,7 +218,7 @@ class Controller:
             return build_env(ENV_ID, {**TRIAL_ENV, **kwargs, **self.robot}, 1)
         cfg = self.agent.config
         env_id = self.agent.env_id if self.agent.env_id.startswith("rewdecomp/Aida") else ENV_ID
-        env_kwargs = {**cfg.env_kwargs, **TRIAL_ENV, **kwargs, **self.robot}
+        env_kwargs = {**trial_kwargs(cfg.env_kwargs), **TRIAL_ENV, **kwargs, **self.robot}
         return build_env(env_id, env_kwargs, cfg.frame_stack)
 
     def reset(self, env) -> None:
