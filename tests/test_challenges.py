@@ -695,6 +695,8 @@ def test_a_pushes_arm_report_sets_each_learner_beside_its_runs_without_the_pushe
     assert "zmp_v3_mhddpg_s0" not in pushed and "| zmp_v3_pt_hdpg_s1 | hdpg |" in pushed
     assert "| hdpg (pushes in training) | 2 | 1.00 ± 0.00 | 0.65 ± 0.07 |" in pushed
     assert "| hdpg | 2 | 1.00 ± 0.00 | 0.25 ± 0.07 |" in pushed
+    assert "| hdpg_s0 | 0.20 | 0.60 | 1.00 | 1.00 |" in pushed  # the same seed without, with
+    assert "| hdpg_s1 | 0.30 | 0.70 | 1.00 | 1.00 |" in pushed
     # 2 seeds against 2: 6 splits, the observed one and its mirror the most extreme
     row = "| hdpg | +0.00 | [+0.00, +0.00] | 1.00 (0.33) | +0.40 | [+0.30, +0.50] | 0.33 (0.33)"
     assert f"{row} | 2 / 2 |" in pushed

@@ -114,3 +114,24 @@ def test_the_sharpness_arms_figures_are_its_reports():
     assert len(quoted) >= 4
     for figure in quoted:
         assert figure in sources, figure
+
+
+PUSHES_PARAGRAPH = "With random pushes in training"
+
+
+def test_the_pushes_arms_seed_counts_and_figures_are_its_reports():
+    runs = landed("zmp_v3_pt_push")
+    text = (ROOT / "docs" / "aida.md").read_text()
+    if not runs:  # the arm has not landed: the docs say nothing of its results
+        assert PUSHES_PARAGRAPH not in text
+        return
+    para = paragraph(text, PUSHES_PARAGRAPH)
+    counts = ", ".join(
+        f"{a.upper()} {len(runs[a])}" for a in ("ddpg", "mhddpg", "hdpg") if a in runs
+    )
+    assert f"push selection, seeds landed: {counts}" in " ".join(para.split())
+    source = (RESULTS / "zmp_v3_pt_push_runs.md").read_text()
+    quoted = re.findall(r"\d+\.\d+", para)
+    assert len(quoted) >= 5
+    for figure in quoted:
+        assert figure in source, figure

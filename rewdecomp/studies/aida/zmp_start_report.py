@@ -296,6 +296,7 @@ def pushes_lines(results: str | os.PathLike[str], reward: str, select: str, arm:
         "",
         *table,
     ]
+    lines += _same_seed_lines(results, reward, select, arm)
     compared = [a for a in algos if len(mine[a]) >= 2 and len(theirs[a]) >= 2]
     if compared:
         lines += [
@@ -315,6 +316,39 @@ def pushes_lines(results: str | os.PathLike[str], reward: str, select: str, arm:
                 )
             lines.append(f"| {a} | {' | '.join(cells)} | {len(mine[a])} / {len(theirs[a])} |")
     return lines
+
+
+def _same_seed_lines(
+    results: str | os.PathLike[str], reward: str, select: str, arm: Arm
+) -> list[str]:
+    """Per run of the pushes arm with its challenge trials: the same learner and seed without the
+    pushes beside it, worst 10 N direction and flat success of each."""
+    mine, theirs = label(reward, select, arm), label(reward, select, Arm(arm.sharpness))
+    without = {p.name.removeprefix(theirs): p for p in comparison_runs(results, theirs)}
+    rows = []
+    for run in comparison_runs(results, mine):
+        other = without.get(run.name.removeprefix(mine))
+        pushed, plain = read_challenge_summary(run), other and read_challenge_summary(other)
+        if pushed is None or not plain:
+            continue
+        a, b = seed_figures(plain), seed_figures(pushed)
+        cells = [
+            f"{a['worst 10 N']:.2f}",
+            f"{b['worst 10 N']:.2f}",
+            f"{a['flat']:.2f}",
+            f"{b['flat']:.2f}",
+        ]
+        rows.append(f"| {run.name.removeprefix(mine + '_')} | {' | '.join(cells)} |")
+    if not rows:
+        return []
+    return [
+        "",
+        "The same learner and seed with and without the pushes in training:",
+        "",
+        "| run | worst 10 N: without | with | flat: without | with |",
+        "|---|---|---|---|---|",
+        *rows,
+    ]
 
 
 def zmp_start_markdown(
