@@ -92,10 +92,6 @@ class Arm:
         sharp = f" --sharpness {self.sharpness:g}" if self.sharpness != 1.0 else ""
         return sharp + (" --train-pushes" if self.pushes else "")
 
-    @property
-    def is_base(self) -> bool:
-        return self == Arm()
-
 
 #: The ZMP start's own form: the paper's m_k, no pushes in training.
 BASE = Arm()
