@@ -227,20 +227,29 @@ def headline_lines(
     return learner_headline(runs, ZMP_START_ALGOS, teacher_rows(results), spread)
 
 
+def paired_runs(
+    results: str | os.PathLike[str], mine: str, theirs: str
+) -> list[tuple[Path, list[dict], Path, list[dict]]]:
+    """The runs of label ``mine`` whose same learner and seed under label ``theirs`` has landed,
+    both with their challenge trials: (run, its summary rows, the other run, its rows)."""
+    others = {p.name.removeprefix(theirs): p for p in comparison_runs(results, theirs)}
+    pairs = []
+    for run in comparison_runs(results, mine):
+        other = others.get(run.name.removeprefix(mine))
+        rows, other_rows = read_challenge_summary(run), other and read_challenge_summary(other)
+        if rows is not None and other_rows:
+            pairs.append((run, rows, other, other_rows))
+    return pairs
+
+
 def selection_change_lines(
     results: str | os.PathLike[str], reward: str, arm: Arm = BASE
 ) -> list[str]:
     """Per run with both selections' challenge trials: the step each selection chose and the
     benchmark's worst 10 N direction, flat and obstacle 0.6 cm rates of each pick."""
-    mine, theirs = label(reward, "push", arm), label(reward, "flat", arm)
-    flat = {p.name.removeprefix(theirs): p for p in comparison_runs(results, theirs)}
-    push = comparison_runs(results, mine)
+    mine = label(reward, "push", arm)
     lines = []
-    for folder in push:
-        other = flat.get(folder.name.removeprefix(mine))
-        rows, others = read_challenge_summary(folder), other and read_challenge_summary(other)
-        if rows is None or not others:
-            continue
+    for folder, rows, other, others in paired_runs(results, mine, label(reward, "flat", arm)):
         cells = []
         for where, summary in ((other, others), (folder, rows)):
             chosen = json.loads((where / "selection.json").read_text())["selected"]
@@ -319,14 +328,11 @@ def _same_seed_lines(
 ) -> list[str]:
     """Per run of the pushes arm with its challenge trials: the same learner and seed without the
     pushes beside it, worst 10 N direction and flat success of each."""
-    mine, theirs = label(reward, select, arm), label(reward, select, Arm(arm.sharpness))
-    without = {p.name.removeprefix(theirs): p for p in comparison_runs(results, theirs)}
+    mine = label(reward, select, arm)
     rows = []
-    for run in comparison_runs(results, mine):
-        other = without.get(run.name.removeprefix(mine))
-        pushed, plain = read_challenge_summary(run), other and read_challenge_summary(other)
-        if pushed is None or not plain:
-            continue
+    for run, pushed, _, plain in paired_runs(
+        results, mine, label(reward, select, Arm(arm.sharpness))
+    ):
         a, b = seed_figures(plain), seed_figures(pushed)
         cells = [
             f"{a['worst 10 N']:.2f}",
