@@ -154,6 +154,18 @@ def test_a_continued_run_may_train_on_under_pushes():
         continued_config(saved, {"env.random_pushes": '{"count": 0}'})
 
 
+def test_a_continued_run_takes_each_env_options_preset_word():
+    from rewdecomp.algos.off_policy import ReplayConfig
+    from rewdecomp.envs.loop_faults import SENSOR_NOISE, LoopFaults
+    from rewdecomp.training.loading import continued_config
+
+    saved = ReplayConfig(env_kwargs={})
+    faulty = continued_config(saved, {"env.loop_faults": "deploy"})
+    assert faulty.env_kwargs["loop_faults"] == LoopFaults(latency=1, **SENSOR_NOISE).to_dict()
+    with pytest.raises(ConfigError, match=r"env.loop_faults='benchmark': not JSON"):
+        continued_config(saved, {"env.loop_faults": "benchmark"})
+
+
 def test_the_exported_policy_runner_leaves_the_training_pushes_out():
     from types import SimpleNamespace
 

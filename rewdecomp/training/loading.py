@@ -100,20 +100,21 @@ def continued_changes(before: BaseConfig, after: BaseConfig) -> dict[str, list[A
     return changed
 
 
-def _loop_faults_value(key: str, value: Any) -> dict[str, Any] | None:
-    """A ``loop_faults`` value checked by :class:`~rewdecomp.envs.loop_faults.LoopFaults`."""
+def _option_value(key: str, value: Any) -> dict[str, Any] | None:
+    """An env option's value (``loop_faults``, ``random_pushes``) read by its setting reader,
+    which also takes its preset word (``deploy``, ``benchmark``)."""
     from rewdecomp.envs.loop_faults import loop_faults_setting
+    from rewdecomp.envs.push_training import random_pushes_setting
 
-    return loop_faults_setting(value, f"{ENV_PREFIX}{key}")
+    read = {"faults": loop_faults_setting, "pushes": random_pushes_setting}
+    return read[ENV_TUNABLE_ON_CONTINUE[key]](value, f"{ENV_PREFIX}{key}")
 
 
 def _env_value(key: str, value: Any) -> Any:
     """An ``env.NAME`` value, read as JSON if a string, and checked against its kind in
     :data:`ENV_TUNABLE_ON_CONTINUE` (:data:`_ENV_EXPECTED`)."""
-    if ENV_TUNABLE_ON_CONTINUE[key] == "pushes":  # also the word "benchmark"
-        from rewdecomp.envs.push_training import random_pushes_setting
-
-        return random_pushes_setting(value, f"{ENV_PREFIX}{key}")
+    if ENV_TUNABLE_ON_CONTINUE[key] in ("faults", "pushes"):
+        return _option_value(key, value)
     if isinstance(value, str):
         try:
             value = json.loads(value)
@@ -123,8 +124,6 @@ def _env_value(key: str, value: Any) -> Any:
                 "[0.9, 1.1])"
             ) from exc
     kind = ENV_TUNABLE_ON_CONTINUE[key]
-    if kind == "faults":
-        return _loop_faults_value(key, value)
     if kind == "distance":
         ok = _is_number(value) and value >= 0
     else:
