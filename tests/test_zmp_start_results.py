@@ -135,3 +135,25 @@ def test_the_pushes_arms_seed_counts_and_figures_are_its_reports():
     assert len(quoted) >= 5
     for figure in quoted:
         assert figure in source, figure
+
+
+README_PUSHES = "Trained under random pushes as well"
+
+
+def test_the_readme_states_the_pushes_arm_as_its_summary_holds_it():
+    runs = landed("zmp_v3_pt_push")
+    readme = (ROOT / "README.md").read_text()
+    if not runs:
+        assert README_PUSHES not in readme
+        return
+    para = " ".join(paragraph(readme, README_PUSHES).split())
+    assert f"push selection, {seed_counts(runs)}" in para
+    summary = (RESULTS / "zmp_v3_pt_push_summary.md").read_text()
+    sources = summary + (RESULTS / "zmp_v3_push_summary.md").read_text()  # the arm without
+    quoted = re.findall(r"\d+\.\d+", para)
+    assert len(quoted) >= 3
+    for figure in quoted:
+        assert figure in sources, figure
+    hdpg = next(line for line in summary.splitlines() if line.startswith("| hdpg |"))
+    met = hdpg.rstrip(" |").rsplit("| ", 1)[1]  # "3 of 4"
+    assert f"{met} seeds meet the goal" in para
