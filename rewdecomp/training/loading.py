@@ -111,8 +111,9 @@ def _option_value(key: str, value: Any) -> dict[str, Any] | None:
 
 
 def _env_value(key: str, value: Any) -> Any:
-    """An ``env.NAME`` value, read as JSON if a string, and checked against its kind in
-    :data:`ENV_TUNABLE_ON_CONTINUE` (:data:`_ENV_EXPECTED`)."""
+    """An ``env.NAME`` value checked against its kind in :data:`ENV_TUNABLE_ON_CONTINUE`: an
+    env option by :func:`_option_value`, any other value read as JSON if a string
+    (:data:`_ENV_EXPECTED`)."""
     if ENV_TUNABLE_ON_CONTINUE[key] in ("faults", "pushes"):
         return _option_value(key, value)
     if isinstance(value, str):
