@@ -24,6 +24,14 @@ def paragraph(text: str, start: str) -> str:
     return text[i : text.index("\n\n", i)]
 
 
+def assert_quotes(para: str, sources: str, at_least: int) -> None:
+    """``para`` quotes at least ``at_least`` decimal figures, each found in ``sources``."""
+    quoted = re.findall(r"\d+\.\d+", para)
+    assert len(quoted) >= at_least
+    for figure in quoted:
+        assert figure in sources, figure
+
+
 def seed_counts(by_algo: dict[str, list[Path]]) -> str:
     """The docs' count of landed seeds per learner, in the comparison's order: "seeds landed:
     DDPG 1, MHDDPG 5, HDPG 5"."""
@@ -56,10 +64,7 @@ def test_the_docs_paragraph_quotes_the_report_and_the_teachers_table():
     para = paragraph(text, "From the closed-loop ZMP walker's demonstrations instead")
     sources = (RESULTS / "zmp_v3_runs.md").read_text()
     sources += (RESULTS / "benchmark" / "headline.md").read_text()
-    quoted = re.findall(r"\d+\.\d+", para)
-    assert len(quoted) >= 10
-    for figure in quoted:
-        assert figure in sources, figure
+    assert_quotes(para, sources, at_least=10)
 
 
 PUSH_PARAGRAPH = "Chosen by the push selection instead"
@@ -75,10 +80,7 @@ def test_the_push_selections_seed_counts_and_figures_are_its_reports():
     sources = (RESULTS / "zmp_v3_push_runs.md").read_text()
     sources += (RESULTS / "zmp_v3_runs.md").read_text()  # the flat selection's, compared
     sources += (RESULTS / "benchmark" / "headline.md").read_text()  # the teacher's
-    quoted = re.findall(r"\d+\.\d+", para)
-    assert len(quoted) >= 6
-    for figure in quoted:
-        assert figure in sources, figure
+    assert_quotes(para, sources, at_least=6)
     # each push-selected run is a landed run of the flat selection, chosen from the same policies
     flat = {p.name.removeprefix("zmp_v3_") for runs in landed().values() for p in runs}
     for runs in by_algo.values():
@@ -110,10 +112,7 @@ def test_the_sharpness_arms_figures_are_its_reports():
         "zmp_v3_push_runs.md",
     )
     sources = "".join((RESULTS / r).read_text() for r in reports if (RESULTS / r).exists())
-    quoted = re.findall(r"\d+\.\d+", para)
-    assert len(quoted) >= 4
-    for figure in quoted:
-        assert figure in sources, figure
+    assert_quotes(para, sources, at_least=4)
 
 
 PUSHES_PARAGRAPH = "With random pushes in training"
@@ -126,15 +125,9 @@ def test_the_pushes_arms_seed_counts_and_figures_are_its_reports():
         assert PUSHES_PARAGRAPH not in text
         return
     para = paragraph(text, PUSHES_PARAGRAPH)
-    counts = ", ".join(
-        f"{a.upper()} {len(runs[a])}" for a in ("ddpg", "mhddpg", "hdpg") if a in runs
-    )
-    assert f"push selection, seeds landed: {counts}" in " ".join(para.split())
+    assert f"push selection, {seed_counts(runs)}" in " ".join(para.split())
     source = (RESULTS / "zmp_v3_pt_push_runs.md").read_text()
-    quoted = re.findall(r"\d+\.\d+", para)
-    assert len(quoted) >= 5
-    for figure in quoted:
-        assert figure in source, figure
+    assert_quotes(para, source, at_least=5)
 
 
 README_PUSHES = "Trained under random pushes as well"
@@ -150,10 +143,7 @@ def test_the_readme_states_the_pushes_arm_as_its_summary_holds_it():
     assert f"push selection, {seed_counts(runs)}" in para
     summary = (RESULTS / "zmp_v3_pt_push_summary.md").read_text()
     sources = summary + (RESULTS / "zmp_v3_push_summary.md").read_text()  # the arm without
-    quoted = re.findall(r"\d+\.\d+", para)
-    assert len(quoted) >= 3
-    for figure in quoted:
-        assert figure in sources, figure
+    assert_quotes(para, sources, at_least=3)
     hdpg = next(line for line in summary.splitlines() if line.startswith("| hdpg |"))
     met = hdpg.rstrip(" |").rsplit("| ", 1)[1]  # "3 of 4"
     assert f"{met} seeds meet the goal" in para

@@ -12,6 +12,8 @@ from typing import Any, Protocol
 
 import torch
 
+from rewdecomp.envs.loop_faults import loop_faults_setting
+from rewdecomp.envs.push_training import random_pushes_setting
 from rewdecomp.envs.recipe import EnvRecipe
 from rewdecomp.errors import CheckpointError, ConfigError
 from rewdecomp.training.config import BaseConfig
@@ -56,6 +58,9 @@ ENV_TUNABLE_ON_CONTINUE = {
     "random_pushes": "pushes",
 }
 ENV_PREFIX = "env."
+#: The reader of each env option kind of :data:`ENV_TUNABLE_ON_CONTINUE` (``deploy``,
+#: ``benchmark``, a JSON object's text or a mapping of the option's fields).
+_OPTION_READERS = {"faults": loop_faults_setting, "pushes": random_pushes_setting}
 #: What each kind of :data:`ENV_TUNABLE_ON_CONTINUE` value must be, as the error says it.
 _ENV_EXPECTED = {
     "distance": "a distance of at least 0 (m)",
@@ -100,22 +105,13 @@ def continued_changes(before: BaseConfig, after: BaseConfig) -> dict[str, list[A
     return changed
 
 
-def _option_value(key: str, value: Any) -> dict[str, Any] | None:
-    """An env option's value (``loop_faults``, ``random_pushes``) read by its setting reader,
-    which also takes its preset word (``deploy``, ``benchmark``)."""
-    from rewdecomp.envs.loop_faults import loop_faults_setting
-    from rewdecomp.envs.push_training import random_pushes_setting
-
-    read = {"faults": loop_faults_setting, "pushes": random_pushes_setting}
-    return read[ENV_TUNABLE_ON_CONTINUE[key]](value, f"{ENV_PREFIX}{key}")
-
-
 def _env_value(key: str, value: Any) -> Any:
     """An ``env.NAME`` value checked against its kind in :data:`ENV_TUNABLE_ON_CONTINUE`: an
-    env option by :func:`_option_value`, any other value read as JSON if a string
-    (:data:`_ENV_EXPECTED`)."""
-    if ENV_TUNABLE_ON_CONTINUE[key] in ("faults", "pushes"):
-        return _option_value(key, value)
+    env option by its setting reader (:data:`_OPTION_READERS`, which also takes the option's
+    preset word), any other value read as JSON if a string (:data:`_ENV_EXPECTED`)."""
+    kind = ENV_TUNABLE_ON_CONTINUE[key]
+    if kind in _OPTION_READERS:
+        return _OPTION_READERS[kind](value, f"{ENV_PREFIX}{key}")
     if isinstance(value, str):
         try:
             value = json.loads(value)
@@ -124,7 +120,6 @@ def _env_value(key: str, value: Any) -> Any:
                 f"{ENV_PREFIX}{key}={value!r} is not a JSON value (a number, or a list such as "
                 "[0.9, 1.1])"
             ) from exc
-    kind = ENV_TUNABLE_ON_CONTINUE[key]
     if kind == "distance":
         ok = _is_number(value) and value >= 0
     else:
