@@ -124,6 +124,9 @@ def test_challenge_lines_report_runs_learners_goal_and_tests(tmp_path):
         "| 0.33 (0.33) | +0.00 | [+0.00, +0.00] | 1.00 (0.33) | 2 / 2 |"
     )
     assert between in text
+    # 2 against 2 seeds cannot reach p 0.05 (smallest 0.33): nothing is detectable; a true
+    # +0.60 at the pooled sd 0.20 (3 sd) needs 4 seeds each (power 0.83)
+    assert "| mhddpg | hdpg | +0.60 | 0.20 | - | 2 / 2 | 4 |" in text
     assert challenge_lines(runs[4:5], ["ddpg"], []) == [
         "",
         "Challenge trials of the selected policies: none yet.",

@@ -17,9 +17,10 @@ from __future__ import annotations
 import dataclasses
 import gzip
 import json
+import math
 import os
 import re
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -36,6 +37,12 @@ from rewdecomp.studies.aida.challenges import (
 )
 from rewdecomp.studies.aida.gait_metrics import STRAIGHT_LIMITS
 from rewdecomp.studies.aida.stats import comparable_pairs, difference_cells, mean_sd
+from rewdecomp.studies.power import (
+    MOST_SEEDS,
+    detectable_difference,
+    pooled_sd,
+    seeds_to_detect,
+)
 from rewdecomp.training.checkpoint import atomic_file, write_text_atomic
 
 TRIALS_FILE = "challenges.csv.gz"
@@ -334,7 +341,48 @@ def challenge_lines(
             lines.append(
                 f"| {a} | {b} | {' | '.join(cells)} | {len(by_algo[a])} / {len(by_algo[b])} |"
             )
+        lines += power_lines(shown, by_algo, "worst 10 N")
     return lines
+
+
+def power_lines(
+    pairs: Sequence[tuple[str, str]], by_algo: Mapping[str, Sequence[Mapping[str, float]]], key: str
+) -> list[str]:
+    """What the seeds of each pair can see in ``key``: the pooled sd over seeds, the smallest
+    difference the permutation test detects with 80% power at these seed counts, and the seeds
+    per learner it would need to detect the observed difference (``rewdecomp.studies.power``;
+    normal scores with the pooled sd). No lines when no pair's seeds spread."""
+    rows = []
+    for a, b in pairs:
+        xa, xb = [s[key] for s in by_algo[a]], [s[key] for s in by_algo[b]]
+        sd = pooled_sd(xa, xb)
+        if sd == 0:
+            continue
+        diff = sum(xb) / len(xb) - sum(xa) / len(xa)
+        detectable = detectable_difference(sd, len(xa), len(xb))
+        needed = seeds_to_detect(diff, sd)
+        rows.append(
+            f"| {a} | {b} | {diff:+.2f} | {sd:.2f} | "
+            + ("-" if math.isinf(detectable) else f"{detectable:.2f}")
+            + f" | {len(xa)} / {len(xb)} | "
+            + (f"> {MOST_SEEDS}" if needed is None else str(needed))
+            + " |"
+        )
+    if not rows:
+        return []
+    return [
+        "",
+        f"What these seeds can see in the {key} direction (the same permutation test at 5%, "
+        "simulated on normal scores with the pair's pooled sd over seeds: the smallest "
+        "difference it detects in 80% of such comparisons, and the seeds per learner it would "
+        "need to detect the observed difference so often if that difference were the true one; "
+        "`rewdecomp.studies.power`):",
+        "",
+        f"| A | B | {key}: B − A | pooled sd | detectable (80% power) | seeds | "
+        "seeds each to detect B − A |",
+        "|---|---|---|---|---|---|---|",
+        *rows,
+    ]
 
 
 #: The label of each :data:`~rewdecomp.studies.aida.gait_metrics.STRAIGHT_LIMITS` bound

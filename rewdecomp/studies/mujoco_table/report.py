@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import csv
 import io
-import itertools
 import json
 import math
 import os
@@ -16,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from rewdecomp.studies.mujoco_table.grid import RESULT_NAME
+from rewdecomp.studies.power import smallest_p, split_matrix
 from rewdecomp.training.registry import ALGORITHMS, algorithm_names
 from rewdecomp.training.registry import label as algo_label
 
@@ -222,23 +222,13 @@ def permutation_p(
     a, b = np.asarray(a, np.float64), np.asarray(b, np.float64)
     pooled = np.concatenate([a, b])
     n, na = len(pooled), len(a)
-    total = math.comb(n, na)
-    if total <= max_exact:
-        in_a = np.zeros((total, n), dtype=bool)
-        for row, idx in enumerate(itertools.combinations(range(n), na)):
-            in_a[row, list(idx)] = True
-    else:
-        rng = np.random.default_rng(seed)
-        order = np.argsort(rng.random((reps, n)), axis=1)[:, :na]
-        in_a = np.zeros((reps, n), dtype=bool)
-        np.put_along_axis(in_a, order, True, axis=1)
-        total = reps
+    in_a = split_matrix(n, na, max_exact, reps, seed)
+    total = len(in_a)
     sums_a = in_a.astype(np.float64) @ pooled
     diffs = np.abs((pooled.sum() - sums_a) / (n - na) - sums_a / na)
     observed = abs(b.mean() - a.mean())
     tol = 1e-9 * max(1.0, float(np.abs(pooled).max()))
-    smallest = (2 if na == n - na else 1) / math.comb(n, na)
-    return float((diffs >= observed - tol).sum() / total), smallest
+    return float((diffs >= observed - tol).sum() / total), smallest_p(na, n - na)
 
 
 def comparison_pairs(algos: Sequence[str]) -> list[tuple[str, str]]:
