@@ -119,6 +119,15 @@ def seeds_to_detect(
     return high
 
 
+def seeds_cell(difference: float, sd: float, dash: str = "—") -> str:
+    """A table cell of :func:`seeds_to_detect`: the count, "> MOST_SEEDS" when that many are
+    not enough, ``dash`` when there is no difference or no spread to read it against."""
+    if difference == 0 or sd <= 0:
+        return dash
+    needed = seeds_to_detect(difference, sd)
+    return f"> {MOST_SEEDS}" if needed is None else str(needed)
+
+
 def pooled_sd(a: list[float], b: list[float]) -> float:
     """The pooled sample sd of two groups: sqrt(((n_a − 1) s_a² + (n_b − 1) s_b²) /
     (n_a + n_b − 2))."""

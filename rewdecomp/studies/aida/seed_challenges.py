@@ -37,12 +37,7 @@ from rewdecomp.studies.aida.challenges import (
 )
 from rewdecomp.studies.aida.gait_metrics import STRAIGHT_LIMITS
 from rewdecomp.studies.aida.stats import comparable_pairs, difference_cells, mean_sd
-from rewdecomp.studies.power import (
-    MOST_SEEDS,
-    detectable_difference,
-    pooled_sd,
-    seeds_to_detect,
-)
+from rewdecomp.studies.power import detectable_difference, pooled_sd, seeds_cell
 from rewdecomp.training.checkpoint import atomic_file, write_text_atomic
 
 TRIALS_FILE = "challenges.csv.gz"
@@ -360,13 +355,10 @@ def power_lines(
             continue
         diff = sum(xb) / len(xb) - sum(xa) / len(xa)
         detectable = detectable_difference(sd, len(xa), len(xb))
-        needed = seeds_to_detect(diff, sd)
         rows.append(
             f"| {a} | {b} | {diff:+.2f} | {sd:.2f} | "
             + ("-" if math.isinf(detectable) else f"{detectable:.2f}")
-            + f" | {len(xa)} / {len(xb)} | "
-            + (f"> {MOST_SEEDS}" if needed is None else str(needed))
-            + " |"
+            + f" | {len(xa)} / {len(xb)} | {seeds_cell(diff, sd, dash='-')} |"
         )
     if not rows:
         return []

@@ -15,7 +15,13 @@ from typing import Any
 import numpy as np
 
 from rewdecomp.studies.mujoco_table.grid import RESULT_NAME
-from rewdecomp.studies.power import smallest_p, split_matrix
+from rewdecomp.studies.power import (
+    detectable_difference,
+    pooled_sd,
+    seeds_cell,
+    smallest_p,
+    split_matrix,
+)
 from rewdecomp.training.registry import ALGORITHMS, algorithm_names
 from rewdecomp.training.registry import label as algo_label
 
@@ -251,13 +257,16 @@ def _p_text(p: float) -> str:
 
 def comparison_table(results: list[dict[str, Any]], metric: str = "best_return") -> str:
     """One row per env and :func:`comparison_pairs` pair with at least two seeds on each side:
-    B − A, Welch's t and the permutation p (with the smallest p the seed counts allow)."""
+    B − A, Welch's t, the permutation p (with the smallest p the seed counts allow) and what
+    these seeds can see (:mod:`rewdecomp.studies.power`, normal scores with the pair's pooled
+    sd): the smallest difference the test detects with 80% power, and the seeds per method it
+    would need to detect B − A so often were that the true difference."""
     algos, envs = _order(results)
     groups = _group(results, metric)
     rows = [
         "| env | comparison | difference of means | Welch's t | permutation p (smallest "
-        "possible) | seeds |",
-        "|---|---|---|---|---|---|",
+        "possible) | seeds | detectable (80% power) | seeds each to detect the difference |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for env in envs:
         for x, y in comparison_pairs(algos):
@@ -266,10 +275,13 @@ def comparison_table(results: list[dict[str, Any]], metric: str = "best_return")
                 continue
             t = welch_t(a, b)
             p, smallest = permutation_p(a, b)
+            sd = pooled_sd(list(a), list(b))
+            detectable = detectable_difference(sd, len(a), len(b)) if sd > 0 else math.inf
             rows.append(
                 f"| {env} | {algo_label(y)} − {algo_label(x)} | {b.mean() - a.mean():.1f} "
                 f"| {'—' if math.isnan(t) else f'{t:.2f}'} | {_p_text(p)} ({_p_text(smallest)}) "
-                f"| {len(b)} / {len(a)} |"
+                f"| {len(b)} / {len(a)} | {'—' if math.isinf(detectable) else f'{detectable:.1f}'} "
+                f"| {seeds_cell(float(b.mean() - a.mean()), sd)} |"
             )
     return "\n".join(rows) if len(rows) > 2 else ""
 
@@ -511,7 +523,11 @@ def write_report(out: str | os.PathLike[str], title: str = "MuJoCo comparison") 
                 "B − A over seeds; Welch's t uses the sample variances; the permutation p is "
                 "two-sided, over every split of the pooled seeds into two groups of those "
                 "sizes. In brackets the smallest p those seed counts allow: a difference "
-                "cannot be significant at 5% below it.",
+                "cannot be significant at 5% below it. Detectable: the smallest difference "
+                "the same test finds at 5% in 80% of comparisons with these seed counts, "
+                "simulated on normal scores with the pair's pooled sd; then the seeds per "
+                "method it would need to find the observed difference so often, were that "
+                "the true one (rewdecomp.studies.power).",
                 "",
                 pairs,
             ]
