@@ -78,7 +78,9 @@ def test_differences_between_methods_on_hand_made_scores():
         for s, v in enumerate(vals)
     ]
     table = comparison_table(runs)
-    assert "| Hopper-v5 | HDTD3 − TD3 | 3.0 | 3.67 | 0.10 (0.10) | 3 / 3 |" in table
+    # three seeds each cannot reach 5% (nothing detectable); a true gap of 3 pooled sd would
+    # need 4 seeds each
+    assert "| Hopper-v5 | HDTD3 − TD3 | 3.0 | 3.67 | 0.10 (0.10) | 3 / 3 | — | 4 |" in table
     assert "SAC" not in table  # one run has no spread: no row
     assert comparison_table(runs[:3]) == ""
 
