@@ -9,6 +9,7 @@ normal scores with a given spread to give its power, the smallest difference it 
 
 from __future__ import annotations
 
+import functools
 import itertools
 import math
 
@@ -72,7 +73,16 @@ def detectable_difference(
     """The smallest difference of means the permutation test detects (p <= ``alpha``) in a
     share ``power`` of comparisons of ``n_a`` against ``n_b`` seeds whose scores spread with
     sample sd ``sd`` (normal scores): ``inf`` when these seed counts cannot reach ``alpha``.
-    Bisection on the shift in units of ``sd``, to 1% of it."""
+    The difference scales with ``sd``: :func:`detectable_shift` times ``sd``."""
+    shift = detectable_shift(n_a, n_b, alpha, power)
+    return math.inf if math.isinf(shift) else shift * sd
+
+
+@functools.cache
+def detectable_shift(n_a: int, n_b: int, alpha: float = 0.05, power: float = 0.8) -> float:
+    """:func:`detectable_difference` in units of the scores' sd, found by bisection on the
+    shift to 0.01 sd; cached, as it depends on the seed counts alone (the reports ask it
+    for every pair of the same counts)."""
     if smallest_p(n_a, n_b) > alpha:
         return math.inf
     low, high = 0.0, 1.0
@@ -86,7 +96,7 @@ def detectable_difference(
             high = mid
         else:
             low = mid
-    return high * sd
+    return high
 
 
 def seeds_to_detect(
