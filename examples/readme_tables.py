@@ -3,8 +3,8 @@ throughput against Stable-Baselines3, from the committed result files.
 
     python examples/readme_tables.py
 
-Writes docs/results/mujoco_summary.md (from the committed ``runs.json`` of the quick budget) and
-docs/results/throughput.md (from the benchmarks' JSON), then refreshes the
+Writes docs/results/mujoco_summary.md (from the committed ``runs.json``, each cell at its
+largest budget) and docs/results/throughput.md (from the benchmarks' JSON), then refreshes the
 ``<!-- table: ... -->`` blocks of README.md and docs/throughput.md.
 """
 
@@ -20,7 +20,8 @@ from rewdecomp.training.checkpoint import write_text_atomic
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "docs" / "results"
-MUJOCO_RUNS = ("quick-hopper-v5", "quick-walker2d-halfcheetah-v5")
+#: The methods of the paper's MuJoCo table.
+PAPER_ALGOS = ("ddpg", "mhddpg", "hdpg", "ppo", "hdppo")
 
 #: (row label, command, result file, our run, the run it is compared with, target).
 THROUGHPUT_ROWS = (
@@ -66,22 +67,23 @@ THROUGHPUT_ROWS = (
 
 
 def mujoco_summary(results: Path = RESULTS) -> str:
-    """Best average test return, mean ± std over seeds, beside the paper's, for the committed
-    quick-budget runs of the three v5 envs."""
+    """Best average test return, mean ± std over seeds, beside the paper's: for each of the
+    paper's methods on each v5 env the runs of the largest budget committed (``quick-*`` and
+    ``paper-*`` folders), its seeds and steps in the cell."""
     runs: list[dict] = []
-    for name in MUJOCO_RUNS:
-        runs += json.loads((results / name / "runs.json").read_text())
-    done = [r for r in runs if r.get("status") == "done"]
-    steps = sorted({(r["algo"], r["steps"]) for r in done})
-    off = {s for a, s in steps if a in ("ddpg", "mhddpg", "hdpg")}
-    on = {s for a, s in steps if a in ("ppo", "hdppo")}
-    seeds = sorted({r["seed"] for r in done})
+    for folder in sorted(results.glob("quick-*")) + sorted(results.glob("paper-*")):
+        runs += json.loads((folder / "runs.json").read_text())
+    done = [r for r in runs if r.get("status") == "done" and r["algo"] in PAPER_ALGOS]
+    largest: dict[tuple[str, str], int] = {}
+    for r in done:
+        key = (r["algo"], r["env"])
+        largest[key] = max(largest.get(key, 0), r["steps"])
+    shown = [r for r in done if r["steps"] == largest[(r["algo"], r["env"])]]
     note = (
-        f"Best average test return, mean ± std over {len(seeds)} seeds; ours at "
-        f"{', '.join(f'{s:,}' for s in sorted(off))} steps (DDPG family) and "
-        f"{', '.join(f'{s:,}' for s in sorted(on))} (PPO family), the paper's at 1M over 10 seeds."
+        "Best average test return, mean ± std over seeds, at the largest budget committed for "
+        "each cell (seeds and env steps in it); the paper's at 1M over 10 seeds."
     )
-    return note + "\n\n" + markdown_table(done) + "\n"
+    return note + "\n\n" + markdown_table(shown, steps_in_cells=True) + "\n"
 
 
 def _figure(x: float) -> str:

@@ -34,6 +34,7 @@ from rewdecomp.studies.mujoco_table.report import (
     permutation_p,
     plot_components,
     plot_learning_curves,
+    steps_label,
     welch_t,
 )
 
@@ -357,6 +358,35 @@ def test_tables_from_hand_made_results():
     assert "| DDPG | 15.0 ± 5.0 (n=2) | 3476.5 ± 98.0 |" in md
     assert "| HDPG | 40.0 ± 10.0 (n=2) | 3600.4 ± 30.5 |" in md
     assert "40.0 $\\pm$ 10.0" in latex_table(results)
+
+
+def test_cells_can_name_their_budget():
+    results = [
+        {
+            "algo": "ppo",
+            "env": "Hopper-v5",
+            "seed": s,
+            "status": "done",
+            "steps": 1_000_000,
+            "best_return": v,
+        }
+        for s, v in enumerate([10.0, 20.0])
+    ] + [
+        {
+            "algo": "ddpg",
+            "env": "Hopper-v5",
+            "seed": s,
+            "status": "done",
+            "steps": n,
+            "best_return": 1.0,
+        }
+        for s, n in enumerate([60_000, 300_000])
+    ]
+    md = markdown_table(results, steps_in_cells=True)
+    assert "| PPO | 15.0 ± 5.0 (n=2, 1M) |" in md
+    assert "| DDPG | 1.0 ± 0.0 (n=2, 60k / 300k) |" in md, "a cell of mixed budgets names both"
+    assert "(n=2) |" in markdown_table(results)
+    assert [steps_label(n) for n in (60_000, 1_500_000, 12_345)] == ["60k", "1.5M", "12,345"]
 
 
 def test_td3_and_sac_rows_carry_tianshous_published_figures():

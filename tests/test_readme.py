@@ -28,6 +28,38 @@ def test_the_mujoco_summary_is_generated_from_the_committed_runs(monkeypatch):
     assert README.read_text() == readme_with_tables(README.read_text(), README.parent)
 
 
+def test_each_summary_cell_shows_its_largest_committed_budget(monkeypatch, tmp_path):
+    import json
+
+    monkeypatch.syspath_prepend(str(ROOT / "examples"))
+    sys.modules.pop("readme_tables", None)
+    from readme_tables import mujoco_summary
+
+    def runs(algo: str, steps: int, values: list[float]) -> list[dict]:
+        return [
+            {
+                "algo": algo,
+                "env": "Hopper-v5",
+                "seed": s,
+                "status": "done",
+                "steps": steps,
+                "best_return": v,
+            }
+            for s, v in enumerate(values)
+        ]
+
+    for name, records in {
+        "quick-a": runs("ppo", 300_000, [1.0, 2.0, 3.0]) + runs("ddpg", 60_000, [5.0]),
+        "paper-a": runs("ppo", 1_000_000, [10.0, 20.0]) + runs("mhppo", 1_000_000, [7.0]),
+    }.items():
+        (tmp_path / name).mkdir()
+        (tmp_path / name / "runs.json").write_text(json.dumps(records))
+    summary = mujoco_summary(tmp_path)
+    assert "| PPO | 15.0 ± 5.0 (n=2, 1M) |" in summary
+    assert "| DDPG | 5.0 ± 0.0 (n=1, 60k) |" in summary
+    assert "300k" not in summary and "MH-PPO" not in summary
+
+
 def test_every_doc_the_readme_links_exists():
     import re
 

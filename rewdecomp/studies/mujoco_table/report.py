@@ -128,18 +128,34 @@ def _order(results: list[dict[str, Any]]) -> tuple[list[str], list[str]]:
     return algos, envs
 
 
-def markdown_table(results: list[dict[str, Any]], metric: str = "best_return") -> str:
-    """The paper's layout: one row per algorithm, one column per env; ours mean +- std (n seeds)
-    and the paper's figure beside it."""
+def steps_label(steps: int) -> str:
+    """A run's env steps in short: 60000 -> "60k", 1000000 -> "1M"."""
+    if steps >= 1_000_000 and steps % 100_000 == 0:
+        return f"{steps / 1_000_000:g}M"
+    return f"{steps / 1000:g}k" if steps % 1000 == 0 else f"{steps:,}"
+
+
+def markdown_table(
+    results: list[dict[str, Any]], metric: str = "best_return", steps_in_cells: bool = False
+) -> str:
+    """The paper's layout: one row per algorithm, one column per env; ours mean +- std (n seeds,
+    and with ``steps_in_cells`` the runs' env steps) and the paper's figure beside it."""
     algos, envs = _order(results)
     groups = _group(results, metric)
+    budgets: dict[tuple[str, str], set[int]] = defaultdict(set)
+    for r in results:
+        if steps_in_cells and r.get("status") == "done":
+            budgets[(r["algo"], r["env"])].add(int(r["steps"]))
     head = "| method | " + " | ".join(f"{e} (ours) | {_family(e)} (paper, v3)" for e in envs) + " |"
     rows = [head, "|---|" + "---|---|" * len(envs)]
     for algo in algos:
         cells = []
         for env in envs:
             x = groups.get((algo, env))
-            ours = f"{x.mean():.1f} ± {x.std():.1f} (n={len(x)})" if x is not None else "—"
+            n = f"n={len(x)}" if x is not None else ""
+            if x is not None and steps_in_cells:
+                n += ", " + " / ".join(steps_label(b) for b in sorted(budgets[(algo, env)]))
+            ours = f"{x.mean():.1f} ± {x.std():.1f} ({n})" if x is not None else "—"
             cells += [ours, _reference(algo, env, "{:.1f} ± {:.1f}", " (tianshou)", "—")]
         rows.append(f"| {algo_label(algo)} | " + " | ".join(cells) + " |")
     return "\n".join(rows)
