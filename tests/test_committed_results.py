@@ -49,3 +49,20 @@ def test_the_paper_budget_prose_quotes_its_table(folder):
     assert quoted, "the section quotes no figure"
     for figure in quoted:
         assert figure.replace(",", "") in table.replace(",", ""), figure
+
+
+def test_the_results_readme_names_every_mujoco_version_the_runs_used():
+    """docs/results/README.md's opening says which MuJoCo each folder's runs used."""
+    from fnmatch import fnmatch
+
+    opening = " ".join((RESULTS / "README.md").read_text().split("\n\n")[1].split())
+    said = {
+        version: re.findall(r"`([^`]+)`", folders)
+        for version, folders in re.findall(r"(\d+\.\d+\.\d+) for ((?:`[^`]+`(?: and )?)+)", opening)
+    }
+    assert said, opening
+    for runs in sorted(RESULTS.glob("*/runs.json")):
+        used = {r["versions"]["mujoco"] for r in json.loads(runs.read_text()) if "versions" in r}
+        for version in used:
+            patterns = said.get(version, [])
+            assert any(fnmatch(runs.parent.name, p) for p in patterns), (runs.parent.name, version)
