@@ -197,3 +197,20 @@ def test_flat_failure_lines_follow_the_committed_trials():
     shares = [seed_challenges.flat_failure_shares(read_challenge_trials(r)) for r in ddpg]
     mean = sum(s["airborne > 2%"] for s in shares) / len(shares)
     assert f"| ddpg | {len(ddpg)} | " in text and f"{mean:.2f} ± " in text
+
+
+def test_the_readme_spans_every_mujoco_version_the_trainings_used():
+    import re
+
+    opening = " ".join((RESULTS / "README.md").read_text().split("\n\n")[1].split())
+    low, high = re.search(r"MuJoCo (\d+\.\d+\.\d+) to (\d+\.\d+\.\d+)", opening).groups()
+
+    def key(version: str) -> tuple[int, ...]:
+        return tuple(int(x) for x in version.split("."))
+
+    used = {
+        json.loads(m.read_text()).get("versions", {}).get("mujoco")
+        for m in RESULTS.glob("training/*/metrics.json")
+    } - {None}
+    assert used
+    assert all(key(low) <= key(v) <= key(high) for v in used), (sorted(used), low, high)
