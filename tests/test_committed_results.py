@@ -66,3 +66,23 @@ def test_the_results_readme_names_every_mujoco_version_the_runs_used():
         for version in used:
             patterns = said.get(version, [])
             assert any(fnmatch(runs.parent.name, p) for p in patterns), (runs.parent.name, version)
+
+
+def test_the_across_envs_file_is_what_the_paper_budget_runs_give():
+    from rewdecomp.studies.mujoco_table.across_envs import across_envs_markdown, read_runs
+
+    folders = [RESULTS / f"paper-ppo-{env}-v5" for env in ("hopper", "walker2d", "halfcheetah")]
+    committed = (RESULTS / "paper_ppo_across_envs.md").read_text()
+    assert committed == across_envs_markdown(read_runs(folders), "ppo", "hdppo")
+
+
+def test_the_across_envs_prose_quotes_its_file():
+    readme = (RESULTS / "README.md").read_text()
+    start = readme.index("## `paper_ppo_across_envs.md`")
+    section = readme[start : readme.find("\n## ", start + 1)]
+    section = section[section.index("In plain words") :]
+    table = (RESULTS / "paper_ppo_across_envs.md").read_text()
+    quoted = re.findall(r"-?\d[\d,]*\.\d+", section)
+    assert len(quoted) > 10
+    for figure in quoted:
+        assert figure.lstrip("-") in table.replace(",", ""), figure

@@ -1,0 +1,315 @@
+"""Two learners over several envs at once: is B ahead of A across them?
+
+One env's comparison over ten seeds sees only large gaps. Pooling envs gives more runs once the
+scores share a scale: each run's return divided by a fixed reference for its env (the paper's
+figure for learner A, else tianshou's published one), so that 1.0 is the reference's level. Over
+the pooled runs: each learner's IQM with a stratified bootstrap interval (seeds resampled within
+each env, as rliable does), the mean over envs of B − A with its stratified bootstrap interval, a
+stratified permutation test (the labels swapped within each env only) and what that test can see
+(:func:`stratified_power`, normal scores with each env's pooled sd).
+
+    python -m rewdecomp.studies.mujoco_table.across_envs docs/results/paper-ppo-*-v5 \\
+        --a ppo --b hdppo --out docs/results/paper_ppo_across_envs.md
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from rewdecomp.studies.mujoco_table.report import METRICS, PAPER, PUBLISHED, iqm
+from rewdecomp.studies.power import MOST_SEEDS, pooled_sd, split_matrix
+from rewdecomp.training.checkpoint import write_text_atomic
+from rewdecomp.training.registry import label as algo_label
+
+#: Random splits per env that the stratified permutation test draws.
+PERMUTATIONS = 20_000
+#: Simulated comparisons, and splits per comparison, behind one power figure.
+POWER_REPS, POWER_SPLITS = 400, 400
+
+#: The paper's env families in its table's order.
+FAMILIES = ("Hopper", "Walker2d", "HalfCheetah")
+#: One env's normalised scores of learner A and learner B, shapes (n_a,) and (n_b,).
+Pair = tuple[np.ndarray, np.ndarray]
+
+
+def reference(algo: str, env: str) -> float:
+    """The fixed scale of ``env``'s scores: the paper's figure for ``algo`` on the env's family
+    (``Hopper-v5`` -> ``Hopper``), else tianshou's published one."""
+    family = env.split("-")[0]
+    figure = PAPER.get(algo, {}).get(family) or PUBLISHED.get(algo, {}).get(family)
+    if not figure:
+        raise ValueError(
+            f"no published figure for {algo} on {family} to normalise {env}'s scores by; "
+            f"expected one of the paper's algorithms {sorted(PAPER)} or tianshou's "
+            f"{sorted(PUBLISHED)}"
+        )
+    return float(figure[0])
+
+
+def _env_order(env: str) -> tuple[int, str]:
+    """The paper's column order (Hopper, Walker2d, HalfCheetah), then any other env by name."""
+    family = env.split("-")[0]
+    return (FAMILIES.index(family) if family in FAMILIES else len(FAMILIES), env)
+
+
+def normalised_pairs(
+    results: list[dict[str, Any]], a: str, b: str, metric: str = "best_return"
+) -> dict[str, Pair]:
+    """Per env with at least two finished runs of each learner: (A's, B's) ``metric`` divided
+    by :func:`reference` of A on that env."""
+    scores: dict[tuple[str, str], list[float]] = {}
+    for r in results:
+        if r.get("status") == "done" and r["algo"] in (a, b) and r.get(metric) is not None:
+            scores.setdefault((r["env"], r["algo"]), []).append(float(r[metric]))
+    pairs = {}
+    for env in sorted({e for e, _ in scores}, key=_env_order):
+        x, y = scores.get((env, a), []), scores.get((env, b), [])
+        if min(len(x), len(y)) >= 2:
+            scale = reference(a, env)
+            pairs[env] = (np.array(x) / scale, np.array(y) / scale)
+    return pairs
+
+
+def mean_difference(pairs: Sequence[Pair]) -> float:
+    """Δ = (1/E) Σ_e (mean(b_e) − mean(a_e)): the mean over E envs of B − A, each env weighted
+    alike whatever its seed counts."""
+    return float(np.mean([b.mean() - a.mean() for a, b in pairs]))
+
+
+def _resample(x: np.ndarray, reps: int, rng: np.random.Generator) -> np.ndarray:
+    """(reps, n): ``x`` resampled with replacement, one row per bootstrap draw."""
+    return x[rng.integers(0, len(x), size=(reps, len(x)))]
+
+
+def stratified_iqm_ci(
+    groups: Sequence[np.ndarray], reps: int = 2_000, level: float = 0.95, seed: int = 0
+) -> tuple[float, float, float]:
+    """(IQM of the pooled scores, low, high): a percentile bootstrap interval that resamples
+    seeds within each env's group and pools the draws. groups: E arrays of shape (n_e,)."""
+    rng = np.random.default_rng(seed)
+    draws = np.concatenate([_resample(g, reps, rng) for g in groups], axis=1)  # (reps, Σ n_e)
+    stats = np.array([iqm(row) for row in draws])
+    tail = (1 - level) / 2
+    pooled = np.concatenate(list(groups))
+    return iqm(pooled), float(np.quantile(stats, tail)), float(np.quantile(stats, 1 - tail))
+
+
+def stratified_difference_ci(
+    pairs: Sequence[Pair], reps: int = 10_000, level: float = 0.95, seed: int = 0
+) -> tuple[float, float]:
+    """A percentile bootstrap interval of :func:`mean_difference`, each env's two groups
+    resampled on their own."""
+    rng = np.random.default_rng(seed)
+    diffs = np.mean(
+        [_resample(b, reps, rng).mean(1) - _resample(a, reps, rng).mean(1) for a, b in pairs],
+        axis=0,
+    )
+    tail = (1 - level) / 2
+    return float(np.quantile(diffs, tail)), float(np.quantile(diffs, 1 - tail))
+
+
+def _split_differences(scores: np.ndarray, in_a: np.ndarray) -> np.ndarray:
+    """mean(B) − mean(A) of each split of each row. scores: (R, n) pooled scores of one env;
+    in_a: (S, n) boolean mask of group A per split. Returns (R, S)."""
+    n_a = int(in_a[0].sum())
+    sums_a = scores @ in_a.T.astype(np.float64)
+    return (scores.sum(axis=1, keepdims=True) - sums_a) / (scores.shape[1] - n_a) - sums_a / n_a
+
+
+def stratified_permutation_p(
+    pairs: Sequence[Pair], reps: int = PERMUTATIONS, seed: int = 0
+) -> float:
+    """Two-sided stratified permutation test of Δ = 0 (:func:`mean_difference`): ``reps``
+    seeded draws, each splitting every env's pooled scores at random into groups of its own
+    n_a and n_b; p = (1 + #{|Δ_draw| >= |Δ|}) / (1 + reps)."""
+    total = np.zeros(reps)
+    for e, (a, b) in enumerate(pairs):
+        pooled = np.concatenate([a, b])
+        in_a = split_matrix(len(pooled), len(a), 0, reps, seed + e)
+        total += _split_differences(pooled[None, :], in_a)[0]
+    draws = np.abs(total / len(pairs))
+    observed = abs(mean_difference(pairs))
+    tol = 1e-9 * max(1.0, observed)
+    return float((1 + (draws >= observed - tol).sum()) / (1 + reps))
+
+
+def stratified_power(
+    shift: float,
+    sds: Sequence[float],
+    sizes: Sequence[tuple[int, int]],
+    alpha: float = 0.05,
+    reps: int = POWER_REPS,
+    splits: int = POWER_SPLITS,
+    seed: int = 0,
+) -> float:
+    """The share of ``reps`` simulated comparisons in which :func:`stratified_permutation_p`
+    (``splits`` draws) gives p <= ``alpha``, when env e's A scores are normal with sd
+    ``sds[e]`` and its B scores the same shifted by ``shift`` (in normalised units, the same
+    in every env); ``sizes[e]`` = (n_a, n_b). Seeded: the same arguments, the same power."""
+    rng = np.random.default_rng(seed)
+    total = np.zeros((reps, splits))
+    observed = np.zeros(reps)
+    for e, (sd, (n_a, n_b)) in enumerate(zip(sds, sizes)):
+        scores = sd * rng.standard_normal((reps, n_a + n_b))
+        scores[:, n_a:] += shift
+        in_a = split_matrix(n_a + n_b, n_a, 0, splits, seed + 1 + e)
+        total += _split_differences(scores, in_a)
+        observed += scores[:, n_a:].mean(axis=1) - scores[:, :n_a].mean(axis=1)
+    total, observed = np.abs(total / len(sds)), np.abs(observed / len(sds))
+    p = (1 + (total >= observed[:, None] - 1e-12).sum(axis=1)) / (1 + splits)
+    return float((p <= alpha).mean())
+
+
+def detectable_shift(
+    sds: Sequence[float], sizes: Sequence[tuple[int, int]], alpha: float = 0.05, power: float = 0.8
+) -> float:
+    """The smallest common shift (normalised units, to 1% of the largest sd) that
+    :func:`stratified_power` detects in a share ``power`` of comparisons; ``inf`` when no
+    shift up to 64 sd does."""
+    step = max(sds)
+    if step <= 0:
+        return math.inf
+    low, high = 0.0, step
+    while stratified_power(high, sds, sizes, alpha) < power:
+        low, high = high, 2 * high
+        if high > 64 * step:
+            return math.inf
+    while high - low > 0.01 * step:
+        mid = (low + high) / 2
+        low, high = (low, mid) if stratified_power(mid, sds, sizes, alpha) >= power else (mid, high)
+    return high
+
+
+def seeds_to_detect(
+    shift: float, sds: Sequence[float], alpha: float = 0.05, power: float = 0.8
+) -> int | None:
+    """The fewest seeds per learner and env with which the stratified test detects a true
+    common shift ``shift`` in a share ``power`` of comparisons; ``None`` above MOST_SEEDS or
+    with no shift to detect."""
+    if shift == 0 or max(sds) <= 0:
+        return None
+
+    def enough(n: int) -> bool:
+        return stratified_power(abs(shift), sds, [(n, n)] * len(sds), alpha) >= power
+
+    if not enough(MOST_SEEDS):
+        return None
+    low, high = 1, MOST_SEEDS
+    while high - low > 1:
+        mid = (low + high) // 2
+        low, high = (low, mid) if enough(mid) else (mid, high)
+    return high
+
+
+def across_envs_lines(
+    results: list[dict[str, Any]], a: str, b: str, metric: str = "best_return"
+) -> list[str]:
+    """A markdown section for ``metric``: per env the normalised means, per learner the pooled
+    IQM, and the stratified comparison of B against A with its power."""
+    pairs = normalised_pairs(results, a, b, metric)
+    if len(pairs) < 2:
+        raise ValueError(
+            f"{algo_label(b)} against {algo_label(a)} across envs needs at least two envs with "
+            f"two finished runs of each; found {sorted(pairs) or 'none'}"
+        )
+    la, lb = algo_label(a), algo_label(b)
+    lines = [
+        f"## {METRICS[metric]}, each run's divided by the paper's {la} figure on its env",
+        "",
+        f"| env | the paper's {la} | {la} (mean ± sd) | {lb} (mean ± sd) | {lb} − {la} | seeds |",
+        "|---|---|---|---|---|---|",
+    ]
+    for env, (x, y) in pairs.items():
+        lines.append(
+            f"| {env} | {reference(a, env):.1f} | {x.mean():.3f} ± {x.std(ddof=1):.3f} | "
+            f"{y.mean():.3f} ± {y.std(ddof=1):.3f} | {y.mean() - x.mean():+.3f} | "
+            f"{len(y)} / {len(x)} |"
+        )
+    lines += ["", "| learner | runs (envs) | IQM [95% stratified bootstrap CI] |", "|---|---|---|"]
+    for label, index in ((la, 0), (lb, 1)):
+        groups = [pair[index] for pair in pairs.values()]
+        m, lo, hi = stratified_iqm_ci(groups)
+        lines.append(
+            f"| {label} | {sum(map(len, groups))} ({len(groups)}) | {m:.3f} [{lo:.3f}, {hi:.3f}] |"
+        )
+    values = list(pairs.values())
+    delta = mean_difference(values)
+    lo, hi = stratified_difference_ci(values)
+    sds = [pooled_sd(list(x), list(y)) for x, y in values]
+    sizes = [(len(x), len(y)) for x, y in values]
+    detectable = detectable_shift(sds, sizes)
+    needed = seeds_to_detect(delta, sds)
+    lines += [
+        "",
+        "| comparison | mean over envs of the difference [95% CI] | stratified permutation p | "
+        "detectable (80% power) | seeds per env each to detect the difference |",
+        "|---|---|---|---|---|",
+        f"| {lb} − {la} | {delta:+.3f} [{lo:+.3f}, {hi:+.3f}] | "
+        f"{stratified_permutation_p(values):.3f} | "
+        f"{'—' if math.isinf(detectable) else f'{detectable:.3f}'} | "
+        f"{'—' if delta == 0 else (f'> {MOST_SEEDS}' if needed is None else needed)} |",
+    ]
+    return lines
+
+
+def across_envs_markdown(results: list[dict[str, Any]], a: str, b: str) -> str:
+    """The whole file: what it shows and how, then a section per metric."""
+    la, lb = algo_label(a), algo_label(b)
+    lines = [
+        "<!-- generated by python -m rewdecomp.studies.mujoco_table.across_envs -->",
+        "",
+        f"# {lb} against {la} over the envs at once",
+        "",
+        f"Each run's return divided by the paper's {la} figure on its env (v3; 1.0 is that "
+        "level), so that the envs share one scale. IQM intervals and the difference's interval "
+        "resample seeds within each env (10,000 draws for the difference, 2,000 for an IQM); "
+        "the difference is the mean over envs of each env's difference of means, every env "
+        f"weighted alike. The stratified permutation test swaps the labels within each env only "
+        f"({PERMUTATIONS:,} seeded draws, two-sided). Detectable: the smallest difference, the "
+        "same in every env, that the test finds in 80% of comparisons at these seed counts, "
+        "simulated on normal scores with each env's pooled sd; seeds per env: how many per "
+        "learner and env it would need to find the observed difference that often, were it "
+        "the true one.",
+    ]
+    for metric in METRICS:
+        lines += ["", *across_envs_lines(results, a, b, metric)]
+    return "\n".join(lines) + "\n"
+
+
+def read_runs(folders: Sequence[str | os.PathLike[str]]) -> list[dict[str, Any]]:
+    """The records of each folder's ``runs.json``."""
+    records: list[dict[str, Any]] = []
+    for folder in folders:
+        path = Path(folder) / "runs.json"
+        if not path.is_file():
+            raise FileNotFoundError(f"{path}: no runs.json (a report folder of mujoco_table.py)")
+        records += json.loads(path.read_text())
+    return records
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        prog="python -m rewdecomp.studies.mujoco_table.across_envs",
+        description="Learner B against learner A over several report folders' envs at once.",
+    )
+    parser.add_argument("folders", nargs="+", help="report folders, each with a runs.json")
+    parser.add_argument("--a", required=True, help="the baseline learner, e.g. ppo")
+    parser.add_argument("--b", required=True, help="the learner compared with it, e.g. hdppo")
+    parser.add_argument("--out", required=True, help="the markdown file to write")
+    args = parser.parse_args(argv)
+    text = across_envs_markdown(read_runs(args.folders), args.a, args.b)
+    write_text_atomic(Path(args.out), text)
+    print(args.out)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

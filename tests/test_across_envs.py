@@ -1,0 +1,142 @@
+import json
+
+import numpy as np
+import pytest
+
+from rewdecomp.studies.mujoco_table import across_envs
+from rewdecomp.studies.mujoco_table.across_envs import (
+    across_envs_markdown,
+    detectable_shift,
+    mean_difference,
+    normalised_pairs,
+    reference,
+    stratified_difference_ci,
+    stratified_iqm_ci,
+    stratified_permutation_p,
+    stratified_power,
+)
+from rewdecomp.studies.mujoco_table.report import permutation_p
+from rewdecomp.studies.power import detectable_difference, permutation_power
+
+
+def records(algo: str, env: str, values: list[float], **extra) -> list[dict]:
+    return [
+        {
+            "algo": algo,
+            "env": env,
+            "seed": s,
+            "status": "done",
+            "best_return": v,
+            "final_return": v,
+            **extra,
+        }
+        for s, v in enumerate(values)
+    ]
+
+
+def test_reference_is_the_papers_figure_else_tianshous_else_an_error():
+    assert reference("ppo", "Hopper-v5") == 2609.3
+    assert reference("td3", "Walker2d-v5") == 3982.4  # tianshou's, no paper row
+    with pytest.raises(ValueError, match="no published figure for hdtd3 on Hopper"):
+        reference("hdtd3", "Hopper-v5")
+
+
+def test_scores_are_divided_by_the_baselines_figure_and_thin_envs_dropped():
+    results = (
+        records("ppo", "Hopper-v5", [2609.3, 5218.6])
+        + records("hdppo", "Hopper-v5", [2609.3, 2609.3, 7827.9])
+        + records("ppo", "Walker2d-v5", [1.0, 2.0])
+        + records("hdppo", "Walker2d-v5", [3.0])  # one run: no comparison on Walker2d
+        + [{"algo": "ppo", "env": "Hopper-v5", "seed": 9, "status": "failed"}]
+    )
+    pairs = normalised_pairs(results, "ppo", "hdppo")
+    assert list(pairs) == ["Hopper-v5"]
+    a, b = pairs["Hopper-v5"]
+    np.testing.assert_allclose(a, [1.0, 2.0])
+    np.testing.assert_allclose(b, [1.0, 1.0, 3.0])
+
+
+def test_the_difference_weights_envs_alike_and_its_interval_covers_it():
+    pairs = [(np.zeros(10), np.ones(10)), (np.zeros(2), np.full(2, 3.0))]
+    assert mean_difference(pairs) == pytest.approx(2.0)  # not (10 + 6) / 12
+    rng = np.random.default_rng(1)
+    noisy = [(rng.normal(0, 1, 8), rng.normal(0.5, 1, 8)) for _ in range(3)]
+    low, high = stratified_difference_ci(noisy)
+    assert low < mean_difference(noisy) < high
+    assert stratified_difference_ci(noisy) == (low, high)  # seeded
+
+
+def test_the_stratified_iqm_interval_resamples_within_envs():
+    groups = [np.array([1.0, 1.0, 1.0]), np.array([5.0, 5.0, 5.0, 5.0])]
+    # every resample keeps 3 ones and 4 fives (an unstratified one would not): no spread
+    m, low, high = stratified_iqm_ci(groups)
+    assert m == low == high
+    m, low, high = stratified_iqm_ci([np.arange(10.0), np.arange(10.0) + 100])
+    assert low <= m <= high and high - low > 0
+
+
+def test_one_env_gives_the_two_sample_permutation_test():
+    rng = np.random.default_rng(3)
+    a, b = rng.normal(0, 1, 6), rng.normal(1, 1, 6)
+    exact, _ = permutation_p(a, b)
+    assert stratified_permutation_p([(a, b)]) == pytest.approx(exact, abs=0.01)
+    separated = [(np.arange(10.0), np.arange(10.0) + 50) for _ in range(2)]
+    assert stratified_permutation_p(separated) == pytest.approx(1 / (1 + across_envs.PERMUTATIONS))
+
+
+def test_labels_swap_within_envs_only():
+    # B is ahead by 1 in each env, but the envs' levels differ by 100: an unstratified test
+    # would drown the gap in the envs' spread, the stratified one sees it
+    rng = np.random.default_rng(4)
+    pairs = [
+        (level + rng.normal(0, 0.3, 8), level + 1 + rng.normal(0, 0.3, 8)) for level in (0, 100)
+    ]
+    assert stratified_permutation_p(pairs) < 0.01
+    pooled_a = np.concatenate([a for a, _ in pairs])
+    pooled_b = np.concatenate([b for _, b in pairs])
+    assert permutation_p(pooled_a, pooled_b, reps=5_000, max_exact=0)[0] > 0.5
+
+
+def test_the_simulated_power_holds_its_size_and_matches_one_env():
+    assert stratified_power(0.0, [1.0, 2.0], [(10, 10), (10, 10)], reps=1_000) == pytest.approx(
+        0.05, abs=0.02
+    )
+    powers = [stratified_power(s, [1.0, 1.0], [(5, 5), (5, 5)]) for s in (0.0, 0.5, 1.0, 2.0)]
+    assert powers == sorted(powers) and powers[-1] > 0.95
+    assert stratified_power(1.2, [1.0], [(6, 6)]) == pytest.approx(
+        permutation_power(1.2, 6, 6), abs=0.06
+    )
+
+
+def test_the_detectable_shift_of_one_env_is_the_two_sample_one():
+    assert detectable_shift([1.0], [(8, 8)]) == pytest.approx(
+        detectable_difference(1.0, 8, 8), rel=0.1
+    )
+    # three envs alike: the mean over them has a third of one env's variance
+    one = detectable_shift([1.0], [(10, 10)])
+    three = detectable_shift([1.0, 1.0, 1.0], [(10, 10)] * 3)
+    assert three == pytest.approx(one / np.sqrt(3), rel=0.15)
+    assert detectable_shift([0.0, 0.0], [(5, 5), (5, 5)]) == float("inf")
+
+
+def test_the_file_has_a_section_per_metric_and_needs_two_envs(tmp_path):
+    results = []
+    for env, level in (("Hopper-v5", 2609.3), ("Walker2d-v5", 3588.5)):
+        results += records("ppo", env, [level, level * 1.1, level * 0.9])
+        results += records("hdppo", env, [level * 1.2, level * 1.3, level * 1.1])
+    text = across_envs_markdown(results, "ppo", "hdppo")
+    assert "## best average test return" in text and "## final test return" in text
+    assert "| Hopper-v5 | 2609.3 | 1.000 ± 0.100 | 1.200 ± 0.100 | +0.200 | 3 / 3 |" in text
+    assert "| HD-PPO − PPO | +0.200 [" in text
+    with pytest.raises(ValueError, match="at least two envs"):
+        across_envs_markdown(records("ppo", "Hopper-v5", [1.0, 2.0]), "ppo", "hdppo")
+    for env in ("hopper", "walker"):
+        (tmp_path / env).mkdir()
+    (tmp_path / "hopper" / "runs.json").write_text(json.dumps(results[:6]))
+    (tmp_path / "walker" / "runs.json").write_text(json.dumps(results[6:]))
+    out = tmp_path / "across.md"
+    argv = [str(tmp_path / "hopper"), str(tmp_path / "walker"), "--a", "ppo", "--b", "hdppo"]
+    assert across_envs.main([*argv, "--out", str(out)]) == 0
+    assert out.read_text() == text
+    with pytest.raises(FileNotFoundError, match=r"no runs\.json"):
+        across_envs.main([str(tmp_path), "--a", "ppo", "--b", "hdppo", "--out", str(out)])
