@@ -124,19 +124,27 @@ def test_the_file_has_a_section_per_metric_and_needs_two_envs(tmp_path):
     for env, level in (("Hopper-v5", 2609.3), ("Walker2d-v5", 3588.5)):
         results += records("ppo", env, [level, level * 1.1, level * 0.9])
         results += records("hdppo", env, [level * 1.2, level * 1.3, level * 1.1])
-    text = across_envs_markdown(results, "ppo", "hdppo")
-    assert "## best average test return" in text and "## final test return" in text
+    text = across_envs_markdown(results, [("ppo", "hdppo")])
+    assert "## HD-PPO − PPO: best average test return" in text
+    assert "## HD-PPO − PPO: final test return" in text
     assert "| Hopper-v5 | 2609.3 | 1.000 ± 0.100 | 1.200 ± 0.100 | +0.200 | 3 / 3 |" in text
     assert "| HD-PPO − PPO | +0.200 [" in text
+    both = across_envs_markdown(results, [("ppo", "hdppo"), ("hdppo", "ppo")])
+    assert (
+        both.startswith(text.split("\n# ")[0])
+        and "# HD-PPO against PPO, PPO against HD-PPO" in both
+    )
+    # reversed, the scale is HD-PPO's paper figure: 0.2 x 2609.3 / 3263.5 and 0.2 x 3588.5 / 4688.0
+    assert "## PPO − HD-PPO: final test return" in both and "| PPO − HD-PPO | -0.157 [" in both
     with pytest.raises(ValueError, match="at least two envs"):
-        across_envs_markdown(records("ppo", "Hopper-v5", [1.0, 2.0]), "ppo", "hdppo")
+        across_envs_markdown(records("ppo", "Hopper-v5", [1.0, 2.0]), [("ppo", "hdppo")])
     for env in ("hopper", "walker"):
         (tmp_path / env).mkdir()
     (tmp_path / "hopper" / "runs.json").write_text(json.dumps(results[:6]))
     (tmp_path / "walker" / "runs.json").write_text(json.dumps(results[6:]))
     out = tmp_path / "across.md"
-    argv = [str(tmp_path / "hopper"), str(tmp_path / "walker"), "--a", "ppo", "--b", "hdppo"]
+    argv = [str(tmp_path / "hopper"), str(tmp_path / "walker"), "--pair", "ppo", "hdppo"]
     assert across_envs.main([*argv, "--out", str(out)]) == 0
     assert out.read_text() == text
     with pytest.raises(FileNotFoundError, match=r"no runs\.json"):
-        across_envs.main([str(tmp_path), "--a", "ppo", "--b", "hdppo", "--out", str(out)])
+        across_envs.main([str(tmp_path), "--pair", "ppo", "hdppo", "--out", str(out)])

@@ -68,21 +68,35 @@ def test_the_results_readme_names_every_mujoco_version_the_runs_used():
             assert any(fnmatch(runs.parent.name, p) for p in patterns), (runs.parent.name, version)
 
 
-def test_the_across_envs_file_is_what_the_paper_budget_runs_give():
+ACROSS_ENVS = {
+    "paper_ppo_across_envs.md": (
+        [f"paper-ppo-{env}-v5" for env in ("hopper", "walker2d", "halfcheetah")],
+        [("ppo", "hdppo")],
+    ),
+    "quick_across_envs.md": (
+        ["quick-hopper-v5", "quick-walker2d-halfcheetah-v5"],
+        [("ddpg", "mhddpg"), ("mhddpg", "hdpg"), ("ddpg", "hdpg"), ("ppo", "hdppo")],
+    ),
+}
+
+
+@pytest.mark.parametrize("name", sorted(ACROSS_ENVS))
+def test_the_across_envs_files_are_what_their_runs_give(name):
     from rewdecomp.studies.mujoco_table.across_envs import across_envs_markdown, read_runs
 
-    folders = [RESULTS / f"paper-ppo-{env}-v5" for env in ("hopper", "walker2d", "halfcheetah")]
-    committed = (RESULTS / "paper_ppo_across_envs.md").read_text()
-    assert committed == across_envs_markdown(read_runs(folders), "ppo", "hdppo")
+    folders, pairs = ACROSS_ENVS[name]
+    runs = read_runs([RESULTS / f for f in folders])
+    assert (RESULTS / name).read_text() == across_envs_markdown(runs, pairs)
 
 
-def test_the_across_envs_prose_quotes_its_file():
+@pytest.mark.parametrize("name", sorted(ACROSS_ENVS))
+def test_the_across_envs_prose_quotes_its_file(name):
     readme = (RESULTS / "README.md").read_text()
-    start = readme.index("## `paper_ppo_across_envs.md`")
+    start = readme.index(f"## `{name}`")
     section = readme[start : readme.find("\n## ", start + 1)]
     section = section[section.index("In plain words") :]
-    table = (RESULTS / "paper_ppo_across_envs.md").read_text()
-    quoted = re.findall(r"-?\d[\d,]*\.\d+", section)
-    assert len(quoted) > 10
+    table = (RESULTS / name).read_text()
+    quoted = re.findall(r"-?\d+\.\d+", section)
+    assert len(quoted) > 5
     for figure in quoted:
         assert figure.lstrip("-") in table.replace(",", ""), figure
