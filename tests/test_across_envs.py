@@ -56,6 +56,17 @@ def test_scores_are_divided_by_the_baselines_figure_and_thin_envs_dropped():
     np.testing.assert_allclose(b, [1.0, 1.0, 3.0])
 
 
+def test_a_run_counted_twice_or_mixed_budgets_are_refused():
+    twice = records("ppo", "Hopper-v5", [1.0, 2.0]) * 2 + records("hdppo", "Hopper-v5", [1.0, 2.0])
+    with pytest.raises(ValueError, match="Hopper-v5/ppo/0 appears twice"):
+        normalised_pairs(twice, "ppo", "hdppo")
+    mixed = records("ppo", "Hopper-v5", [1.0], steps=60_000) + [
+        {**r, "seed": 1} for r in records("ppo", "Hopper-v5", [2.0], steps=1_000_000)
+    ]
+    with pytest.raises(ValueError, match=r"ppo on Hopper-v5 has runs of \[60000, 1000000\]"):
+        normalised_pairs(mixed + records("hdppo", "Hopper-v5", [1.0, 2.0]), "ppo", "hdppo")
+
+
 def test_the_difference_weights_envs_alike_and_its_interval_covers_it():
     pairs = [(np.zeros(10), np.ones(10)), (np.zeros(2), np.full(2, 3.0))]
     assert mean_difference(pairs) == pytest.approx(2.0)  # not (10 + 6) / 12

@@ -64,11 +64,26 @@ def normalised_pairs(
     results: list[dict[str, Any]], a: str, b: str, metric: str = "best_return"
 ) -> dict[str, Pair]:
     """Per env with at least two finished runs of each learner: (A's, B's) ``metric`` divided
-    by :func:`reference` of A on that env."""
+    by :func:`reference` of A on that env. A seed that appears twice, or a learner whose runs
+    on one env have different budgets, is an error: pooling them would count or mix runs."""
     scores: dict[tuple[str, str], list[float]] = {}
+    seen: set[tuple[str, str, int]] = set()
+    budgets: dict[tuple[str, str], set[int]] = {}
     for r in results:
         if r.get("status") == "done" and r["algo"] in (a, b) and r.get(metric) is not None:
+            run = (r["env"], r["algo"], r["seed"])
+            if run in seen:
+                raise ValueError(f"{'/'.join(map(str, run))} appears twice; expected each run once")
+            seen.add(run)
             scores.setdefault((r["env"], r["algo"]), []).append(float(r[metric]))
+            if "steps" in r:
+                budgets.setdefault((r["env"], r["algo"]), set()).add(int(r["steps"]))
+    for (env, algo), steps in budgets.items():
+        if len(steps) > 1:
+            raise ValueError(
+                f"{algo} on {env} has runs of {sorted(steps)} env steps; expected one budget "
+                "per learner and env"
+            )
     pairs = {}
     for env in sorted({e for e, _ in scores}, key=_env_order):
         x, y = scores.get((env, a), []), scores.get((env, b), [])
