@@ -7,8 +7,10 @@ from rewdecomp.studies.mujoco_table import across_envs
 from rewdecomp.studies.mujoco_table.across_envs import (
     across_envs_markdown,
     detectable_shift,
+    improvement_ci,
     mean_difference,
     normalised_pairs,
+    probability_of_improvement,
     reference,
     stratified_difference_ci,
     stratified_iqm_ci,
@@ -75,6 +77,17 @@ def test_the_difference_weights_envs_alike_and_its_interval_covers_it():
     low, high = stratified_difference_ci(noisy)
     assert low < mean_difference(noisy) < high
     assert stratified_difference_ci(noisy) == (low, high)  # seeded
+
+
+def test_the_probability_of_improvement_counts_run_pairs_per_env():
+    a, b = np.array([0.0, 1.0]), np.array([1.0, 2.0])
+    assert probability_of_improvement([(a, b)]) == pytest.approx(3.5 / 4)  # one tie of four
+    assert probability_of_improvement([(a, b), (b, a)]) == pytest.approx(0.5)
+    assert probability_of_improvement([(a, a + 10)]) == 1.0
+    rng = np.random.default_rng(2)
+    noisy = [(rng.normal(0, 1, 6), rng.normal(0.5, 1, 6)) for _ in range(3)]
+    low, high = improvement_ci(noisy)
+    assert 0 <= low < probability_of_improvement(noisy) < high <= 1
 
 
 def test_the_stratified_iqm_interval_resamples_within_envs():

@@ -131,6 +131,33 @@ def stratified_difference_ci(
     return float(np.quantile(diffs, tail)), float(np.quantile(diffs, 1 - tail))
 
 
+def _wins(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The share of run pairs (one of A, one of B) in which B scores higher, ties counting
+    half, per row. a: (R, n_a), b: (R, n_b). Returns (R,)."""
+    diff = b[:, None, :] - a[:, :, None]  # (R, n_a, n_b)
+    return ((diff > 0) + 0.5 * (diff == 0)).mean(axis=(1, 2))
+
+
+def probability_of_improvement(pairs: Sequence[Pair]) -> float:
+    """P(B > A) = (1/E) Σ_e (1 / (n_a n_b)) Σ_i Σ_j [b_j > a_i] + ½ [b_j = a_i]: the chance
+    that a run of B beats a run of A on an env drawn at random (rliable's probability of
+    improvement; 0.5 is no difference)."""
+    return float(np.mean([_wins(a[None], b[None])[0] for a, b in pairs]))
+
+
+def improvement_ci(
+    pairs: Sequence[Pair], reps: int = 2_000, level: float = 0.95, seed: int = 0
+) -> tuple[float, float]:
+    """A percentile bootstrap interval of :func:`probability_of_improvement`, each env's two
+    groups resampled on their own."""
+    rng = np.random.default_rng(seed)
+    draws = np.mean(
+        [_wins(_resample(a, reps, rng), _resample(b, reps, rng)) for a, b in pairs], axis=0
+    )
+    tail = (1 - level) / 2
+    return float(np.quantile(draws, tail)), float(np.quantile(draws, 1 - tail))
+
+
 def _split_differences(scores: np.ndarray, in_a: np.ndarray) -> np.ndarray:
     """mean(B) − mean(A) of each split of each row. scores: (R, n) pooled scores of one env;
     in_a: (S, n) boolean mask of group A per split. Returns (R, S)."""
@@ -258,16 +285,19 @@ def across_envs_lines(
     values = list(pairs.values())
     delta = mean_difference(values)
     lo, hi = stratified_difference_ci(values)
+    win_lo, win_hi = improvement_ci(values)
     sds = [pooled_sd(list(x), list(y)) for x, y in values]
     sizes = [(len(x), len(y)) for x, y in values]
     detectable = detectable_shift(sds, sizes)
     needed = seeds_to_detect(delta, sds)
     lines += [
         "",
-        "| comparison | mean over envs of the difference [95% CI] | stratified permutation p | "
+        "| comparison | mean over envs of the difference [95% CI] | "
+        f"P({lb} > {la}) [95% CI] | stratified permutation p | "
         "detectable (80% power) | seeds per env each to detect the difference |",
-        "|---|---|---|---|---|",
+        "|---|---|---|---|---|---|",
         f"| {lb} − {la} | {delta:+.3f} [{lo:+.3f}, {hi:+.3f}] | "
+        f"{probability_of_improvement(values):.2f} [{win_lo:.2f}, {win_hi:.2f}] | "
         f"{stratified_permutation_p(values):.3f} | "
         f"{'—' if math.isinf(detectable) else f'{detectable:.3f}'} | "
         f"{'—' if delta == 0 else (f'> {MOST_SEEDS}' if needed is None else needed)} |",
@@ -294,7 +324,10 @@ def across_envs_markdown(results: list[dict[str, Any]], pairs: Sequence[tuple[st
         "its env (v3; 1.0 is that level), so that the envs share one scale. IQM intervals and "
         "the difference's interval resample seeds within each env (10,000 draws for the "
         "difference, 2,000 for an IQM); the difference is the mean over envs of each env's "
-        "difference of means, every env weighted alike. The stratified permutation test swaps "
+        "difference of means, every env weighted alike. P(B > A): the chance that a run of B "
+        "beats a run of A on an env drawn at random (rliable's probability of improvement; "
+        "0.5 is none; 2,000 stratified draws for its interval). The stratified permutation "
+        "test swaps "
         f"the labels within each env only ({PERMUTATIONS:,} seeded draws, two-sided). "
         "Detectable: the smallest difference, the same in every env, that the test finds in 80% "
         "of comparisons at these seed counts, simulated on normal scores with each env's pooled "
