@@ -4,7 +4,8 @@ One env's comparison over ten seeds sees only large gaps. Pooling envs gives mor
 scores share a scale: each run's return divided by a fixed reference for its env (the paper's
 figure for learner A, else tianshou's published one), so that 1.0 is the reference's level. Over
 the pooled runs: each learner's IQM with a stratified bootstrap interval (seeds resampled within
-each env, as rliable does), the mean over envs of B − A with its stratified bootstrap interval, a
+each env, as rliable does), the mean over envs of B − A with its stratified bootstrap interval,
+the probability that a run of B beats one of A (rliable's probability of improvement), a
 stratified permutation test (the labels swapped within each env only) and what that test can see
 (:func:`stratified_power`, normal scores with each env's pooled sd).
 
