@@ -172,3 +172,17 @@ def test_the_file_has_a_section_per_metric_and_needs_two_envs(tmp_path):
     assert out.read_text() == text
     with pytest.raises(FileNotFoundError, match=r"no runs\.json"):
         across_envs.main([str(tmp_path), "--pair", "ppo", "hdppo", "--out", str(out)])
+
+
+def test_a_report_pools_the_pairs_with_a_published_baseline_over_two_envs():
+    results = []
+    for env in ("Hopper-v5", "Walker2d-v5"):
+        for algo, level in (("td3", 1.0), ("mhtd3", 1.1), ("hdtd3", 1.2), ("ppo", 1.0)):
+            results += records(algo, env, [level * 1000, level * 1100], steps=1000)
+    results += records("hdppo", "Hopper-v5", [1.0, 2.0], steps=1000)  # one env only
+    text = "\n".join(across_envs.report_sections(results))
+    assert "### MHTD3 − TD3: best average test return" in text
+    assert "### HDTD3 − TD3: final test return" in text
+    assert "HDTD3 − MHTD3" not in text, "MHTD3 has no published figure to scale by"
+    assert "HD-PPO" not in text, "HD-PPO ran on one env"
+    assert across_envs.report_sections(records("ppo", "Hopper-v5", [1.0, 2.0])) == []

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import pytest
 
+from rewdecomp.studies.mujoco_table.across_envs import report_sections
 from rewdecomp.studies.mujoco_table.report import (
     METRICS,
     comparison_table,
@@ -28,6 +29,9 @@ def test_committed_table_matches_its_runs(folder):
         assert iqm_table(records, metric) in table, metric
         assert comparison_table(records, metric) in table, metric
     assert seed_table(records) in table
+    pooled = report_sections(records)
+    assert "\n".join(pooled) in table
+    assert ("## Over the envs at once" in table) == bool(pooled)
 
 
 def test_there_are_committed_tables():

@@ -253,10 +253,11 @@ def seeds_to_detect(
 
 
 def across_envs_lines(
-    results: list[dict[str, Any]], a: str, b: str, metric: str = "best_return"
+    results: list[dict[str, Any]], a: str, b: str, metric: str = "best_return", level: int = 2
 ) -> list[str]:
-    """A markdown section for ``metric``: per env the normalised means, per learner the pooled
-    IQM, and the stratified comparison of B against A with its power."""
+    """A markdown section for ``metric`` (its heading at ``level``): per env the normalised
+    means, per learner the pooled IQM, and the stratified comparison of B against A with its
+    power."""
     pairs = normalised_pairs(results, a, b, metric)
     if len(pairs) < 2:
         raise ValueError(
@@ -265,7 +266,8 @@ def across_envs_lines(
         )
     la, lb = algo_label(a), algo_label(b)
     lines = [
-        f"## {lb} − {la}: {METRICS[metric]}, each run's divided by the paper's {la} on its env",
+        f"{'#' * level} {lb} − {la}: {METRICS[metric]}, each run's divided by the paper's {la} "
+        "on its env",
         "",
         f"| env | the paper's {la} | {la} (mean ± sd) | {lb} (mean ± sd) | {lb} − {la} | seeds |",
         "|---|---|---|---|---|---|",
@@ -339,6 +341,25 @@ def across_envs_markdown(results: list[dict[str, Any]], pairs: Sequence[tuple[st
         for metric in METRICS:
             lines += ["", *across_envs_lines(results, a, b, metric)]
     return "\n".join(lines) + "\n"
+
+
+def report_sections(results: list[dict[str, Any]]) -> list[str]:
+    """What a grid's report (``table.md``) adds when it ran several envs: for each pair of
+    :func:`rewdecomp.studies.mujoco_table.report.comparison_pairs` whose first learner has a
+    published figure and that has two runs of each on at least two envs, the sections of
+    :func:`across_envs_lines`; empty when no pair has."""
+    from rewdecomp.studies.mujoco_table.report import _order, comparison_pairs
+
+    algos, _ = _order([r for r in results if r.get("status") == "done"])
+    lines: list[str] = []
+    for a, b in comparison_pairs(algos):
+        if a not in PAPER and a not in PUBLISHED:
+            continue
+        if len(normalised_pairs(results, a, b)) < 2:
+            continue
+        for metric in METRICS:
+            lines += ["", *across_envs_lines(results, a, b, metric, level=3)]
+    return lines
 
 
 def read_runs(folders: Sequence[str | os.PathLike[str]]) -> list[dict[str, Any]]:

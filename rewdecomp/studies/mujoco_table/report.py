@@ -492,6 +492,7 @@ def _stack(curves: list[list[dict]], value) -> tuple[np.ndarray, np.ndarray, np.
 def write_report(out: str | os.PathLike[str], title: str = "MuJoCo comparison") -> dict[str, Path]:
     """Write tables (Markdown, LaTeX), the IQM table, CSV/JSON of every run and the plots into
     ``out``; return the paths written."""
+    from rewdecomp.studies.mujoco_table.across_envs import report_sections
     from rewdecomp.training.checkpoint import write_text_atomic
 
     out = Path(out)
@@ -550,6 +551,19 @@ def write_report(out: str | os.PathLike[str], title: str = "MuJoCo comparison") 
         tex = out / f"table_{metric}.tex"
         write_text_atomic(tex, latex_table(results, metric) + "\n")
         paths[f"latex_{metric}"] = tex
+    pooled = report_sections(results)
+    if pooled:
+        md += [
+            "",
+            "## Over the envs at once",
+            "",
+            "Each pair's runs pooled over the envs (rewdecomp.studies.mujoco_table.across_envs): "
+            "each run's return divided by the paper's figure for the pair's first learner on "
+            "its env, the difference averaged over envs with a stratified bootstrap interval, "
+            "the probability that a run of B beats a run of A, a permutation test stratified "
+            "by env and its simulated power.",
+            *pooled,
+        ]
     if done:
         md += ["", "## Per seed", "", seed_table(results)]
     if failed:
