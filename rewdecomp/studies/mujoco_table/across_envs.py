@@ -55,7 +55,7 @@ def reference(algo: str, env: str) -> float:
     return float(figure[0])
 
 
-def _env_order(env: str) -> tuple[int, str]:
+def env_order(env: str) -> tuple[int, str]:
     """The paper's column order (Hopper, Walker2d, HalfCheetah), then any other env by name."""
     family = env.split("-")[0]
     return (FAMILIES.index(family) if family in FAMILIES else len(FAMILIES), env)
@@ -86,7 +86,7 @@ def normalised_pairs(
                 "per learner and env"
             )
     pairs = {}
-    for env in sorted({e for e, _ in scores}, key=_env_order):
+    for env in sorted({e for e, _ in scores}, key=env_order):
         x, y = scores.get((env, a), []), scores.get((env, b), [])
         if min(len(x), len(y)) >= 2:
             scale = reference(a, env)
