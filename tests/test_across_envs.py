@@ -12,6 +12,7 @@ from rewdecomp.studies.mujoco_table.across_envs import (
     normalised_pairs,
     probability_of_improvement,
     reference,
+    score_profile,
     stratified_difference_ci,
     stratified_iqm_ci,
     stratified_permutation_p,
@@ -88,6 +89,15 @@ def test_the_probability_of_improvement_counts_run_pairs_per_env():
     noisy = [(rng.normal(0, 1, 6), rng.normal(0.5, 1, 6)) for _ in range(3)]
     low, high = improvement_ci(noisy)
     assert 0 <= low < probability_of_improvement(noisy) < high <= 1
+
+
+def test_the_profile_is_the_share_above_each_score_with_envs_weighted_alike():
+    taus = np.array([0.0, 1.5, 10.0])
+    groups = [np.array([1.0, 2.0]), np.array([3.0, 4.0, 5.0, 6.0])]
+    profile, low, high = score_profile(groups, taus)
+    np.testing.assert_allclose(profile, [1.0, (0.5 + 1.0) / 2, 0.0])
+    assert (low <= profile + 1e-12).all() and (profile <= high + 1e-12).all()
+    np.testing.assert_allclose(low[[0, 2]], [1.0, 0.0])  # no resample moves the ends
 
 
 def test_the_stratified_iqm_interval_resamples_within_envs():
@@ -170,6 +180,15 @@ def test_the_file_has_a_section_per_metric_and_needs_two_envs(tmp_path):
     argv = [str(tmp_path / "hopper"), str(tmp_path / "walker"), "--pair", "ppo", "hdppo"]
     assert across_envs.main([*argv, "--out", str(out)]) == 0
     assert out.read_text() == text
+    png = tmp_path / "figures" / "profiles.png"
+    png.parent.mkdir()
+    assert across_envs.main([*argv, "--out", str(out), "--figure", str(png)]) == 0
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert (
+        out.read_text()
+        == text
+        + "\n![performance profiles: the share of runs above each score](figures/profiles.png)\n"
+    )
     with pytest.raises(FileNotFoundError, match=r"no runs\.json"):
         across_envs.main([str(tmp_path), "--pair", "ppo", "hdppo", "--out", str(out)])
 

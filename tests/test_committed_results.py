@@ -90,7 +90,13 @@ def test_the_across_envs_files_are_what_their_runs_give(name):
 
     folders, pairs = ACROSS_ENVS[name]
     runs = read_runs([RESULTS / f for f in folders])
-    assert (RESULTS / name).read_text() == across_envs_markdown(runs, pairs)
+    committed = (RESULTS / name).read_text()
+    generated = across_envs_markdown(runs, pairs)
+    assert committed.startswith(generated)
+    figure = re.fullmatch(
+        r"\n!\[performance profiles[^]]*\]\(([^)]+)\)\n", committed[len(generated) :]
+    )
+    assert figure and (RESULTS / figure.group(1)).is_file(), "its --figure"
 
 
 @pytest.mark.parametrize("name", sorted(ACROSS_ENVS))

@@ -343,6 +343,60 @@ def across_envs_markdown(results: list[dict[str, Any]], pairs: Sequence[tuple[st
     return "\n".join(lines) + "\n"
 
 
+def score_profile(
+    groups: Sequence[np.ndarray], taus: np.ndarray, reps: int = 2_000, seed: int = 0
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A performance profile (rliable's): F(τ) = (1/E) Σ_e (1/n_e) Σ_i [x_ei > τ], the share
+    of runs above each normalised score τ with every env weighted alike, and its 95% band over
+    ``reps`` stratified bootstrap draws. groups: E arrays of shape (n_e,); taus: (T,).
+    Returns three arrays of shape (T,): the profile, the band's low and high edges."""
+    rng = np.random.default_rng(seed)
+
+    def above(x: np.ndarray) -> np.ndarray:  # (..., n) -> (..., T)
+        return (x[..., None] > taus).mean(axis=-2)
+
+    profile = np.mean([above(g) for g in groups], axis=0)
+    draws = np.mean([above(_resample(g, reps, rng)) for g in groups], axis=0)  # (reps, T)
+    return profile, np.quantile(draws, 0.025, axis=0), np.quantile(draws, 0.975, axis=0)
+
+
+def plot_profiles(
+    results: list[dict[str, Any]], pairs: Sequence[tuple[str, str]], path: str | os.PathLike[str]
+) -> Path:
+    """One panel per pair (A, B) and metric: both learners' :func:`score_profile` over the envs
+    both ran on, the scores divided by the paper's A figure, with their 95% bands."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from rewdecomp.training.checkpoint import atomic_file
+
+    fig, axes = plt.subplots(
+        len(pairs), len(METRICS), figsize=(5 * len(METRICS), 3.4 * len(pairs)), squeeze=False
+    )
+    for row, (a, b) in zip(axes, pairs):
+        for ax, (metric, label) in zip(row, METRICS.items()):
+            per_env = normalised_pairs(results, a, b, metric)
+            everything = np.concatenate([np.concatenate(pair) for pair in per_env.values()])
+            taus = np.linspace(everything.min(), everything.max(), 200)
+            for index, algo in ((0, a), (1, b)):
+                curve, low, high = score_profile([pair[index] for pair in per_env.values()], taus)
+                ax.plot(taus, curve, label=algo_label(algo))
+                ax.fill_between(taus, low, high, alpha=0.2)
+            ax.set_title(f"{label}, {len(per_env)} envs", fontsize=10)
+            ax.set_xlabel(f"score / the paper's {algo_label(a)} figure (τ)")
+            ax.set_ylabel("share of runs above τ")
+            ax.grid(alpha=0.3)
+            ax.legend(fontsize=8)
+    fig.tight_layout()
+    path = Path(path)
+    with atomic_file(path) as tmp:
+        fig.savefig(tmp, dpi=110)
+    plt.close(fig)
+    return path
+
+
 def report_sections(results: list[dict[str, Any]]) -> list[str]:
     """What a grid's report (``table.md``) adds when it ran several envs: for each pair of
     :func:`rewdecomp.studies.mujoco_table.report.comparison_pairs` whose first learner has a
@@ -388,8 +442,15 @@ def main(argv: Sequence[str] | None = None) -> int:
         help="B against A, scores divided by the paper's A figure (repeatable), e.g. ppo hdppo",
     )
     parser.add_argument("--out", required=True, help="the markdown file to write")
+    parser.add_argument("--figure", help="also draw the pairs' performance profiles (a PNG)")
     args = parser.parse_args(argv)
-    text = across_envs_markdown(read_runs(args.folders), [tuple(p) for p in args.pair])
+    runs, pairs = read_runs(args.folders), [tuple(p) for p in args.pair]
+    text = across_envs_markdown(runs, pairs)
+    if args.figure:
+        figure = plot_profiles(runs, pairs, args.figure)
+        relative = os.path.relpath(figure, Path(args.out).resolve().parent)
+        text += f"\n![performance profiles: the share of runs above each score]({relative})\n"
+        print(figure)
     write_text_atomic(Path(args.out), text)
     print(args.out)
     return 0
