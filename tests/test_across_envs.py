@@ -44,6 +44,23 @@ def test_reference_is_the_papers_figure_else_tianshous_else_an_error():
         reference("hdtd3", "Hopper-v5")
 
 
+def test_a_pair_is_scaled_by_its_first_learners_figure_else_its_seconds():
+    assert across_envs.scale_algo("ppo", "hdppo") == "ppo"
+    assert across_envs.scale_algo("mhppo", "hdppo") == "hdppo"  # the paper has no MH-PPO row
+    with pytest.raises(ValueError, match="no published figure for mhtd3 or hdtd3"):
+        across_envs.scale_algo("mhtd3", "hdtd3")
+    results = []
+    for env in ("Hopper-v5", "Walker2d-v5"):
+        results += records("mhppo", env, [1.0, 2.0]) + records("hdppo", env, [3.0, 4.0])
+    _, b = normalised_pairs(results, "mhppo", "hdppo")["Hopper-v5"]
+    np.testing.assert_allclose(b, np.array([3.0, 4.0]) / 3263.5)
+    text = "\n".join(across_envs.report_sections(results))
+    assert (
+        "### HD-PPO − MH-PPO: best average test return, each run's divided by the paper's HD-PPO"
+        in text
+    )
+
+
 def test_scores_are_divided_by_the_baselines_figure_and_thin_envs_dropped():
     results = (
         records("ppo", "Hopper-v5", [2609.3, 5218.6])

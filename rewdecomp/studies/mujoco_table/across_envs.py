@@ -2,7 +2,8 @@
 
 One env's comparison over ten seeds sees only large gaps. Pooling envs gives more runs once the
 scores share a scale: each run's return divided by a fixed reference for its env (the paper's
-figure for learner A, else tianshou's published one), so that 1.0 is the reference's level. Over
+figure for learner A, else tianshou's, else B's: :func:`scale_algo`), so that 1.0 is the
+reference's level. Over
 the pooled runs: each learner's IQM with a stratified bootstrap interval (seeds resampled within
 each env, as rliable does), the mean over envs of B − A with its stratified bootstrap interval,
 the probability that a run of B beats one of A (rliable's probability of improvement), a
@@ -55,6 +56,18 @@ def reference(algo: str, env: str) -> float:
     return float(figure[0])
 
 
+def scale_algo(a: str, b: str) -> str:
+    """Whose published figure scales the pair (A, B): A's, else B's (MH-PPO against HD-PPO
+    is scaled by HD-PPO's; the paper has no MH-PPO row)."""
+    for algo in (a, b):
+        if algo in PAPER or algo in PUBLISHED:
+            return algo
+    raise ValueError(
+        f"no published figure for {a} or {b} to normalise the scores by; expected one of the "
+        f"paper's algorithms {sorted(PAPER)} or tianshou's {sorted(PUBLISHED)}"
+    )
+
+
 def env_order(env: str) -> tuple[int, str]:
     """The paper's column order (Hopper, Walker2d, HalfCheetah), then any other env by name."""
     family = env.split("-")[0]
@@ -65,8 +78,9 @@ def normalised_pairs(
     results: list[dict[str, Any]], a: str, b: str, metric: str = "best_return"
 ) -> dict[str, Pair]:
     """Per env with at least two finished runs of each learner: (A's, B's) ``metric`` divided
-    by :func:`reference` of A on that env. A seed that appears twice, or a learner whose runs
-    on one env have different budgets, is an error: pooling them would count or mix runs."""
+    by the :func:`reference` of :func:`scale_algo` on that env. A seed that appears twice, or
+    a learner whose runs on one env have different budgets, is an error: pooling them would
+    count or mix runs."""
     scores: dict[tuple[str, str], list[float]] = {}
     seen: set[tuple[str, str, int]] = set()
     budgets: dict[tuple[str, str], set[int]] = {}
@@ -89,7 +103,7 @@ def normalised_pairs(
     for env in sorted({e for e, _ in scores}, key=env_order):
         x, y = scores.get((env, a), []), scores.get((env, b), [])
         if min(len(x), len(y)) >= 2:
-            scale = reference(a, env)
+            scale = reference(scale_algo(a, b), env)
             pairs[env] = (np.array(x) / scale, np.array(y) / scale)
     return pairs
 
@@ -265,16 +279,18 @@ def across_envs_lines(
             f"two finished runs of each; found {sorted(pairs) or 'none'}"
         )
     la, lb = algo_label(a), algo_label(b)
+    scale = scale_algo(a, b)
+    ls = algo_label(scale)
     lines = [
-        f"{'#' * level} {lb} − {la}: {METRICS[metric]}, each run's divided by the paper's {la} "
+        f"{'#' * level} {lb} − {la}: {METRICS[metric]}, each run's divided by the paper's {ls} "
         "on its env",
         "",
-        f"| env | the paper's {la} | {la} (mean ± sd) | {lb} (mean ± sd) | {lb} − {la} | seeds |",
+        f"| env | the paper's {ls} | {la} (mean ± sd) | {lb} (mean ± sd) | {lb} − {la} | seeds |",
         "|---|---|---|---|---|---|",
     ]
     for env, (x, y) in pairs.items():
         lines.append(
-            f"| {env} | {reference(a, env):.1f} | {x.mean():.3f} ± {x.std(ddof=1):.3f} | "
+            f"| {env} | {reference(scale, env):.1f} | {x.mean():.3f} ± {x.std(ddof=1):.3f} | "
             f"{y.mean():.3f} ± {y.std(ddof=1):.3f} | {y.mean() - x.mean():+.3f} | "
             f"{len(y)} / {len(x)} |"
         )
@@ -324,7 +340,8 @@ def across_envs_markdown(results: list[dict[str, Any]], pairs: Sequence[tuple[st
         f"# {title} over the envs at once",
         "",
         "Each run's return divided by the paper's figure for the first learner of the pair on "
-        "its env (v3; 1.0 is that level), so that the envs share one scale. IQM intervals and "
+        "its env (the second's where the paper has none for the first; v3; 1.0 is that "
+        "level), so that the envs share one scale. IQM intervals and "
         "the difference's interval resample seeds within each env (10,000 draws for the "
         "difference, 2,000 for an IQM); the difference is the mean over envs of each env's "
         "difference of means, every env weighted alike. P(B > A): the chance that a run of B "
@@ -364,7 +381,8 @@ def plot_profiles(
     results: list[dict[str, Any]], pairs: Sequence[tuple[str, str]], path: str | os.PathLike[str]
 ) -> Path:
     """One panel per pair (A, B) and metric: both learners' :func:`score_profile` over the envs
-    both ran on, the scores divided by the paper's A figure, with their 95% bands."""
+    both ran on, the scores divided by the paper's figure for :func:`scale_algo`, with their
+    95% bands."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -385,7 +403,7 @@ def plot_profiles(
                 ax.plot(taus, curve, label=algo_label(algo))
                 ax.fill_between(taus, low, high, alpha=0.2)
             ax.set_title(f"{label}, {len(per_env)} envs", fontsize=10)
-            ax.set_xlabel(f"score / the paper's {algo_label(a)} figure (τ)")
+            ax.set_xlabel(f"score / the paper's {algo_label(scale_algo(a, b))} figure (τ)")
             ax.set_ylabel("share of runs above τ")
             ax.grid(alpha=0.3)
             ax.legend(fontsize=8)
@@ -399,7 +417,7 @@ def plot_profiles(
 
 def report_sections(results: list[dict[str, Any]]) -> list[str]:
     """What a grid's report (``table.md``) adds when it ran several envs: for each pair of
-    :func:`rewdecomp.studies.mujoco_table.report.comparison_pairs` whose first learner has a
+    :func:`rewdecomp.studies.mujoco_table.report.comparison_pairs` of which one learner has a
     published figure and that has two runs of each on at least two envs, the sections of
     :func:`across_envs_lines`; empty when no pair has."""
     from rewdecomp.studies.mujoco_table.report import _order, comparison_pairs
@@ -407,7 +425,7 @@ def report_sections(results: list[dict[str, Any]]) -> list[str]:
     algos, _ = _order([r for r in results if r.get("status") == "done"])
     lines: list[str] = []
     for a, b in comparison_pairs(algos):
-        if a not in PAPER and a not in PUBLISHED:
+        if not any(x in PAPER or x in PUBLISHED for x in (a, b)):
             continue
         if len(normalised_pairs(results, a, b)) < 2:
             continue
@@ -439,7 +457,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         action="append",
         required=True,
         metavar=("A", "B"),
-        help="B against A, scores divided by the paper's A figure (repeatable), e.g. ppo hdppo",
+        help="B against A, scored by the paper's A figure, else B's (repeatable): ppo hdppo",
     )
     parser.add_argument("--out", required=True, help="the markdown file to write")
     parser.add_argument("--figure", help="also draw the pairs' performance profiles (a PNG)")

@@ -559,8 +559,9 @@ def write_report(out: str | os.PathLike[str], title: str = "MuJoCo comparison") 
             "",
             "Each pair's runs pooled over the envs (rewdecomp.studies.mujoco_table.across_envs): "
             "each run's return divided by the paper's figure for the pair's first learner on "
-            "its env, the difference averaged over envs with a stratified bootstrap interval, "
-            "the probability that a run of B beats a run of A, a permutation test stratified "
+            "its env (the second's where the paper has none for the first), the difference "
+            "averaged over envs with a stratified bootstrap interval, the probability that a "
+            "run of B beats a run of A, a permutation test stratified "
             "by env and its simulated power.",
             *pooled,
         ]
