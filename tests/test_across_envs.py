@@ -18,7 +18,7 @@ from rewdecomp.studies.mujoco_table.across_envs import (
     stratified_permutation_p,
     stratified_power,
 )
-from rewdecomp.studies.mujoco_table.report import permutation_p
+from rewdecomp.studies.mujoco_table.report import permutation_p, pooled_sections
 from rewdecomp.studies.power import detectable_difference, permutation_power
 
 
@@ -54,7 +54,7 @@ def test_a_pair_is_scaled_by_its_first_learners_figure_else_its_seconds():
         results += records("mhppo", env, [1.0, 2.0]) + records("hdppo", env, [3.0, 4.0])
     _, b = normalised_pairs(results, "mhppo", "hdppo")["Hopper-v5"]
     np.testing.assert_allclose(b, np.array([3.0, 4.0]) / 3263.5)
-    text = "\n".join(across_envs.report_sections(results))
+    text = "\n".join(pooled_sections(results))
     assert (
         "### HD-PPO − MH-PPO: best average test return, each run's divided by the paper's HD-PPO"
         in text
@@ -216,9 +216,9 @@ def test_a_report_pools_the_pairs_with_a_published_baseline_over_two_envs():
         for algo, level in (("td3", 1.0), ("mhtd3", 1.1), ("hdtd3", 1.2), ("ppo", 1.0)):
             results += records(algo, env, [level * 1000, level * 1100], steps=1000)
     results += records("hdppo", "Hopper-v5", [1.0, 2.0], steps=1000)  # one env only
-    text = "\n".join(across_envs.report_sections(results))
+    text = "\n".join(pooled_sections(results))
     assert "### MHTD3 − TD3: best average test return" in text
     assert "### HDTD3 − TD3: final test return" in text
     assert "HDTD3 − MHTD3" not in text, "MHTD3 has no published figure to scale by"
     assert "HD-PPO" not in text, "HD-PPO ran on one env"
-    assert across_envs.report_sections(records("ppo", "Hopper-v5", [1.0, 2.0])) == []
+    assert pooled_sections(records("ppo", "Hopper-v5", [1.0, 2.0])) == []

@@ -6,12 +6,12 @@ from pathlib import Path
 
 import pytest
 
-from rewdecomp.studies.mujoco_table.across_envs import report_sections
 from rewdecomp.studies.mujoco_table.report import (
     METRICS,
     comparison_table,
     iqm_table,
     markdown_table,
+    pooled_sections,
     seed_table,
 )
 
@@ -29,7 +29,7 @@ def test_committed_table_matches_its_runs(folder):
         assert iqm_table(records, metric) in table, metric
         assert comparison_table(records, metric) in table, metric
     assert seed_table(records) in table
-    pooled = report_sections(records)
+    pooled = pooled_sections(records)
     assert "\n".join(pooled) in table
     assert ("## Over the envs at once" in table) == bool(pooled)
 

@@ -1,5 +1,6 @@
 """Experiment grids: many (algorithm, env, seed) runs, locally or on a Ray cluster, and reports."""
 
+from rewdecomp.studies.iqm import iqm, iqm_ci
 from rewdecomp.studies.mujoco_table.grid import (
     BUDGETS,
     Budget,
@@ -8,7 +9,7 @@ from rewdecomp.studies.mujoco_table.grid import (
     run_grid,
     run_one,
 )
-from rewdecomp.studies.mujoco_table.report import iqm, iqm_ci, load_results, write_report
+from rewdecomp.studies.mujoco_table.report import load_results, write_report
 
 __all__ = [
     "BUDGETS",

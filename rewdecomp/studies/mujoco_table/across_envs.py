@@ -26,7 +26,8 @@ from typing import Any
 
 import numpy as np
 
-from rewdecomp.studies.mujoco_table.report import METRICS, PAPER, PUBLISHED, iqm
+from rewdecomp.studies.iqm import iqm
+from rewdecomp.studies.mujoco_table.published import METRICS, PAPER, PUBLISHED
 from rewdecomp.studies.power import MOST_SEEDS, pooled_sd, split_matrix
 from rewdecomp.training.checkpoint import write_text_atomic
 from rewdecomp.training.registry import label as algo_label
@@ -415,16 +416,13 @@ def plot_profiles(
     return path
 
 
-def report_sections(results: list[dict[str, Any]]) -> list[str]:
-    """What a grid's report (``table.md``) adds when it ran several envs: for each pair of
-    :func:`rewdecomp.studies.mujoco_table.report.comparison_pairs` of which one learner has a
-    published figure and that has two runs of each on at least two envs, the sections of
-    :func:`across_envs_lines`; empty when no pair has."""
-    from rewdecomp.studies.mujoco_table.report import _order, comparison_pairs
-
-    algos, _ = _order([r for r in results if r.get("status") == "done"])
+def report_sections(results: list[dict[str, Any]], pairs: Sequence[tuple[str, str]]) -> list[str]:
+    """What a grid's report (``table.md``) adds when it ran several envs: for each of
+    ``pairs`` (A, B) of which one learner has a published figure and that has two runs of
+    each on at least two envs, the sections of :func:`across_envs_lines`, one heading level
+    down; empty when no pair has."""
     lines: list[str] = []
-    for a, b in comparison_pairs(algos):
+    for a, b in pairs:
         if not any(x in PAPER or x in PUBLISHED for x in (a, b)):
             continue
         if len(normalised_pairs(results, a, b)) < 2:

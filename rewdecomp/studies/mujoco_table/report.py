@@ -14,7 +14,10 @@ from typing import Any
 
 import numpy as np
 
+from rewdecomp.studies.iqm import iqm_ci
+from rewdecomp.studies.mujoco_table.across_envs import report_sections
 from rewdecomp.studies.mujoco_table.grid import RESULT_NAME
+from rewdecomp.studies.mujoco_table.published import METRICS, PAPER, PUBLISHED
 from rewdecomp.studies.power import (
     detectable_difference,
     pooled_sd,
@@ -24,79 +27,6 @@ from rewdecomp.studies.power import (
 )
 from rewdecomp.training.registry import ALGORITHMS, algorithm_names
 from rewdecomp.training.registry import label as algo_label
-
-#: The paper's MuJoCo table (gym v3 envs, mean +- std over 10 runs, best average test return
-#: within 1M steps), from ../shared/ANCHORS.md.
-PAPER = {
-    "ddpg": {
-        "Hopper": (3476.5, 98.0),
-        "Walker2d": (2398.5, 1169.7),
-        "HalfCheetah": (12422.9, 620.4),
-    },
-    "mhddpg": {
-        "Hopper": (3539.3, 23.9),
-        "Walker2d": (3162.0, 1263.8),
-        "HalfCheetah": (12748.9, 501.8),
-    },
-    "hdpg": {
-        "Hopper": (3600.4, 30.5),
-        "Walker2d": (3217.5, 1144.8),
-        "HalfCheetah": (12895.3, 528.1),
-    },
-    "ppo": {
-        "Hopper": (2609.3, 700.8),
-        "Walker2d": (3588.5, 756.6),
-        "HalfCheetah": (5783.9, 1244.0),
-    },
-    "hdppo": {
-        "Hopper": (3263.5, 367.8),
-        "Walker2d": (4688.0, 220.1),
-        "HalfCheetah": (6165.2, 150.4),
-    },
-}
-#: Tianshou's published figures (same metric and envs, 1M steps, 10 seeds; ../shared/ANCHORS.md)
-#: for the algorithms the paper's table has no row for; tables mark them "(tianshou)".
-PUBLISHED = {
-    "td3": {
-        "Hopper": (3472.2, 116.8),
-        "Walker2d": (3982.4, 274.5),
-        "HalfCheetah": (10201.2, 772.8),
-    },
-    "sac": {
-        "Hopper": (3542.2, 51.5),
-        "Walker2d": (5007.0, 251.5),
-        "HalfCheetah": (12138.8, 1049.3),
-    },
-}
-METRICS = {"best_return": "best average test return", "final_return": "final test return"}
-
-
-def iqm(x: np.ndarray) -> float:
-    """Interquartile mean: the mean of the middle 50% of the sorted scores (rliable's IQM;
-    with fewer than 4 scores, the fractional ends are weighted in)."""
-    x = np.sort(np.asarray(x, dtype=np.float64))
-    n = len(x)
-    if n == 0:
-        return float("nan")
-    # Weight each sorted score by its overlap with the quantile range [n/4, 3n/4].
-    lo, hi = n / 4, 3 * n / 4
-    edges = np.arange(n + 1)
-    w = np.clip(np.minimum(edges[1:], hi) - np.maximum(edges[:-1], lo), 0, None)
-    return float((w * x).sum() / w.sum())
-
-
-def iqm_ci(
-    x: np.ndarray, reps: int = 2000, level: float = 0.95, seed: int = 0
-) -> tuple[float, float, float]:
-    """(IQM, low, high): a percentile bootstrap confidence interval, resampling seeds."""
-    x = np.asarray(x, dtype=np.float64)
-    if len(x) == 0:
-        return (float("nan"),) * 3
-    rng = np.random.default_rng(seed)
-    samples = x[rng.integers(0, len(x), size=(reps, len(x)))]
-    stats = np.array([iqm(s) for s in samples])
-    a = (1 - level) / 2
-    return iqm(x), float(np.quantile(stats, a)), float(np.quantile(stats, 1 - a))
 
 
 def load_results(out: str | os.PathLike[str]) -> list[dict[str, Any]]:
@@ -489,10 +419,16 @@ def _stack(curves: list[list[dict]], value) -> tuple[np.ndarray, np.ndarray, np.
     return steps, vals.mean(axis=0), vals.std(axis=0)
 
 
+def pooled_sections(results: list[dict[str, Any]]) -> list[str]:
+    """The report's "Over the envs at once" sections: :func:`report_sections` for the
+    :func:`comparison_pairs` of the learners that finished runs."""
+    algos, _ = _order([r for r in results if r.get("status") == "done"])
+    return report_sections(results, comparison_pairs(algos))
+
+
 def write_report(out: str | os.PathLike[str], title: str = "MuJoCo comparison") -> dict[str, Path]:
     """Write tables (Markdown, LaTeX), the IQM table, CSV/JSON of every run and the plots into
     ``out``; return the paths written."""
-    from rewdecomp.studies.mujoco_table.across_envs import report_sections
     from rewdecomp.training.checkpoint import write_text_atomic
 
     out = Path(out)
@@ -551,7 +487,7 @@ def write_report(out: str | os.PathLike[str], title: str = "MuJoCo comparison") 
         tex = out / f"table_{metric}.tex"
         write_text_atomic(tex, latex_table(results, metric) + "\n")
         paths[f"latex_{metric}"] = tex
-    pooled = report_sections(results)
+    pooled = pooled_sections(results)
     if pooled:
         md += [
             "",
