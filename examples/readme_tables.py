@@ -22,6 +22,10 @@ ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "docs" / "results"
 #: The methods of the paper's MuJoCo table.
 PAPER_ALGOS = ("ddpg", "mhddpg", "hdpg", "ppo", "hdppo")
+#: The paper's methods by the implementation they share; the summary shows a family at one budget.
+FAMILIES = (("ddpg", "mhddpg", "hdpg"), ("ppo", "hdppo"))
+#: Seeds each of a family's methods needs at a budget before the summary shows that budget.
+MIN_SEEDS = 3
 
 #: (row label, command, result file, our run, the run it is compared with, target).
 THROUGHPUT_ROWS = (
@@ -67,21 +71,40 @@ THROUGHPUT_ROWS = (
 
 
 def mujoco_summary(results: Path = RESULTS) -> str:
-    """Best average test return, mean ± std over seeds, beside the paper's: for each of the
-    paper's methods on each v5 env the runs of the largest budget committed (``quick-*`` and
-    ``paper-*`` folders), its seeds and steps in the cell."""
+    """Best average test return, mean ± std over seeds, beside the paper's: for each family of
+    the paper's methods (:data:`FAMILIES`) on each v5 env, the runs of the largest budget
+    committed (``quick-*`` and ``paper-*`` folders) at which each of the family's methods has
+    :data:`MIN_SEEDS` seeds (else the largest at which each has one), its seeds and steps in
+    the cell: a family's rows are always runs of one budget, comparable with each other."""
     runs: list[dict] = []
     for folder in sorted(results.glob("quick-*")) + sorted(results.glob("paper-*")):
         runs += json.loads((folder / "runs.json").read_text())
     done = [r for r in runs if r.get("status") == "done" and r["algo"] in PAPER_ALGOS]
-    largest: dict[tuple[str, str], int] = {}
+    seeds: dict[tuple[str, str, int], int] = {}
     for r in done:
-        key = (r["algo"], r["env"])
-        largest[key] = max(largest.get(key, 0), r["steps"])
-    shown = [r for r in done if r["steps"] == largest[(r["algo"], r["env"])]]
+        key = (r["algo"], r["env"], r["steps"])
+        seeds[key] = seeds.get(key, 0) + 1
+    chosen: dict[tuple[str, str], int] = {}
+    for family in FAMILIES:
+        for env in {r["env"] for r in done}:
+            members = {a for a, e, _ in seeds if e == env and a in family}
+            budgets = sorted({b for a, e, b in seeds if e == env and a in members}, reverse=True)
+            for least in (MIN_SEEDS, 1):
+                full = [
+                    b for b in budgets if all(seeds.get((a, env, b), 0) >= least for a in members)
+                ]
+                if full:
+                    chosen.update({(a, env): full[0] for a in members})
+                    break
+            else:
+                chosen.update(
+                    {(a, env): max(b for x, e, b in seeds if (x, e) == (a, env)) for a in members}
+                )
+    shown = [r for r in done if r["steps"] == chosen[(r["algo"], r["env"])]]
     note = (
-        "Best average test return, mean ± std over seeds, at the largest budget committed for "
-        "each cell (seeds and env steps in it); the paper's at 1M over 10 seeds."
+        "Best average test return, mean ± std over seeds, for each family (DDPG, MHDDPG, HDPG; "
+        f"PPO, HD-PPO) at the largest budget committed where each of its methods has {MIN_SEEDS} "
+        "seeds (seeds and env steps in the cell); the paper's at 1M over 10 seeds."
     )
     return note + "\n\n" + markdown_table(shown, steps_in_cells=True) + "\n"
 
