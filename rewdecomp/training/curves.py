@@ -48,9 +48,20 @@ def component_curve_tags(names: Sequence[str]) -> list[str]:
     return [*tags, "train/episode_length", "eval/episode_length"]
 
 
+def save_figure(fig: Any, path: str | os.PathLike[str], dpi: int = 110, **savefig: Any) -> Path:
+    """Write a Matplotlib figure to ``path`` atomically (a temporary file, then a rename), and
+    close it; ``savefig`` goes to ``Figure.savefig``."""
+    import matplotlib.pyplot as plt
+
+    path = Path(path)
+    with atomic_file(path) as tmp:
+        fig.savefig(tmp, dpi=dpi, **savefig)
+    plt.close(fig)
+    return path
+
+
 def _save_panels(fig, axes, used: int, title: str, path: str | os.PathLike[str]) -> Path:
     """Blank the unused panels, legend the first, title, and write the figure atomically."""
-    import matplotlib.pyplot as plt
 
     for ax in list(axes.flat)[used:]:
         ax.axis("off")
@@ -58,11 +69,7 @@ def _save_panels(fig, axes, used: int, title: str, path: str | os.PathLike[str])
     if title:
         fig.suptitle(title)
     fig.tight_layout()
-    path = Path(path)
-    with atomic_file(path) as tmp:
-        fig.savefig(tmp, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
 
 
 def plot_component_curves(

@@ -726,7 +726,7 @@ def plot_gait(records: list[dict[str, Any]], out: Path) -> Path | None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from rewdecomp.training.checkpoint import atomic_file
+    from rewdecomp.training.curves import save_figure
 
     flat = [r for r in records if r["challenge"] == "flat"]
     if not flat:
@@ -759,11 +759,7 @@ def plot_gait(records: list[dict[str, Any]], out: Path) -> Path | None:
     axes[0].set_title("flat ground: straight walks lie above and left of the lines", fontsize=9)
     axes[1].legend(fontsize=7, loc="best")
     fig.tight_layout()
-    path = out / "gait_flat.png"
-    with atomic_file(path) as tmp:
-        fig.savefig(tmp, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, out / "gait_flat.png")
 
 
 def plot_success(rows: list[dict[str, Any]], out: Path) -> list[Path]:
@@ -774,7 +770,7 @@ def plot_success(rows: list[dict[str, Any]], out: Path) -> list[Path]:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from rewdecomp.training.checkpoint import atomic_file
+    from rewdecomp.training.curves import save_figure
 
     paths = []
     panels = [("push", d) for d in PUSH_DIRECTIONS] + [("obstacle", ""), ("slope", "")]
@@ -831,9 +827,5 @@ def plot_success(rows: list[dict[str, Any]], out: Path) -> list[Path]:
         handles, labels = axes[0][0].get_legend_handles_labels()
         fig.legend(handles, labels, loc="lower center", ncol=ncol, fontsize=8, frameon=False)
         fig.tight_layout(rect=(0, legend_h / height, 1, 1))
-        path = out / f"success_{challenge}.png"
-        with atomic_file(path) as tmp:
-            fig.savefig(tmp, dpi=120)
-        plt.close(fig)
-        paths.append(path)
+        paths.append(save_figure(fig, out / f"success_{challenge}.png", dpi=120))
     return paths

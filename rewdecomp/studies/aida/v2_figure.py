@@ -66,7 +66,7 @@ def plot_v2_comparison(
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from rewdecomp.training.checkpoint import atomic_file
+    from rewdecomp.training.curves import save_figure
 
     if not curves:
         raise ValueError("no run with evaluations to plot")
@@ -97,8 +97,4 @@ def plot_v2_comparison(
     right.grid(alpha=0.3, axis="y")
     fig.suptitle(f"{variant}, 18 x 7 cm soles: the learners over seeds")
     fig.tight_layout()
-    path = Path(path)
-    with atomic_file(path) as tmp:
-        fig.savefig(tmp, dpi=110, metadata={"Software": None})
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, metadata={"Software": None})

@@ -389,7 +389,7 @@ def plot_profiles(
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from rewdecomp.training.checkpoint import atomic_file
+    from rewdecomp.training.curves import save_figure
 
     fig, axes = plt.subplots(
         len(pairs), len(METRICS), figsize=(5 * len(METRICS), 3.4 * len(pairs)), squeeze=False
@@ -409,11 +409,7 @@ def plot_profiles(
             ax.grid(alpha=0.3)
             ax.legend(fontsize=8)
     fig.tight_layout()
-    path = Path(path)
-    with atomic_file(path) as tmp:
-        fig.savefig(tmp, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
 
 
 def report_sections(results: list[dict[str, Any]], pairs: Sequence[tuple[str, str]]) -> list[str]:

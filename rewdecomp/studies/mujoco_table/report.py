@@ -350,12 +350,9 @@ def plot_learning_curves(results: list[dict[str, Any]], path: Path) -> Path:
         for ax in row[len(panels) :]:
             ax.axis("off")
     fig.tight_layout()
-    from rewdecomp.training.checkpoint import atomic_file
+    from rewdecomp.training.curves import save_figure
 
-    with atomic_file(path) as tmp:
-        fig.savefig(tmp, dpi=120)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, dpi=120)
 
 
 def multihead_algos(results: list[dict[str, Any]], env: str) -> list[str]:
@@ -404,12 +401,9 @@ def plot_components(
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
     fig.tight_layout()
-    from rewdecomp.training.checkpoint import atomic_file
+    from rewdecomp.training.curves import save_figure
 
-    with atomic_file(path) as tmp:
-        fig.savefig(tmp, dpi=120)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, dpi=120)
 
 
 def _stack(curves: list[list[dict]], value) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
