@@ -189,6 +189,28 @@ def test_atomic_file_keeps_the_suffix_and_the_old_file_on_error(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["plot.png"]
 
 
+def test_save_figure_writes_a_png_closes_the_figure_and_keeps_the_old_one_on_error(tmp_path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from rewdecomp.training.curves import save_figure
+
+    target = tmp_path / "curve.png"
+    fig, ax = plt.subplots()
+    ax.plot([0, 1], [1, 0])
+    assert save_figure(fig, str(target), dpi=50) == target
+    assert target.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert not plt.fignum_exists(fig.number)
+    first = target.read_bytes()
+    fig, _ = plt.subplots()
+    with pytest.raises(TypeError):
+        save_figure(fig, target, no_such_option=1)
+    assert target.read_bytes() == first
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["curve.png"]
+
+
 @pytest.mark.parametrize("algo", ["hdpg", "hdsac", "hdppo"])
 def test_stochastic_predict_leaves_the_training_streams_alone(algo):
     from rewdecomp.training.agent import algorithm_class
