@@ -75,7 +75,7 @@ def test_the_results_readme_names_every_mujoco_version_the_runs_used():
 ACROSS_ENVS = {
     "paper_ppo_across_envs.md": (
         [f"paper-ppo-{env}-v5" for env in ("hopper", "walker2d", "halfcheetah")],
-        [("ppo", "hdppo")],
+        [("ppo", "hdppo"), ("ppo", "mhppo"), ("mhppo", "hdppo")],
     ),
     "quick_across_envs.md": (
         ["quick-hopper-v5", "quick-walker2d-halfcheetah-v5"],
