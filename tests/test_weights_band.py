@@ -66,6 +66,35 @@ def test_the_command_writes_the_records_and_their_table(tmp_path):
     assert (tmp_path / "band.md").read_text() == weights_markdown(records)
 
 
+def test_kept_records_stay_beside_fresh_ones_and_a_fresh_run_replaces_its_own(tmp_path):
+    assert (
+        weights_band.main([str(fake_run(tmp_path / "s1", seed=1)), "--out", str(tmp_path / "a")])
+        == 0
+    )
+    kept = json.loads((tmp_path / "a.json").read_text())
+    kept[0]["components"]["forward"]["final"] = 5.0
+    stale = [dict(kept[0], seed=0), kept[0]]
+    (tmp_path / "a.json").write_text(json.dumps(stale))
+    fresh = str(fake_run(tmp_path / "s0", seed=0))
+    argv = [fresh, "--keep", str(tmp_path / "a.json"), "--out", str(tmp_path / "b")]
+    assert weights_band.main(argv) == 0
+    records = json.loads((tmp_path / "b.json").read_text())
+    assert [r["seed"] for r in records] == [0, 1]
+    assert records[0]["components"]["forward"]["final"] == pytest.approx(0.9)
+    assert records[1]["components"]["forward"]["final"] == 5.0
+    assert (tmp_path / "b.md").read_text() == weights_markdown(records)
+
+
+def test_a_keep_file_that_is_not_a_weights_json_is_refused(tmp_path):
+    bad = tmp_path / "bad.json"
+    bad.write_text('[{"env": "Hopper-v5"}]')
+    with pytest.raises(ValueError, match="expected a list of records with the keys"):
+        weights_band.read_records(bad)
+    bad.write_text("{not json")
+    with pytest.raises(ValueError, match="not a readable weights JSON"):
+        weights_band.read_records(bad)
+
+
 def test_the_committed_table_is_what_its_records_give():
     records = json.loads((RESULTS / "paper_ppo_weights.json").read_text())
     assert (RESULTS / "paper_ppo_weights.md").read_text() == weights_markdown(records)

@@ -9,7 +9,8 @@ tabulates them per env beside the band the paper's form allows
 
     python -m rewdecomp.studies.mujoco_table.weights_band RUN_DIR... --out docs/results/NAME
 
-writes ``NAME.json`` (the records) and ``NAME.md`` (the table, generated from the JSON).
+writes ``NAME.json`` (the records) and ``NAME.md`` (the table, generated from the JSON);
+``--keep NAME.json`` keeps an earlier call's records beside the runs read now.
 """
 
 from __future__ import annotations
@@ -93,6 +94,31 @@ def weights_markdown(records: Sequence[dict[str, Any]]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def read_records(path: str | os.PathLike[str]) -> list[dict[str, Any]]:
+    """The records a JSON written by :func:`main` holds, checked for the keys a record has."""
+    path = Path(path)
+    try:
+        records = json.loads(path.read_text())
+    except (OSError, json.JSONDecodeError) as error:
+        raise ValueError(f"{path}: not a readable weights JSON ({error})") from error
+    keys = {"env", "algo", "seed", "steps", "sharpness", "components"}
+    if not isinstance(records, list) or not all(
+        isinstance(r, dict) and keys <= r.keys() for r in records
+    ):
+        raise ValueError(f"{path}: expected a list of records with the keys {sorted(keys)}")
+    return records
+
+
+def merge_records(
+    kept: Sequence[dict[str, Any]], fresh: Sequence[dict[str, Any]]
+) -> list[dict[str, Any]]:
+    """Kept and fresh records in env, learner, seed order; a fresh one replaces the kept
+    record of its env, learner and seed."""
+    merged = {(r["env"], r["algo"], r["seed"]): r for r in kept}
+    merged.update({(r["env"], r["algo"], r["seed"]): r for r in fresh})
+    return sorted(merged.values(), key=lambda r: (env_order(r["env"]), r["algo"], r["seed"]))
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="python -m rewdecomp.studies.mujoco_table.weights_band",
@@ -100,11 +126,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     parser.add_argument("runs", nargs="+", help="run folders (result.json and event files)")
     parser.add_argument("--out", required=True, help="OUT: writes OUT.json and OUT.md")
-    args = parser.parse_args(argv)
-    records = sorted(
-        (run_record(r) for r in args.runs),
-        key=lambda r: (env_order(r["env"]), r["algo"], r["seed"]),
+    parser.add_argument(
+        "--keep",
+        metavar="JSON",
+        help="records an earlier call wrote (its OUT.json) to keep beside the runs read now, "
+        "for runs whose event files are gone; a run read now replaces its kept record",
     )
+    args = parser.parse_args(argv)
+    fresh = [run_record(r) for r in args.runs]
+    records = merge_records(read_records(args.keep) if args.keep else [], fresh)
     out = Path(args.out)
     write_text_atomic(out.with_suffix(".json"), json.dumps(records, indent=1) + "\n")
     write_text_atomic(out.with_suffix(".md"), weights_markdown(records))
